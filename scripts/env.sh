@@ -1,0 +1,14 @@
+# Source this after scripts/setup.sh: the environment the nodes, tools and tests run in.
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export VIRTUAL_ENV="${MERGE_VENV:-$ROOT/.venv}"
+export PATH="$VIRTUAL_ENV/bin:$PATH"
+export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+# install/setup.bash adds our packages and LD_LIBRARY_PATH for the generated typesupport libraries (no RPATH)
+# shellcheck disable=SC1091
+set +u; COLCON_TRACE= source "$ROOT/install/setup.bash" 2>/dev/null; set -u 2>/dev/null || true
+export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
+# keep DDS discovery on this machine (OFF delivers nothing between processes)
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/log/ros}"
+export MERGE_ROOT="$ROOT"
+export PYTHONDONTWRITEBYTECODE=1

@@ -1,0 +1,17 @@
+# The outcome and metrics of one finished episode.
+uint8 MERGED=1
+uint8 CRASHED=2
+uint8 TIMED_OUT=3
+std_msgs/Header header
+uint32 episode_id
+string traffic_model
+uint64 seed
+uint8 outcome
+uint32 ticks                 # ticks simulated
+float64 time_to_merge        # s, sim time from start to merged (NaN unless MERGED)
+float64 mean_abs_jerk        # m/s^3, mean |applied jerk| over the episode's ticks
+float64 min_gap              # m, smallest bumper-to-bumper gap between the ego and a car on its route (inf if none)
+float64 max_highway_brake    # m/s^2, strongest deceleration of any highway car during the episode (>= 0)
+float64 initial_speed        # m/s, the ego's start speed
+uint32 fallback_commands     # ticks on which the bridge applied its fallback (no valid command in time)
+uint32 rejected_commands     # commands rejected (NaN, wrong tick, ...)

@@ -1,0 +1,15 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>merge_interfaces</name>
+  <version>0.1.0</version>
+  <description>Messages and services of the on-ramp merge stack: the contract any planner in the graph speaks.</description>
+  <maintainer email="merge-stack@example.com">merge stack</maintainer>
+  <license>Apache-2.0</license>
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <depend>std_msgs</depend>
+  <depend>builtin_interfaces</depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <member_of_group>rosidl_interface_packages</member_of_group>
+  <export><build_type>ament_cmake</build_type></export>
+</package>

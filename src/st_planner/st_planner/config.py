@@ -1,0 +1,154 @@
+"""Configuration of the S-T speed planner (values from the paper, section "Implementation details").
+
+Lattice: 0.3 s x 0.05 m, horizon 5 s (ceil(5 / 0.3) = 17 steps, so 18 layers t = 0 .. 5.1 s), 150 m.
+Cost weights: w1 = 1e7 (inside d_c), w2 = 10 (w2 / d outside d_c), w3 = 0.5 ((v - v*)^2), w4 = 10 (a^2), w5 = 10 (j^2),
+v* = 30 m/s, d_c = 5 m.  Limits: v in [0, 30] m/s, a in [-6, 4.5] m/s^2, j in [-5, 5] m/s^3.
+The QP output grid is the simulator tick (0.2 s).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+
+@dataclass(frozen=True)
+class KinematicLimits:
+    v_min: float = 0.0
+    v_max: float = 30.0
+    a_min: float = -6.0
+    a_max: float = 4.5
+    j_min: float = -5.0
+    j_max: float = 5.0
+
+
+PAPER_LIMITS = KinematicLimits()
+
+
+@dataclass(frozen=True)
+class STPlannerConfig:
+    # lattice
+    lattice_dt: float = 0.3       # s
+    ds: float = 0.05              # m
+    horizon: float = 5.0          # s
+    s_max: float = 150.0          # m
+    # cost
+    w1: float = 1e7
+    w2: float = 10.0
+    w3: float = 0.5
+    w4: float = 10.0
+    w5: float = 10.0
+    v_star: float = 30.0          # m/s
+    d_c: float = 5.0              # m
+    # limits
+    v_min: float = 0.0
+    v_max: float = 30.0
+    a_min: float = -6.0
+    a_max: float = 4.5
+    j_min: float = -5.0
+    j_max: float = 5.0
+    # output grid / QP
+    tick_dt: float = 0.2          # s
+    qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)
+    qp_limit_margin: float = 1e-3  # the QP's v/a/j bounds are tightened by this much (absorbs solver tolerance)
+    qp_corridor_margin: float = 0.05  # m, bumper gap the QP corridor keeps to obstacles
+    qp_eps_abs: float = 1e-6
+    qp_eps_rel: float = 1e-6
+    qp_max_iter: int = 4000
+    qp_polish: bool = True
+    # prediction model f-hat
+    prediction_dt: float = 0.1    # s, internal integration step (divides the 0.2 s tick and the 0.3 s lattice step)
+    pred_headway: float = 1.0     # s
+    pred_standstill: float = 2.0  # m
+    pred_max_decel: float = 4.0   # m/s^2
+    # search
+    exact_fallback: bool = True   # run the exact feasibility search when the fast DP finds nothing
+    exact_max_expansions: int = 50_000_000
+    validation_tol: float = 1e-6
+    warmup: bool = True           # compile and run once at construction
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if isinstance(val, bool):
+                continue
+            if not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise ValueError(f"config field {f.name!r} must be a finite number, got {val!r}")
+        positive = ("lattice_dt", "ds", "horizon", "s_max", "tick_dt", "prediction_dt", "d_c",
+                    "qp_eps_abs", "qp_eps_rel", "qp_max_iter", "exact_max_expansions", "validation_tol")
+        for name in positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"config field {name!r} must be > 0, got {getattr(self, name)!r}")
+        nonneg = ("w1", "w2", "w3", "w4", "w5", "v_min", "qp_jerk_weight", "qp_limit_margin",
+                  "qp_corridor_margin", "pred_headway", "pred_standstill", "pred_max_decel")
+        for name in nonneg:
+            if getattr(self, name) < 0:
+                raise ValueError(f"config field {name!r} must be >= 0, got {getattr(self, name)!r}")
+        if not self.v_min < self.v_max:
+            raise ValueError(f"config: v_min ({self.v_min}) must be < v_max ({self.v_max})")
+        if not self.a_min < 0 < self.a_max:
+            raise ValueError(f"config: need a_min < 0 < a_max, got a_min={self.a_min}, a_max={self.a_max}")
+        if not self.j_min < 0 < self.j_max:
+            raise ValueError(f"config: need j_min < 0 < j_max, got j_min={self.j_min}, j_max={self.j_max}")
+        if self.s_max < self.ds:
+            raise ValueError("config: s_max must be >= ds")
+        if self.n_ticks < 1:
+            raise ValueError("config: horizon must cover at least one tick")
+        if self.tick_dt * self.n_ticks > self.t_max + 1e-9:
+            raise ValueError("config: the tick grid must not outrun the lattice horizon")
+        m = 2 * self.qp_limit_margin
+        if m >= self.a_max - self.a_min or m >= self.j_max - self.j_min or m >= self.v_max - self.v_min:
+            raise ValueError("config: qp_limit_margin too large for the limits")
+
+    # derived sizes
+    @property
+    def n_steps(self) -> int:
+        """Lattice steps: ceil(horizon / lattice_dt) (17 for the paper)."""
+        return int(math.ceil(self.horizon / self.lattice_dt - 1e-9))
+
+    @property
+    def n_layers(self) -> int:
+        return self.n_steps + 1
+
+    @property
+    def t_max(self) -> float:
+        return self.n_steps * self.lattice_dt
+
+    @property
+    def n_cells(self) -> int:
+        return int(round(self.s_max / self.ds)) + 1
+
+    @property
+    def n_ticks(self) -> int:
+        """QP steps after the current tick: round(horizon / tick_dt) (25 for the paper)."""
+        return int(round(self.horizon / self.tick_dt))
+
+    @property
+    def limits(self) -> KinematicLimits:
+        return KinematicLimits(self.v_min, self.v_max, self.a_min, self.a_max, self.j_min, self.j_max)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "STPlannerConfig":
+        """Build a config from a mapping; unknown keys and bad values raise ValueError naming the key."""
+        if not isinstance(d, Mapping):
+            raise ValueError(f"config must be a mapping, got {type(d).__name__}")
+        known = {f.name: f for f in fields(cls)}
+        kwargs: dict[str, Any] = {}
+        for key, val in d.items():
+            if key not in known:
+                raise ValueError(f"unknown config key {key!r}")
+            default = known[key].default
+            if isinstance(default, bool):
+                if not isinstance(val, bool):
+                    raise ValueError(f"config key {key!r} must be a bool, got {val!r}")
+            elif isinstance(default, int):
+                if (isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val)
+                        or float(val) != int(val)):
+                    raise ValueError(f"config key {key!r} must be an integer, got {val!r}")
+                val = int(val)
+            else:
+                if isinstance(val, bool) or not isinstance(val, (int, float)):
+                    raise ValueError(f"config key {key!r} must be a number, got {val!r}")
+                val = float(val)
+            kwargs[key] = val
+        return cls(**kwargs)

@@ -1,0 +1,468 @@
+"""Dynamic programming over the S-T lattice (numba), with an exact feasibility fallback.
+
+Lattice
+    Layer k is the time t_k = k * dt (dt = 0.3 s, k = 0 .. 17), cell i the position s_i = i * ds (ds = 0.05 m,
+    i = 0 .. n_cells - 1, s = 0 at the ego's current front bumper).  A path is one cell per layer, cell 0 at layer 0.
+    v, a, j are the backward finite differences of the lattice points; the current speed v0 and acceleration a0
+    define the virtual previous points, so v_1 = s_1 / dt, a_1 = (v_1 - v0) / dt, j_1 = (a_1 - a0) / dt,
+    j_2 = (a_2 - a_1) / dt and so on.  The limits on v, a and j are checked on every transition.
+    With ds = 0.05, dt = 0.3: v = d1 * ds/dt, a = d2 * ds/dt^2, j = d3 * ds/dt^3 for integers d1 in 0..180,
+    d2 in [-10, 8], d3 in [-2, 2] (from layer 2 on for a, from layer 3 on for j; earlier ones involve v0, a0).
+
+Obstacles
+    A car with predicted front s_o(t) occupies [max(s_o - L, merge_s), s_o] on the ego's route, and only when
+    s_o > merge_s.  The ego (front s_e, length L_e) occupies [s_e - L_e, s_e].  A node whose interval overlaps an
+    obstacle's is infeasible (hard constraint).  d_min is the smallest bumper gap (``sumo_bridge.world.route_gap``).
+
+Cost of a step into node (k, i), multiplied by dt so that the sum approximates the paper's integral:
+    dt * ( [w1 if d_min < d_c else w2 / d_min] (0 when no obstacle is on the route)
+           + w3 (v - v*)^2 + w4 a^2 + w5 j^2 )
+
+Fast DP (``_dp_kernel``)
+    Per node (layer k, cell i) it keeps only the best cost of any incoming path, the parent cell of that path and
+    the velocity and acceleration at the node along it (Apollo-style).  The jerk (and acceleration) limits of the
+    outgoing transitions are checked against that single history.  This keeps the DP at O(nodes * 5) transitions
+    (about 0.3 ms) but makes it approximate: a node reached by a cheaper path with an unsuitable (v, a) hides a
+    costlier path whose (v, a) would have allowed a collision-free continuation.  So it can miss the optimum and,
+    worse, report "no path" when one exists.
+
+Exact feasibility search (``_exact_kernel``)
+    Run only when the fast DP finds no collision-free path to the last layer.  Depth-first search over the full
+    state (layer, cell, incoming velocity cells d1, incoming acceleration cells d2), the smoothest continuation
+    (smallest |jerk|) first, with a visited bitset over the full state space so that every state is expanded at
+    most once.  The successors of a state depend only on that state, so it returns a feasible path if and only if
+    one exists on the lattice (it is not optimal; its cost is reported).  The bitset is allocated once (23 MB for
+    the paper's lattice) and only the bits set are cleared after each search.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+INF = np.inf
+TOL = 1e-9
+
+# status codes
+FOUND = 0
+NO_PATH = -1
+START_COLLIDES = -2
+BUDGET = -3
+
+
+@dataclass(frozen=True)
+class LatticeSpec:
+    dt: float = 0.3
+    ds: float = 0.05
+    n_layers: int = 18
+    n_cells: int = 3001
+    v_min: float = 0.0
+    v_max: float = 30.0
+    a_min: float = -6.0
+    a_max: float = 4.5
+    j_min: float = -5.0
+    j_max: float = 5.0
+    w1: float = 1e7
+    w2: float = 10.0
+    w3: float = 0.5
+    w4: float = 10.0
+    w5: float = 10.0
+    v_star: float = 30.0
+    d_c: float = 5.0
+
+    @classmethod
+    def from_config(cls, cfg) -> "LatticeSpec":
+        return cls(cfg.lattice_dt, cfg.ds, cfg.n_layers, cfg.n_cells, cfg.v_min, cfg.v_max, cfg.a_min, cfg.a_max,
+                   cfg.j_min, cfg.j_max, cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5, cfg.v_star, cfg.d_c)
+
+    @property
+    def n_v(self) -> int:
+        return int(math.floor(self.v_max * self.dt / self.ds + 1e-6)) + 1
+
+    @property
+    def d2_min(self) -> int:
+        return int(math.ceil(self.a_min * self.dt ** 2 / self.ds - 1e-6))
+
+    @property
+    def d2_max(self) -> int:
+        return int(math.floor(self.a_max * self.dt ** 2 / self.ds + 1e-6))
+
+    @property
+    def n_a(self) -> int:
+        return self.d2_max - self.d2_min + 1
+
+    def arrays(self):
+        lim = np.array([self.v_min, self.v_max, self.a_min, self.a_max, self.j_min, self.j_max], dtype=np.float64)
+        w = np.array([self.w1, self.w2, self.w3, self.w4, self.w5, self.v_star, self.d_c], dtype=np.float64)
+        return lim, w
+
+
+@dataclass
+class LatticeResult:
+    found: bool
+    source: str                 # "dp", "exact_search", or "none"
+    status: int
+    cells: np.ndarray | None    # (n_layers,) int cell per layer
+    s: np.ndarray | None        # (n_layers,) relative s (m)
+    cost: float
+    dp_ms: float
+    exact_ms: float
+    exact_expansions: int = 0
+
+
+@njit(cache=True)
+def _compact(front, rear, on):
+    """Per layer, the (front, rear) of the obstacles on the route: arrays (K, M) plus counts (K,)."""
+    M = front.shape[0]
+    K = front.shape[1]
+    fr = np.empty((K, max(M, 1)))
+    rr = np.empty((K, max(M, 1)))
+    cnt = np.zeros(K, dtype=np.int64)
+    for k in range(K):
+        c = 0
+        for m in range(M):
+            if on[m, k]:
+                fr[k, c] = front[m, k]
+                rr[k, c] = rear[m, k]
+                c += 1
+        cnt[k] = c
+    return fr, rr, cnt
+
+
+@njit(cache=True)
+def _min_gap(s, ego_len, fr, rr, cnt, k):
+    """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap)."""
+    best = INF
+    rear_e = s - ego_len
+    for m in range(cnt[k]):
+        f = fr[k, m]
+        r = rr[k, m]
+        if r >= s:
+            g = r - s
+        elif f <= rear_e:
+            g = rear_e - f
+        else:
+            g = -min(f - rear_e, s - r)
+        if g < best:
+            best = g
+    return best
+
+
+@njit(cache=True)
+def _node_cost(g, w1, w2, dc):
+    if g < 0.0:
+        return INF
+    if g == INF:
+        return 0.0
+    if g < dc:
+        return w1
+    return w2 / g
+
+
+@njit(cache=True)
+def _get_node_cost(k, i, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id):
+    if nstamp[k, i] != call_id:
+        ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, cnt, k), w1, w2, dc)
+        nstamp[k, i] = call_id
+    return ncost[k, i]
+
+
+@njit(cache=True)
+def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
+               cost, vel, acc, par, stamp, ncost, nstamp, call_id, path_out):
+    """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND."""
+    vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+        return START_COLLIDES, INF
+    cost[0, 0] = 0.0
+    vel[0, 0] = v0
+    acc[0, 0] = a0
+    par[0, 0] = -1
+    stamp[0, 0] = call_id
+    lo = 0
+    hi = 0
+    for k in range(K - 1):
+        nlo = n_s
+        nhi = -1
+        for i in range(lo, hi + 1):
+            if stamp[k, i] != call_id:
+                continue
+            c = cost[k, i]
+            v = vel[k, i]
+            a = acc[k, i]
+            alo = max(amin, a + jmin * dt)
+            ahi = min(amax, a + jmax * dt)
+            vlo = max(vmin, v + alo * dt)
+            vhi = min(vmax, v + ahi * dt)
+            if vlo > vhi + TOL:
+                continue
+            ilo = i + int(math.ceil(vlo * dt / ds - 1e-7))
+            ihi = i + int(math.floor(vhi * dt / ds + 1e-7))
+            if ilo < i:
+                ilo = i
+            if ihi > n_s - 1:
+                ihi = n_s - 1
+            for i2 in range(ilo, ihi + 1):
+                v2 = (i2 - i) * ds / dt
+                a2 = (v2 - v) / dt
+                j2 = (a2 - a) / dt
+                if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
+                        or j2 < jmin - TOL or j2 > jmax + TOL):
+                    continue
+                nc = _get_node_cost(k + 1, i2, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id)
+                if nc == INF:
+                    continue
+                dv = v2 - vstar
+                c2 = c + dt * (nc + w3 * dv * dv + w4 * a2 * a2 + w5 * j2 * j2)
+                if stamp[k + 1, i2] != call_id or c2 < cost[k + 1, i2]:
+                    stamp[k + 1, i2] = call_id
+                    cost[k + 1, i2] = c2
+                    vel[k + 1, i2] = v2
+                    acc[k + 1, i2] = a2
+                    par[k + 1, i2] = i
+                    if i2 < nlo:
+                        nlo = i2
+                    if i2 > nhi:
+                        nhi = i2
+        if nhi < 0:
+            return NO_PATH, INF
+        lo = nlo
+        hi = nhi
+    best = INF
+    bi = -1
+    for i in range(lo, hi + 1):
+        if stamp[K - 1, i] == call_id and cost[K - 1, i] < best:
+            best = cost[K - 1, i]
+            bi = i
+    if bi < 0:
+        return NO_PATH, INF
+    i = bi
+    for k in range(K - 1, -1, -1):
+        path_out[k] = i
+        i = par[k, i]
+    return FOUND, best
+
+
+@njit(cache=True)
+def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min, n_a,
+                  bits, vlist, ncost, nstamp, call_id, w, path_out, max_expansions):
+    """Exact DFS over (layer, cell, d1, d2).  Returns (status, expansions).  Clears the bits it set."""
+    vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    w1, w2, dc = w[0], w[1], w[6]
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+        return START_COLLIDES, 0
+    si = np.zeros(K, dtype=np.int64)
+    sd1 = np.zeros(K, dtype=np.int64)
+    sv = np.zeros(K)
+    sa = np.zeros(K)
+    sc = np.zeros(K, dtype=np.int64)      # next choice index
+    sctr = np.zeros(K, dtype=np.int64)    # centre cell (zero jerk)
+    slo = np.zeros(K, dtype=np.int64)
+    shi = np.zeros(K, dtype=np.int64)
+    nvis = 0
+    cap = vlist.shape[0]
+    overflow = False
+    expansions = 0
+    status = NO_PATH
+    depth = 0
+    si[0] = 0
+    sv[0] = v0
+    sa[0] = a0
+    # children range of the root
+    d = 0
+    while True:
+        if sc[d] == 0:
+            # first visit: compute the successor range
+            i = si[d]
+            v = sv[d]
+            a = sa[d]
+            alo = max(amin, a + jmin * dt)
+            ahi = min(amax, a + jmax * dt)
+            vlo = max(vmin, v + alo * dt)
+            vhi = min(vmax, v + ahi * dt)
+            lo_ = i + int(math.ceil(vlo * dt / ds - 1e-7))
+            hi_ = i + int(math.floor(vhi * dt / ds + 1e-7))
+            if lo_ < i:
+                lo_ = i
+            if hi_ > n_s - 1:
+                hi_ = n_s - 1
+            slo[d] = lo_
+            shi[d] = hi_
+            ctr = i + int(math.floor((v + a * dt) * dt / ds + 0.5))
+            sctr[d] = ctr
+            expansions += 1
+            if expansions > max_expansions:
+                status = BUDGET
+                break
+        # next candidate
+        pushed = False
+        while True:
+            c = sc[d]
+            m = (c + 1) // 2
+            off = -m if (c % 2 == 1) else m
+            sc[d] = c + 1
+            ctr = sctr[d]
+            if ctr - m < slo[d] and ctr + m > shi[d] and m > 0:
+                break  # both sides exhausted
+            i2 = ctr + off
+            if i2 < slo[d] or i2 > shi[d]:
+                continue
+            i = si[d]
+            v = sv[d]
+            a = sa[d]
+            v2 = (i2 - i) * ds / dt
+            a2 = (v2 - v) / dt
+            j2 = (a2 - a) / dt
+            if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
+                    or j2 < jmin - TOL or j2 > jmax + TOL):
+                continue
+            k2 = d + 1
+            if _get_node_cost(k2, i2, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+                continue
+            d1 = i2 - i
+            if k2 >= 2:
+                d2i = d1 - sd1[d] - d2min
+                if d2i < 0 or d2i >= n_a:
+                    continue
+            else:
+                d2i = 0
+            if d1 >= n_v:
+                continue
+            key = ((k2 * n_s + i2) * n_v + d1) * n_a + d2i
+            word = key >> 6
+            bit = np.uint64(1) << np.uint64(key & 63)
+            if bits[word] & bit:
+                continue
+            bits[word] |= bit
+            if nvis < cap:
+                vlist[nvis] = word
+                nvis += 1
+            else:
+                overflow = True
+            # push
+            si[k2] = i2
+            sd1[k2] = d1
+            sv[k2] = v2
+            sa[k2] = a2
+            sc[k2] = 0
+            d = k2
+            pushed = True
+            break
+        if pushed:
+            if d == K - 1:
+                status = FOUND
+                for k in range(K):
+                    path_out[k] = si[k]
+                break
+            continue
+        # pop
+        if d == 0:
+            break
+        d -= 1
+    # clear
+    if overflow:
+        bits[:] = 0
+    else:
+        for q in range(nvis):
+            bits[vlist[q]] = np.uint64(0)
+    return status, expansions
+
+
+@njit(cache=True)
+def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
+    """Cost of a lattice path (same terms as the DP); inf if it violates a limit or collides."""
+    vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
+    w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
+    K = cells.shape[0]
+    if cells[0] != 0:
+        return INF
+    if _node_cost(_min_gap(0.0, ego_len, fr, rr, cnt, 0), w1, w2, dc) == INF:
+        return INF
+    v = v0
+    a = a0
+    total = 0.0
+    for k in range(1, K):
+        v2 = (cells[k] - cells[k - 1]) * ds / dt
+        a2 = (v2 - v) / dt
+        j2 = (a2 - a) / dt
+        if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
+                or j2 < jmin - TOL or j2 > jmax + TOL):
+            return INF
+        nc = _node_cost(_min_gap(cells[k] * ds, ego_len, fr, rr, cnt, k), w1, w2, dc)
+        if nc == INF:
+            return INF
+        dv = v2 - vstar
+        total += dt * (nc + w3 * dv * dv + w4 * a2 * a2 + w5 * j2 * j2)
+        v = v2
+        a = a2
+    return total
+
+
+class STLattice:
+    """Reusable lattice solver: work arrays and the exact-search bitset are allocated once."""
+
+    def __init__(self, spec: LatticeSpec = LatticeSpec()):
+        self.spec = spec
+        K, n = spec.n_layers, spec.n_cells
+        self.lim, self.w = spec.arrays()
+        self.cost = np.empty((K, n))
+        self.vel = np.empty((K, n))
+        self.acc = np.empty((K, n))
+        self.par = np.empty((K, n), dtype=np.int64)
+        self.stamp = np.zeros((K, n), dtype=np.int64)
+        self.ncost = np.empty((K, n))
+        self.nstamp = np.zeros((K, n), dtype=np.int64)
+        self.call_id = 0
+        n_states = K * n * spec.n_v * spec.n_a
+        self.bits = np.zeros((n_states + 63) // 64, dtype=np.uint64)
+        self.vlist = np.empty(1 << 22, dtype=np.int64)
+        self.path = np.zeros(K, dtype=np.int64)
+
+    def solve(self, v0: float, a0: float, ego_len: float, front: np.ndarray, rear: np.ndarray, on: np.ndarray,
+              exact_fallback: bool = True, force_exact: bool = False,
+              max_expansions: int = 50_000_000) -> LatticeResult:
+        """front, rear: (n_obstacles, n_layers) relative route interval of each obstacle per layer, on: bool mask
+        (the obstacle is on the ego's route).  Returns the best DP path, or the exact search's feasible path."""
+        sp = self.spec
+        K = sp.n_layers
+        front = np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K)
+        rear = np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K)
+        on = np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K)
+        fr, rr, cnt = _compact(front, rear, on)
+        self.call_id += 1
+        cid = self.call_id
+        t0 = time.perf_counter()
+        status, cost = (NO_PATH, INF)
+        if not force_exact:
+            status, cost = _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
+                                      sp.dt, self.lim, self.w, self.cost, self.vel, self.acc, self.par,
+                                      self.stamp, self.ncost, self.nstamp, cid, self.path)
+        t1 = time.perf_counter()
+        if status == FOUND:
+            cells = self.path.copy()
+            return LatticeResult(True, "dp", status, cells, cells * sp.ds, float(cost), (t1 - t0) * 1e3, 0.0)
+        if status == START_COLLIDES or not (exact_fallback or force_exact):
+            return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0)
+        status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
+                                     sp.dt, self.lim, sp.n_v, sp.d2_min, sp.n_a, self.bits, self.vlist,
+                                     self.ncost, self.nstamp, cid, self.w, self.path, max_expansions)
+        t2 = time.perf_counter()
+        if status == FOUND:
+            cells = self.path.copy()
+            cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, cnt, sp.ds, sp.dt,
+                                    self.lim, self.w)
+            return LatticeResult(True, "exact_search", status, cells, cells * sp.ds, float(cost),
+                                 (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
+        return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
+
+    def path_cost(self, cells, v0, a0, ego_len, front, rear, on) -> float:
+        K = self.spec.n_layers
+        fr, rr, cnt = _compact(np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K),
+                               np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K),
+                               np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K))
+        return float(path_cost_kernel(np.asarray(cells, dtype=np.int64), float(v0), float(a0), float(ego_len),
+                                      fr, rr, cnt, self.spec.ds, self.spec.dt, self.lim, self.w))

@@ -1,0 +1,102 @@
+"""QP smoother: the closest feasible trajectory on the 0.2 s tick grid (OSQP).
+
+Variables z = (s_1..s_N, v_1..v_N, a_1..a_N, j_1..j_N), N = 25 ticks, relative to the current s0 = 0.
+Dynamics (equalities), exactly ego_step's integration without its clips:
+    a_i = a_{i-1} + j_i dt,   v_i = v_{i-1} + a_i dt,   s_i = s_{i-1} + v_i dt      (a_0 = a0, v_0 = v0, s_0 = 0)
+Bounds: v in [v_min, v_max - m], a in [a_min + m, a_max - m], j in [j_min + m, j_max - m] (m = qp_limit_margin
+absorbs the solver tolerance) and the corridor lower_i <= s_i <= upper_i.
+Objective: sum_i (s_i - s_ref_i)^2 + qp_jerk_weight * sum_i j_i^2.
+
+The sparsity is fixed: the problem is set up once and each solve only updates q, l, u (OSQP warm-starts from the
+previous solution).  The returned jerk sequence is re-integrated with the exact ``ego_step`` by the caller.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from .config import STPlannerConfig
+
+
+@dataclass
+class QPResult:
+    ok: bool
+    status: str
+    jerk: np.ndarray | None   # (N,) j_1..j_N
+    iterations: int
+
+
+class QPSmoother:
+    def __init__(self, config: STPlannerConfig):
+        self.cfg = config
+        N = config.n_ticks
+        self.N = N
+        dt = config.tick_dt
+        m = config.qp_limit_margin
+        n = 4 * N
+        iS, iV, iA, iJ = 0, N, 2 * N, 3 * N
+        self.idx = (iS, iV, iA, iJ)
+        P = np.zeros(n)
+        P[iS:iS + N] = 2.0
+        P[iJ:iJ + N] = 2.0 * config.qp_jerk_weight
+        P[iA:iA + N] = 1e-9  # keeps the KKT system comfortably regular
+        P[iV:iV + N] = 1e-9
+        self.P = sp.diags(P).tocsc()
+        rows, cols, vals = [], [], []
+        r = 0
+        for (x, dx) in ((iA, iJ), (iV, iA), (iS, iV)):
+            for i in range(N):
+                rows.append(r); cols.append(x + i); vals.append(1.0)
+                if i > 0:
+                    rows.append(r); cols.append(x + i - 1); vals.append(-1.0)
+                rows.append(r); cols.append(dx + i); vals.append(-dt)
+                r += 1
+        self.n_eq = r
+        for c in range(n):
+            rows.append(r); cols.append(c); vals.append(1.0)
+            r += 1
+        self.A = sp.csc_matrix((vals, (rows, cols)), shape=(r, n))
+        self.l = np.zeros(r)
+        self.u = np.zeros(r)
+        b = self.n_eq
+        self.row_s = b + iS
+        self.l[b + iV:b + iV + N] = config.v_min
+        self.u[b + iV:b + iV + N] = config.v_max - m
+        self.l[b + iA:b + iA + N] = config.a_min + m
+        self.u[b + iA:b + iA + N] = config.a_max - m
+        self.l[b + iJ:b + iJ + N] = config.j_min + m
+        self.u[b + iJ:b + iJ + N] = config.j_max - m
+        self.l[b:b + N] = -1e6
+        self.u[b:b + N] = 1e6
+        self.q = np.zeros(n)
+        self.solver = osqp.OSQP()
+        self.solver.setup(self.P, self.q, self.A, self.l, self.u, verbose=False, eps_abs=config.qp_eps_abs,
+                          eps_rel=config.qp_eps_rel, max_iter=config.qp_max_iter, polish=config.qp_polish,
+                          warm_starting=True)
+
+    def solve(self, v0: float, a0: float, s_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
+        """s_ref, lower, upper: (N,) at ticks 1..N, relative to the current position."""
+        N = self.N
+        lower = np.maximum(np.asarray(lower, dtype=np.float64), -1e6)
+        upper = np.minimum(np.asarray(upper, dtype=np.float64), 1e6)
+        if np.any(lower > upper):
+            return QPResult(False, "corridor empty", None, 0)
+        iS, iV, iA, iJ = self.idx
+        self.q[:] = 0.0
+        self.q[iS:iS + N] = -2.0 * np.asarray(s_ref, dtype=np.float64)
+        # equality right-hand sides: a_1 = a0 + dt j_1, v_1 = v0 + dt a_1, s_1 = 0 + dt v_1
+        self.l[0] = self.u[0] = a0
+        self.l[N] = self.u[N] = v0
+        self.l[2 * N] = self.u[2 * N] = 0.0
+        b = self.row_s
+        self.l[b:b + N] = lower
+        self.u[b:b + N] = upper
+        self.solver.update(q=self.q, l=self.l, u=self.u)
+        res = self.solver.solve()
+        status = str(res.info.status)
+        if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED or res.x is None or not np.all(np.isfinite(res.x)):
+            return QPResult(False, status, None, int(res.info.iter))
+        return QPResult(True, status, np.array(res.x[iJ:iJ + N]), int(res.info.iter))

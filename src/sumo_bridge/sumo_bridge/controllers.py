@@ -1,0 +1,33 @@
+"""A cheap built-in controller: IDM-style gap seeking along the ego's route (used before/without the planners,
+and by the benchmark). Every highway car ahead of the ego in path coordinate s is a (virtual) leader, so the ego
+slots in behind the first car ahead of it; SUMO's drivers brake for it once it is on the junction."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .world import WorldSnapshot
+
+
+@dataclass(frozen=True)
+class GapSeekingParams:
+    desired_speed: float = 25.0  # m/s
+    time_gap: float = 1.2        # s
+    standstill_gap: float = 3.0  # m
+    accel: float = 2.0           # m/s^2, IDM a
+    comfort_decel: float = 3.0   # m/s^2, IDM b
+    response: float = 0.5        # s, jerk = (a_desired - a) / response
+
+
+def gap_seeking_jerk(snap: WorldSnapshot, p: GapSeekingParams = GapSeekingParams()) -> float:
+    e = snap.ego
+    lead = next((c for c in snap.others if c.s - c.length > e.s), None)
+    free = 1.0 - (e.speed / p.desired_speed) ** 4
+    if lead is None:
+        a_des = p.accel * free
+    else:
+        gap = max(lead.s - lead.length - e.s, 0.1)
+        s_star = p.standstill_gap + max(0.0, e.speed * p.time_gap
+                                        + e.speed * (e.speed - lead.speed) / (2 * math.sqrt(p.accel * p.comfort_decel)))
+        a_des = p.accel * (free - (s_star / gap) ** 2)
+    return (a_des - e.accel) / p.response

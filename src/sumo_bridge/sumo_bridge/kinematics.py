@@ -1,0 +1,33 @@
+"""The ego's longitudinal kinematics under a jerk command: the one integration the bridge, the planners' prediction
+model and the supervisor's rollouts all share, so that a plan executed by the bridge lands where it was planned."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class EgoLimits:
+    speed_max: float = 30.0   # m/s (min is 0)
+    accel_min: float = -6.0   # m/s^2
+    accel_max: float = 4.5
+    jerk_min: float = -5.0    # m/s^3
+    jerk_max: float = 5.0
+
+    @classmethod
+    def from_params(cls, ego) -> "EgoLimits":
+        return cls(ego.speed_max, ego.accel_min, ego.accel_max, ego.jerk_min, ego.jerk_max)
+
+
+def ego_step(s: float, v: float, a: float, jerk: float, dt: float, lim: EgoLimits = EgoLimits()
+             ) -> tuple[float, float, float, float]:
+    """Advance (s, v, a) one tick under ``jerk``; returns (s1, v1, a1, applied_jerk).
+
+    The jerk is clipped to its limits, the resulting acceleration to its limits, the speed to [0, speed_max]; the
+    realised acceleration and jerk are then recomputed from the clipped speed (backward differences), and the
+    position advances with the new speed (SUMO's Euler update): s1 = s + v1 * dt.
+    """
+    j = min(max(jerk, lim.jerk_min), lim.jerk_max)
+    a1 = min(max(a + j * dt, lim.accel_min), lim.accel_max)
+    v1 = min(max(v + a1 * dt, 0.0), lim.speed_max)
+    a1 = (v1 - v) / dt
+    return s + v1 * dt, v1, a1, (a1 - a) / dt

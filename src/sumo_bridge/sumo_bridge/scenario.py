@@ -1,0 +1,100 @@
+"""The merge scenario as data: traffic models, ego limits and episode rules, loaded from config/*.yaml."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .config import ConfigError, check, config_path, from_dict, load_yaml
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """SUMO Krauss parameters of the highway cars."""
+    tau: float = 0.4             # s, reaction time
+    min_gap: float = 0.5         # m, standstill gap
+    sigma: float = 0.0           # driver imperfection (0 = deterministic)
+    accel: float = 4.5           # m/s^2
+    decel: float = 6.0           # m/s^2, comfortable braking
+    emergency_decel: float = 6.0  # m/s^2
+    length: float = 5.0          # m
+
+    def __post_init__(self) -> None:
+        check(self.tau > 0, "tau must be > 0")
+        check(self.min_gap >= 0, "min_gap must be >= 0")
+        check(0 <= self.sigma <= 1, "sigma must be in [0, 1]")
+        check(self.accel > 0 and self.decel > 0 and self.emergency_decel >= self.decel,
+              "need accel > 0, decel > 0, emergency_decel >= decel")
+        check(self.length > 0, "length must be > 0")
+
+
+@dataclass(frozen=True)
+class TrafficModel:
+    name: str
+    headway_min: float           # s, front-to-front time gap, uniform in [headway_min, headway_max]
+    headway_max: float           # s
+    speed: float                 # m/s, desired and initial speed of the highway cars
+    driver: DriverParams = field(default_factory=DriverParams)
+
+    def __post_init__(self) -> None:
+        check(0 < self.headway_min <= self.headway_max, f"need 0 < headway_min <= headway_max ({self.name})")
+        check(0 < self.speed <= 30, f"speed must be in (0, 30] m/s ({self.name})")
+        check(self.headway_min * self.speed > self.driver.length,
+              f"headway_min * speed must exceed the car length, or cars overlap ({self.name})")
+
+
+@dataclass(frozen=True)
+class EgoParams:
+    length: float = 5.0             # m
+    start_speed_min: float = 5.0    # m/s, initial speed ~ U(start_speed_min, start_speed_max)
+    start_speed_max: float = 25.0
+    speed_max: float = 30.0         # m/s
+    accel_min: float = -6.0         # m/s^2
+    accel_max: float = 4.5
+    jerk_min: float = -5.0          # m/s^3
+    jerk_max: float = 5.0
+
+    def __post_init__(self) -> None:
+        check(0 <= self.start_speed_min <= self.start_speed_max <= self.speed_max, "ego start speeds out of order")
+        check(self.accel_min < 0 < self.accel_max, "ego accel_min < 0 < accel_max required")
+        check(self.jerk_min < 0 < self.jerk_max, "ego jerk_min < 0 < jerk_max required")
+
+
+@dataclass(frozen=True)
+class ScenarioParams:
+    tick: float = 0.2                # s, simulation step
+    time_limit: float = 100.0        # s, episode ends as timed out
+    sensor_range: float = 125.0      # m, Euclidean, from the ego
+    merge_distance: float = 50.0     # m past the junction (along the highway) at which the ego has merged
+    conflict_lateral: float = 2.0    # m: the ego's route joins the highway where the lanes come this close
+    highway_end_margin: float = 5.0  # m: cars are only pre-placed this far before the highway's end
+    ego: EgoParams = field(default_factory=EgoParams)
+
+    def __post_init__(self) -> None:
+        check(0 < self.tick <= 1.0, "tick must be in (0, 1] s")
+        check(self.time_limit > 0, "time_limit must be > 0")
+        check(self.sensor_range > 0, "sensor_range must be > 0")
+
+
+def load_traffic_models(path: str | Path | None = None) -> dict[str, TrafficModel]:
+    path = Path(path) if path else config_path("traffic_models.yaml")
+    data = load_yaml(path)
+    if not isinstance(data, dict) or not data:
+        raise ConfigError(f"{path}: expected a mapping of traffic model names")
+    models = {}
+    for name, body in data.items():
+        if not isinstance(body, dict):
+            raise ConfigError(f"traffic_models.{name}: expected a mapping")
+        models[str(name)] = from_dict(TrafficModel, {"name": str(name), **body}, f"traffic_models.{name}")
+    return models
+
+
+def load_scenario(path: str | Path | None = None) -> ScenarioParams:
+    path = Path(path) if path else config_path("scenario.yaml")
+    return from_dict(ScenarioParams, load_yaml(path), "scenario")
+
+
+def traffic_model(name: str, models: dict[str, TrafficModel] | None = None) -> TrafficModel:
+    models = models if models is not None else load_traffic_models()
+    if name not in models:
+        raise ConfigError(f"unknown traffic model {name!r}; known: {', '.join(sorted(models))}")
+    return models[name]

@@ -1,0 +1,350 @@
+"""The merge episode in SUMO through libsumo: reset(traffic, seed) -> snapshot; step(jerk) -> snapshot, outcome.
+
+libsumo runs ONE simulation per process, so a process holds at most one live :class:`MergeSimulation`; a newer
+instance takes the simulation over and the older one refuses further use. A reset reloads the network
+(``simulation.load``, a few ms) so that no state leaks from one episode into the next: the same seed gives the same
+traffic and, for the same commands, the same outcome, whatever ran before.
+"""
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from .kinematics import EgoLimits, ego_step
+from .network import build_network, sumo_home
+from .scenario import ScenarioParams, TrafficModel, load_scenario, load_traffic_models, traffic_model
+from .world import EgoPath, VehicleState, WorldSnapshot, route_gap
+
+EGO = "ego"
+_ROUTES = {"r_hw": ("hw_in", "hw_out"), "r_out": ("hw_out",), "r_ego": ("ramp", "hw_out")}
+_HW_IN, _HW_OUT, _RAMP = "hw_in_0", "hw_out_0", "ramp_0"
+_HW_JUNCTION = ":merge_1_0"   # the highway's lane through the merge junction
+_RAMP_JUNCTION = ":merge_0_0"  # the ramp's lane through the merge junction
+
+
+class Outcome(IntEnum):
+    RUNNING = 0
+    MERGED = 1
+    CRASHED = 2
+    TIMED_OUT = 3
+
+
+@dataclass
+class EpisodeMetrics:
+    episode_id: int
+    traffic_model: str
+    seed: int
+    initial_speed: float
+    outcome: Outcome = Outcome.RUNNING
+    ticks: int = 0
+    time_to_merge: float = math.nan   # s, only when merged
+    sum_abs_jerk: float = 0.0
+    min_gap: float = math.inf          # m, bumper gap to a car on the ego's route
+    max_highway_brake: float = 0.0     # m/s^2, strongest highway-car deceleration (positive number)
+    fallback_commands: int = 0
+    rejected_commands: int = 0
+
+    @property
+    def mean_abs_jerk(self) -> float:
+        return self.sum_abs_jerk / self.ticks if self.ticks else 0.0
+
+    def as_dict(self) -> dict:
+        return {"episode_id": self.episode_id, "traffic_model": self.traffic_model, "seed": self.seed,
+                "outcome": self.outcome.name.lower(), "ticks": self.ticks, "time_to_merge": self.time_to_merge,
+                "mean_abs_jerk": self.mean_abs_jerk, "min_gap": self.min_gap,
+                "max_highway_brake": self.max_highway_brake, "initial_speed": self.initial_speed,
+                "fallback_commands": self.fallback_commands, "rejected_commands": self.rejected_commands}
+
+
+@dataclass(frozen=True)
+class StepResult:
+    snapshot: WorldSnapshot
+    outcome: Outcome
+    applied_jerk: float  # m/s^3 after clipping to the jerk, acceleration and speed limits
+
+    @property
+    def done(self) -> bool:
+        return self.outcome != Outcome.RUNNING
+
+
+@dataclass(frozen=True)
+class RouteGeometry:
+    """Where the ego's route joins the highway, derived from the network's lane shapes."""
+    s_offset: float    # m: a highway car at x has path coordinate s = s_offset + x
+    merge_s: float     # m: path coordinate where the ramp lane comes within conflict_lateral of the highway
+    junction_s: float  # m: path coordinate of the start of the highway past the junction (hw_out)
+    goal_s: float      # m: junction_s + merge_distance
+    hw_in_x0: float    # m: x of the highway's upstream end
+    hw_in_x1: float    # m: x where the highway enters the junction
+    hw_out_x0: float   # m: x where the highway leaves the junction
+    hw_out_x1: float   # m: x of the highway's downstream end
+    path: EgoPath
+
+
+_ACTIVE: "MergeSimulation | None" = None
+
+
+class MergeSimulation:
+    def __init__(self, scenario: ScenarioParams | None = None, traffic_models: dict[str, TrafficModel] | None = None):
+        self.params = scenario or load_scenario()
+        self.models = traffic_models if traffic_models is not None else load_traffic_models()
+        self.limits = EgoLimits.from_params(self.params.ego)
+        self.net_file = build_network()
+        self._sumo_args = ["sumo", "-n", str(self.net_file), "--step-length", repr(self.params.tick),
+                           "--collision.action", "remove", "--collision.check-junctions", "true",
+                           "--collision.mingap-factor", "0", "--time-to-teleport", "-1", "--no-step-log", "true",
+                           "--no-warnings", "true", "--insertion-checks", "none", "--eager-insert", "true",
+                           "--duration-log.disable", "true"]
+        self._episode_id = 0
+        self._started = False
+        self.geometry: RouteGeometry | None = None
+        self.metrics: EpisodeMetrics | None = None
+        self.snapshot: WorldSnapshot | None = None
+        self._outcome = Outcome.RUNNING
+
+    # ------------------------------------------------------------------ lifecycle
+    def _libsumo(self):
+        global _ACTIVE
+        os.environ.setdefault("SUMO_HOME", str(sumo_home()))
+        import libsumo
+        if _ACTIVE is not self:
+            if _ACTIVE is not None:
+                _ACTIVE._started = False
+            _ACTIVE = self
+            self._started = False
+        return libsumo
+
+    def close(self) -> None:
+        global _ACTIVE
+        if _ACTIVE is self and self._started:
+            import libsumo
+            libsumo.close()
+            _ACTIVE = None
+        self._started = False
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, traffic: str | TrafficModel, seed: int, episode_id: int | None = None) -> WorldSnapshot:
+        model = traffic if isinstance(traffic, TrafficModel) else traffic_model(traffic, self.models)
+        if not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**63):
+            raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+        ls = self._libsumo()
+        args = self._sumo_args + ["--seed", str(int(seed) % 2**31)]
+        if self._started:
+            ls.simulation.load(args[1:])
+        else:
+            ls.start(args)
+            self._started = True
+        if self.geometry is None:
+            self.geometry = self._route_geometry(ls)
+        self._episode_id = self._episode_id + 1 if episode_id is None else int(episode_id)
+        ego_rng, traffic_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
+        e = self.params.ego
+        v0 = float(ego_rng.uniform(e.start_speed_min, e.start_speed_max))
+
+        for rid, edges in _ROUTES.items():
+            ls.route.add(rid, list(edges))
+        self._define_types(ls, model)
+        self._model = model
+        self._traffic_rng = traffic_rng
+        self._dt = self.params.tick
+        self._platoon_x = self._initial_platoon(model, traffic_rng)
+        # Step A: insert the highway cars one tick *before* their episode-start positions; step B moves them there
+        # and inserts the ego at the ramp start. Cars inside the junction cannot depart there, so they depart on
+        # the highway and are moved onto the junction lane before step B.
+        g = self.geometry
+        self._car_count = 0
+        junction_cars = []
+        for x in self._platoon_x:
+            x_a = x - model.speed * self._dt
+            vid = self._new_car_id()
+            if x_a >= g.hw_out_x0:
+                ls.vehicle.add(vid, "r_out", typeID="hw", depart="now", departPos=repr(x_a - g.hw_out_x0),
+                               departSpeed=repr(model.speed), departLane="0")
+            elif x_a <= g.hw_in_x1:
+                ls.vehicle.add(vid, "r_hw", typeID="hw", depart="now", departPos=repr(x_a - g.hw_in_x0),
+                               departSpeed=repr(model.speed), departLane="0")
+            else:
+                ls.vehicle.add(vid, "r_hw", typeID="hw", depart="now", departPos="0",
+                               departSpeed=repr(model.speed), departLane="0")
+                junction_cars.append((vid, x_a - g.hw_in_x1))
+        # the upstream stream: the next car's front crosses the highway's start at entry time t_k (episode time)
+        self._next_entry = self._first_entry_time(model, traffic_rng)
+        ls.simulationStep()
+        for vid, pos in junction_cars:
+            ls.vehicle.moveTo(vid, _HW_JUNCTION, pos)
+        ls.vehicle.add(EGO, "r_ego", typeID="ego", depart="now", departPos="0", departSpeed=repr(v0),
+                       departLane="0")
+        self._insert_entering_cars(ls, episode_time=0.0)
+        ls.simulationStep()
+        if EGO not in ls.vehicle.getIDList():
+            raise RuntimeError("the ego was not inserted")
+        ls.vehicle.setSpeedMode(EGO, 32)   # the ego follows our speed exactly (no SUMO safety override)
+        ls.vehicle.setLaneChangeMode(EGO, 0)
+        self._t0 = ls.simulation.getTime()
+        self._ego_v, self._ego_a = v0, 0.0
+        self._outcome = Outcome.RUNNING
+        self.metrics = EpisodeMetrics(self._episode_id, model.name, int(seed), v0)
+        self.snapshot = self._snapshot(ls, tick=0)
+        self._update_metrics(self.snapshot)
+        return self.snapshot
+
+    def step(self, jerk: float) -> StepResult:
+        """Apply ``jerk`` (m/s^3) for one tick. Non-finite jerk raises ValueError (the caller chooses a fallback)."""
+        if self.snapshot is None or self.metrics is None:
+            raise RuntimeError("step() before reset()")
+        if self._outcome != Outcome.RUNNING:
+            raise RuntimeError(f"episode already ended ({self._outcome.name.lower()}); call reset()")
+        if _ACTIVE is not self:
+            raise RuntimeError("another MergeSimulation took over this process's libsumo simulation")
+        jerk = float(jerk)
+        if not math.isfinite(jerk):
+            raise ValueError(f"jerk command must be finite, got {jerk!r}")
+        import libsumo as ls
+        ego = self.snapshot.ego
+        _, v1, a1, j_applied = ego_step(ego.s, self._ego_v, self._ego_a, jerk, self._dt, self.limits)
+        ls.vehicle.setSpeed(EGO, v1)
+        tick = self.snapshot.tick + 1
+        self._insert_entering_cars(ls, episode_time=tick * self._dt)
+        ls.simulationStep()
+        self._ego_v, self._ego_a = v1, a1
+        m = self.metrics
+        m.ticks = tick
+        m.sum_abs_jerk += abs(j_applied)
+        crashed = EGO in ls.simulation.getCollidingVehiclesIDList() or EGO not in ls.vehicle.getIDList()
+        if crashed:
+            self._outcome = Outcome.CRASHED
+            # the ego has been removed: report its last commanded state advanced by one tick
+            s1 = ego.s + v1 * self._dt
+            snap = WorldSnapshot(time=tick * self._dt, tick=tick, episode_id=self._episode_id,
+                                 merge_s=self.geometry.merge_s, goal_s=self.geometry.goal_s,
+                                 ego=ego.moved(s1 - ego.s, v1, a1, self.geometry.path), others=(),
+                                 dt=self._dt, sensor_range=self.params.sensor_range, path=self.geometry.path)
+        else:
+            snap = self._snapshot(ls, tick)
+            self._update_metrics(snap)
+            if snap.ego.s >= self.geometry.goal_s:
+                self._outcome = Outcome.MERGED
+                m.time_to_merge = snap.time
+            elif snap.time >= self.params.time_limit - 1e-9:
+                self._outcome = Outcome.TIMED_OUT
+        m.outcome = self._outcome
+        self.snapshot = snap
+        return StepResult(snap, self._outcome, j_applied)
+
+    @property
+    def outcome(self) -> Outcome:
+        return self._outcome
+
+    # ------------------------------------------------------------------ traffic
+    def _initial_platoon(self, model: TrafficModel, rng: np.random.Generator) -> list[float]:
+        """Front x of the cars on the highway at episode start: consecutive fronts are headway*speed apart."""
+        g = self.geometry
+        spacing_lo, spacing_hi = model.headway_min * model.speed, model.headway_max * model.speed
+        x = g.hw_out_x1 - self.params.highway_end_margin - rng.uniform(0.0, spacing_hi)
+        xs = []
+        while x >= g.hw_in_x0 + model.driver.length:
+            xs.append(x)
+            x -= rng.uniform(spacing_lo, spacing_hi)
+        self._upstream_front = x  # where the next car's front is at t=0 (still before the highway's start)
+        return xs
+
+    def _first_entry_time(self, model: TrafficModel, rng: np.random.Generator) -> float:
+        return (self.geometry.hw_in_x0 - self._upstream_front) / model.speed
+
+    def _insert_entering_cars(self, ls, episode_time: float) -> None:
+        """Insert every car whose front has crossed the highway's start by ``episode_time`` (end of this step)."""
+        model = self._model
+        while self._next_entry <= episode_time + 1e-9:
+            pos = model.speed * (episode_time - self._next_entry)
+            ls.vehicle.add(self._new_car_id(), "r_hw", typeID="hw", depart="now", departPos=repr(pos),
+                           departSpeed=repr(model.speed), departLane="0")
+            self._next_entry += self._traffic_rng.uniform(model.headway_min, model.headway_max)
+
+    def _new_car_id(self) -> str:
+        self._car_count += 1
+        return f"hw{self._car_count:04d}"
+
+    def _define_types(self, ls, model: TrafficModel) -> None:
+        d, e = model.driver, self.params.ego
+        vt = ls.vehicletype
+        for tid, length, accel, decel, emerg, vmax in (
+                ("hw", d.length, d.accel, d.decel, d.emergency_decel, model.speed),
+                ("ego", e.length, e.accel_max, -e.accel_min, -e.accel_min, e.speed_max)):
+            vt.copy("DEFAULT_VEHTYPE", tid)
+            vt.setLength(tid, length)
+            vt.setAccel(tid, accel)
+            vt.setDecel(tid, decel)
+            vt.setEmergencyDecel(tid, emerg)
+            vt.setMaxSpeed(tid, vmax)
+            vt.setSpeedFactor(tid, 1.0)
+            vt.setSpeedDeviation(tid, 0.0)
+        vt.setTau("hw", d.tau)
+        vt.setMinGap("hw", d.min_gap)
+        vt.setImperfection("hw", d.sigma)
+        vt.setImperfection("ego", 0.0)
+
+    # ------------------------------------------------------------------ observation
+    def _snapshot(self, ls, tick: int) -> WorldSnapshot:
+        g = self.geometry
+        v = ls.vehicle
+        ex, ey = v.getPosition(EGO)
+        ego = VehicleState(EGO, ex, ey, v.getDistance(EGO), v.getSpeed(EGO), self._ego_a, self.params.ego.length)
+        rng2 = self.params.sensor_range ** 2
+        others = []
+        for vid in v.getIDList():
+            if vid == EGO:
+                continue
+            x, y = v.getPosition(vid)
+            if (x - ex) ** 2 + (y - ey) ** 2 > rng2:
+                continue
+            others.append(VehicleState(vid, x, y, g.s_offset + x, v.getSpeed(vid), v.getAcceleration(vid),
+                                       v.getLength(vid)))
+        others.sort(key=lambda c: c.s)
+        return WorldSnapshot(time=round(tick * self._dt, 9), tick=tick, episode_id=self._episode_id,
+                             merge_s=g.merge_s, goal_s=g.goal_s, ego=ego, others=tuple(others), dt=self._dt,
+                             sensor_range=self.params.sensor_range, path=g.path)
+
+    def _update_metrics(self, snap: WorldSnapshot) -> None:
+        m, e = self.metrics, snap.ego
+        for c in snap.others:
+            m.max_highway_brake = max(m.max_highway_brake, -c.accel)
+            gap = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
+            if gap < m.min_gap:
+                m.min_gap = gap
+
+    def _route_geometry(self, ls) -> RouteGeometry:
+        lane = ls.lane
+        hw_in = lane.getShape(_HW_IN)
+        hw_out = lane.getShape(_HW_OUT)
+        ramp_len = lane.getLength(_RAMP)
+        junction_len = lane.getLength(_RAMP_JUNCTION)
+        junction_s = ramp_len + junction_len
+        s_offset = junction_s - hw_out[0][0]
+        hw_y = hw_out[0][1]
+        # the ego path polyline: ramp lane, the ramp's junction lane, the highway past the junction
+        pts = list(lane.getShape(_RAMP)) + list(lane.getShape(_RAMP_JUNCTION))[1:] + list(hw_out)[1:]
+        xy = np.array(pts, dtype=float)
+        seg = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
+        s_pts = np.concatenate([[0.0], np.cumsum(seg)])
+        # rescale each lane's arc length to SUMO's lane lengths so that s(x, y) agrees with getDistance
+        n_ramp = len(lane.getShape(_RAMP))
+        n_junc = n_ramp + len(lane.getShape(_RAMP_JUNCTION)) - 1
+        s_pts[:n_ramp] *= ramp_len / s_pts[n_ramp - 1]
+        jl = s_pts[n_ramp - 1:n_junc] - s_pts[n_ramp - 1]
+        s_pts[n_ramp - 1:n_junc] = ramp_len + jl * (junction_len / jl[-1])
+        s_pts[n_junc:] = junction_s + (xy[n_junc:, 0] - hw_out[0][0])
+        path = EgoPath(s_pts, xy[:, 0].copy(), xy[:, 1].copy())
+        # the merge (conflict) point: first place where the ego's path comes within conflict_lateral of the highway
+        merge_s = junction_s
+        for s in np.arange(0.0, junction_s, 0.05):
+            x, y = path.xy(s)
+            if abs(y - hw_y) <= self.params.conflict_lateral:
+                merge_s = float(s)
+                break
+        return RouteGeometry(s_offset=s_offset, merge_s=merge_s, junction_s=junction_s,
+                             goal_s=junction_s + self.params.merge_distance, hw_in_x0=hw_in[0][0],
+                             hw_in_x1=hw_in[-1][0], hw_out_x0=hw_out[0][0], hw_out_x1=hw_out[-1][0], path=path)
