@@ -12,3 +12,4 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/log/ros}"
 export MERGE_ROOT="$ROOT"
 export PYTHONDONTWRITEBYTECODE=1
+export MERGE_CACHE_DIR="${MERGE_CACHE_DIR:-$ROOT/build/cache}"   # generated SUMO network

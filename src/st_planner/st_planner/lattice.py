@@ -132,7 +132,7 @@ def _compact(front, rear, on):
     return fr, rr, cnt
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _min_gap(s, ego_len, fr, rr, cnt, k):
     """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap)."""
     best = INF
@@ -151,7 +151,7 @@ def _min_gap(s, ego_len, fr, rr, cnt, k):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _node_cost(g, w1, w2, dc):
     if g < 0.0:
         return INF
@@ -162,7 +162,7 @@ def _node_cost(g, w1, w2, dc):
     return w2 / g
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _get_node_cost(k, i, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id):
     if nstamp[k, i] != call_id:
         ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, cnt, k), w1, w2, dc)
@@ -176,6 +176,8 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
     """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
+    kv = ds / dt
+    inv_dt = 1.0 / dt
     if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
         return START_COLLIDES, INF
     cost[0, 0] = 0.0
@@ -207,13 +209,19 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
             if ihi > n_s - 1:
                 ihi = n_s - 1
             for i2 in range(ilo, ihi + 1):
-                v2 = (i2 - i) * ds / dt
-                a2 = (v2 - v) / dt
-                j2 = (a2 - a) / dt
+                v2 = (i2 - i) * kv
+                a2 = (v2 - v) * inv_dt
+                j2 = (a2 - a) * inv_dt
                 if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
                         or j2 < jmin - TOL or j2 > jmax + TOL):
                     continue
-                nc = _get_node_cost(k + 1, i2, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id)
+                # (inlined by hand: a call passing the work arrays costs ~40 ns per transition)
+                if nstamp[k + 1, i2] != call_id:
+                    nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k + 1), w1, w2, dc)
+                    ncost[k + 1, i2] = nc
+                    nstamp[k + 1, i2] = call_id
+                else:
+                    nc = ncost[k + 1, i2]
                 if nc == INF:
                     continue
                 dv = v2 - vstar
@@ -253,6 +261,8 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
     """Exact DFS over (layer, cell, d1, d2).  Returns (status, expansions).  Clears the bits it set."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, dc = w[0], w[1], w[6]
+    kv = ds / dt
+    inv_dt = 1.0 / dt
     if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
         return START_COLLIDES, 0
     si = np.zeros(K, dtype=np.int64)
@@ -314,14 +324,20 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
             i = si[d]
             v = sv[d]
             a = sa[d]
-            v2 = (i2 - i) * ds / dt
-            a2 = (v2 - v) / dt
-            j2 = (a2 - a) / dt
+            v2 = (i2 - i) * kv
+            a2 = (v2 - v) * inv_dt
+            j2 = (a2 - a) * inv_dt
             if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
                     or j2 < jmin - TOL or j2 > jmax + TOL):
                 continue
             k2 = d + 1
-            if _get_node_cost(k2, i2, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+            if nstamp[k2, i2] != call_id:
+                nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k2), w1, w2, dc)
+                ncost[k2, i2] = nc
+                nstamp[k2, i2] = call_id
+            else:
+                nc = ncost[k2, i2]
+            if nc == INF:
                 continue
             d1 = i2 - i
             if k2 >= 2:
@@ -378,6 +394,8 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     K = cells.shape[0]
+    kv = ds / dt
+    inv_dt = 1.0 / dt
     if cells[0] != 0:
         return INF
     if _node_cost(_min_gap(0.0, ego_len, fr, rr, cnt, 0), w1, w2, dc) == INF:
@@ -386,9 +404,9 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
     a = a0
     total = 0.0
     for k in range(1, K):
-        v2 = (cells[k] - cells[k - 1]) * ds / dt
-        a2 = (v2 - v) / dt
-        j2 = (a2 - a) / dt
+        v2 = (cells[k] - cells[k - 1]) * kv
+        a2 = (v2 - v) * inv_dt
+        j2 = (a2 - a) * inv_dt
         if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
                 or j2 < jmin - TOL or j2 > jmax + TOL):
             return INF

@@ -17,13 +17,12 @@ import numpy as np
 from .kinematics import EgoLimits, ego_step
 from .network import build_network, sumo_home
 from .scenario import ScenarioParams, TrafficModel, load_scenario, load_traffic_models, traffic_model
-from .world import EgoPath, VehicleState, WorldSnapshot, route_gap
+from .geometry import RouteGeometry, route_geometry
+from .world import VehicleState, WorldSnapshot, route_gap
 
 EGO = "ego"
 _ROUTES = {"r_hw": ("hw_in", "hw_out"), "r_out": ("hw_out",), "r_ego": ("ramp", "hw_out")}
-_HW_IN, _HW_OUT, _RAMP = "hw_in_0", "hw_out_0", "ramp_0"
-_HW_JUNCTION = ":merge_1_0"   # the highway's lane through the merge junction
-_RAMP_JUNCTION = ":merge_0_0"  # the ramp's lane through the merge junction
+from .geometry import HW_JUNCTION_LANE as _HW_JUNCTION
 
 
 class Outcome(IntEnum):
@@ -69,20 +68,6 @@ class StepResult:
     @property
     def done(self) -> bool:
         return self.outcome != Outcome.RUNNING
-
-
-@dataclass(frozen=True)
-class RouteGeometry:
-    """Where the ego's route joins the highway, derived from the network's lane shapes."""
-    s_offset: float    # m: a highway car at x has path coordinate s = s_offset + x
-    merge_s: float     # m: path coordinate where the ramp lane comes within conflict_lateral of the highway
-    junction_s: float  # m: path coordinate of the start of the highway past the junction (hw_out)
-    goal_s: float      # m: junction_s + merge_distance
-    hw_in_x0: float    # m: x of the highway's upstream end
-    hw_in_x1: float    # m: x where the highway enters the junction
-    hw_out_x0: float   # m: x where the highway leaves the junction
-    hw_out_x1: float   # m: x of the highway's downstream end
-    path: EgoPath
 
 
 _ACTIVE: "MergeSimulation | None" = None
@@ -139,7 +124,7 @@ class MergeSimulation:
             ls.start(args)
             self._started = True
         if self.geometry is None:
-            self.geometry = self._route_geometry(ls)
+            self.geometry = route_geometry(self.net_file, self.params)
         self._episode_id = self._episode_id + 1 if episode_id is None else int(episode_id)
         ego_rng, traffic_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
         e = self.params.ego
@@ -315,36 +300,3 @@ class MergeSimulation:
             gap = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
             if gap < m.min_gap:
                 m.min_gap = gap
-
-    def _route_geometry(self, ls) -> RouteGeometry:
-        lane = ls.lane
-        hw_in = lane.getShape(_HW_IN)
-        hw_out = lane.getShape(_HW_OUT)
-        ramp_len = lane.getLength(_RAMP)
-        junction_len = lane.getLength(_RAMP_JUNCTION)
-        junction_s = ramp_len + junction_len
-        s_offset = junction_s - hw_out[0][0]
-        hw_y = hw_out[0][1]
-        # the ego path polyline: ramp lane, the ramp's junction lane, the highway past the junction
-        pts = list(lane.getShape(_RAMP)) + list(lane.getShape(_RAMP_JUNCTION))[1:] + list(hw_out)[1:]
-        xy = np.array(pts, dtype=float)
-        seg = np.hypot(np.diff(xy[:, 0]), np.diff(xy[:, 1]))
-        s_pts = np.concatenate([[0.0], np.cumsum(seg)])
-        # rescale each lane's arc length to SUMO's lane lengths so that s(x, y) agrees with getDistance
-        n_ramp = len(lane.getShape(_RAMP))
-        n_junc = n_ramp + len(lane.getShape(_RAMP_JUNCTION)) - 1
-        s_pts[:n_ramp] *= ramp_len / s_pts[n_ramp - 1]
-        jl = s_pts[n_ramp - 1:n_junc] - s_pts[n_ramp - 1]
-        s_pts[n_ramp - 1:n_junc] = ramp_len + jl * (junction_len / jl[-1])
-        s_pts[n_junc:] = junction_s + (xy[n_junc:, 0] - hw_out[0][0])
-        path = EgoPath(s_pts, xy[:, 0].copy(), xy[:, 1].copy())
-        # the merge (conflict) point: first place where the ego's path comes within conflict_lateral of the highway
-        merge_s = junction_s
-        for s in np.arange(0.0, junction_s, 0.05):
-            x, y = path.xy(s)
-            if abs(y - hw_y) <= self.params.conflict_lateral:
-                merge_s = float(s)
-                break
-        return RouteGeometry(s_offset=s_offset, merge_s=merge_s, junction_s=junction_s,
-                             goal_s=junction_s + self.params.merge_distance, hw_in_x0=hw_in[0][0],
-                             hw_in_x1=hw_in[-1][0], hw_out_x0=hw_out[0][0], hw_out_x1=hw_out[-1][0], path=path)

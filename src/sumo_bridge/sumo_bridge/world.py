@@ -86,3 +86,26 @@ def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_
     if car_s <= ego_s - ego_len:   # car behind the ego
         return (ego_s - ego_len) - car_s
     return -min(car_s - (ego_s - ego_len), ego_s - car_rear)  # overlap depth
+
+
+def validate_snapshot(snap: WorldSnapshot) -> None:
+    """Raise ValueError naming the field and vehicle when a snapshot cannot be planned on."""
+    import math
+    for name in ("time", "merge_s", "goal_s", "dt", "sensor_range"):
+        if not math.isfinite(getattr(snap, name)):
+            raise ValueError(f"world state: {name} is not finite ({getattr(snap, name)!r})")
+    if snap.dt <= 0:
+        raise ValueError(f"world state: dt must be > 0, got {snap.dt!r}")
+    seen = set()
+    for role, v in [("ego", snap.ego)] + [("vehicle", c) for c in snap.others]:
+        for name in ("x", "y", "s", "speed", "accel", "length"):
+            val = getattr(v, name)
+            if not math.isfinite(val):
+                raise ValueError(f"world state: {role} {v.id!r} field {name} is not finite ({val!r})")
+        if v.speed < 0:
+            raise ValueError(f"world state: {role} {v.id!r} has negative speed {v.speed!r}")
+        if v.length <= 0:
+            raise ValueError(f"world state: {role} {v.id!r} has non-positive length {v.length!r}")
+        if v.id in seen:
+            raise ValueError(f"world state: duplicate vehicle id {v.id!r}")
+        seen.add(v.id)

@@ -1,0 +1,145 @@
+#!/usr/bin/env python3
+"""Run the merge node graph: the bridge and an agent's nodes as processes, N lockstep episodes, a summary table.
+
+Used by scripts/run.sh (which sets up the environment first). Ctrl-C stops every node cleanly and still prints
+the summary of the episodes finished so far.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import yaml
+from merge_interfaces.msg import EpisodeResult
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+ROOT = Path(__file__).resolve().parent.parent
+OUTCOME = {1: "merged", 2: "crashed", 3: "timed_out"}
+
+
+def parse_args() -> argparse.Namespace:
+    graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--traffic", default="heavy", help="traffic model (config/traffic_models.yaml)")
+    ap.add_argument("--episodes", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    ap.add_argument("--agent", default=graph["default_agent"], choices=sorted(graph["agents"]))
+    ap.add_argument("--deadline", type=float, default=0.5, help="bridge command deadline, s (wall)")
+    ap.add_argument("--json", type=Path, help="write the per-episode results and summary here")
+    ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                    help="extra parameter override for one node, e.g. sumo_bridge:fallback:=hold")
+    ap.add_argument("--timeout", type=float, default=0.0, help="give up after this many wall seconds (0: none)")
+    args = ap.parse_args()
+    args.graph = graph
+    return args
+
+
+def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
+    spec = graph["nodes"][name]
+    exe = ROOT / "install" / spec["package"] / "lib" / spec["package"] / spec["executable"]
+    if not exe.exists():
+        sys.exit(f"node {name}: executable {exe} not built (run scripts/setup.sh)")
+    cmd = [str(exe), "--ros-args"]
+    if spec.get("params"):
+        cmd += ["--params-file", str(ROOT / spec["params"])]
+    for o in overrides:
+        cmd += ["-p", o]
+    return cmd
+
+
+def main() -> int:
+    args = parse_args()
+    os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
+    log_dir = ROOT / "log" / "graph"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    extra: dict[str, list[str]] = {}
+    for p in args.param:
+        node, _, rest = p.partition(":")
+        extra.setdefault(node, []).append(rest)
+    names = ["sumo_bridge"] + list(args.graph["agents"][args.agent])
+    procs: dict[str, subprocess.Popen] = {}
+    bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
+                     f"command_deadline:={args.deadline}"]
+    results: list[dict] = []
+    rclpy.init()
+    node = rclpy.create_node("merge_run")
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+    def on_result(msg: EpisodeResult) -> None:
+        r = {"episode_id": msg.episode_id, "seed": msg.seed, "traffic_model": msg.traffic_model,
+             "outcome": OUTCOME.get(msg.outcome, "unknown"), "ticks": msg.ticks, "time_to_merge": msg.time_to_merge,
+             "mean_abs_jerk": msg.mean_abs_jerk, "min_gap": msg.min_gap, "max_highway_brake": msg.max_highway_brake,
+             "initial_speed": msg.initial_speed, "fallback_commands": msg.fallback_commands,
+             "rejected_commands": msg.rejected_commands}
+        results.append(r)
+        ttm = f"{r['time_to_merge']:6.1f}s" if r["outcome"] == "merged" else "     - "
+        print(f"episode {len(results):3d}  seed {r['seed']:6d}  {r['outcome']:9s}  time to merge {ttm}  "
+              f"mean|jerk| {r['mean_abs_jerk']:.3f}  closest gap {r['min_gap']:6.2f} m  "
+              f"fallbacks {r['fallback_commands']}", flush=True)
+
+    node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
+    interrupted = False
+    t0 = time.monotonic()
+    try:
+        for name in names:
+            cmd = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else []) + extra.get(name, []))
+            procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+        print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",
+              flush=True)
+        while len(results) < args.episodes:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            bridge = procs["sumo_bridge"]
+            if bridge.poll() is not None:
+                end = time.monotonic() + 1.0  # collect results still in flight
+                while time.monotonic() < end and len(results) < args.episodes:
+                    rclpy.spin_once(node, timeout_sec=0.05)
+                if len(results) < args.episodes:
+                    print(f"sumo_bridge exited with {bridge.returncode}; see {log_dir / 'sumo_bridge.log'}",
+                          file=sys.stderr)
+                break
+            dead = [n for n, p in procs.items() if n != "sumo_bridge" and p.poll() is not None]
+            if dead:
+                print(f"node(s) exited early: {', '.join(dead)}; see {log_dir}", file=sys.stderr)
+                break
+            if args.timeout and time.monotonic() - t0 > args.timeout:
+                print("timeout", file=sys.stderr)
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        interrupted = True
+        print("\ninterrupted: stopping the graph", file=sys.stderr)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for name, p in procs.items():
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+    sys.path.insert(0, str(ROOT / "src" / "sumo_bridge"))
+    from sumo_bridge.metrics import format_summary, summarize
+    summary = summarize(results)
+    print(format_summary(summary, f"{args.agent} on {args.traffic}, seeds {args.seed}..{args.seed + args.episodes - 1}"))
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({"agent": args.agent, "traffic": args.traffic, "seed": args.seed,
+                                         "episodes": results, "summary": summary}, indent=2))
+    if interrupted:
+        return 130
+    return 0 if len(results) == args.episodes else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

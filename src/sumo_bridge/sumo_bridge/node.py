@@ -1,0 +1,222 @@
+"""sumo_bridge node: runs the merge simulation, publishes the world each tick, applies the jerk it is sent.
+
+Topics: /merge/world_state (WorldState), /clock, /merge/episode_result (EpisodeResult) out;
+/merge/jerk_command (JerkCommand) in; service /merge/reset (ResetEpisode).
+
+Lockstep (default): tick k is stepped as soon as a valid command for tick k arrives, or when ``command_deadline``
+(wall seconds) passes; then the fallback command is applied and counted. Free-running: one tick every
+tick / real_time_factor wall seconds with the newest valid command for the current tick, else the fallback.
+Fallback command ("brake", the default): the jerk that moves the acceleration towards -fallback_decel within the
+jerk limits; ("hold"): zero jerk. A command with NaN/inf jerk, another tick or another episode is rejected, counted
+and logged; the bridge keeps running.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from merge_interfaces.msg import EpisodeResult, JerkCommand, WorldState
+from merge_interfaces.srv import ResetEpisode
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from .config import ConfigError, check
+from .ros_io import load_params, run_node, snapshot_to_msg, to_time
+from .scenario import load_scenario, load_traffic_models
+from .simulation import MergeSimulation, Outcome
+
+WORLD_TOPIC = "/merge/world_state"
+COMMAND_TOPIC = "/merge/jerk_command"
+RESULT_TOPIC = "/merge/episode_result"
+RESET_SERVICE = "/merge/reset"
+
+
+@dataclass(frozen=True)
+class BridgeParams:
+    traffic_model: str = "heavy"     # key of config/traffic_models.yaml
+    seed: int = 0                    # episode k of this run uses seed + k
+    episodes: int = 0                # > 0: run this many episodes, then exit; 0: run until stopped
+    mode: str = "lockstep"           # "lockstep" or "free_running"
+    command_deadline: float = 0.5    # s (wall), lockstep: fallback if no valid command by then
+    real_time_factor: float = 1.0    # free_running: sim seconds per wall second
+    fallback: str = "brake"          # "brake" or "hold"
+    fallback_decel: float = 2.0      # m/s^2, the deceleration the brake fallback moves towards
+    start_timeout: float = 20.0      # s (wall) to wait for a command publisher before the first episode
+    scenario_file: str = ""          # default: config/scenario.yaml
+    traffic_file: str = ""           # default: config/traffic_models.yaml
+
+    def __post_init__(self) -> None:
+        check(self.mode in ("lockstep", "free_running"), f"mode must be lockstep or free_running, got {self.mode!r}")
+        check(self.fallback in ("brake", "hold"), f"fallback must be brake or hold, got {self.fallback!r}")
+        check(self.command_deadline > 0, "command_deadline must be > 0")
+        check(self.real_time_factor > 0, "real_time_factor must be > 0")
+        check(self.episodes >= 0 and self.seed >= 0, "episodes and seed must be >= 0")
+        check(self.fallback_decel >= 0, "fallback_decel must be >= 0")
+
+
+def fallback_jerk(kind: str, accel: float, decel: float, dt: float, jerk_min: float, jerk_max: float) -> float:
+    if kind == "hold":
+        return 0.0
+    return min(max((-decel - accel) / dt, jerk_min), jerk_max)
+
+
+class SumoBridge(Node):
+    def __init__(self) -> None:
+        super().__init__("sumo_bridge", automatically_declare_parameters_from_overrides=True)
+        self.p = load_params(self, BridgeParams)
+        scenario = load_scenario(self.p.scenario_file or None)
+        models = load_traffic_models(self.p.traffic_file or None)
+        if self.p.traffic_model not in models:
+            raise ConfigError(f"sumo_bridge.traffic_model: unknown traffic model {self.p.traffic_model!r}; "
+                              f"known: {', '.join(sorted(models))}")
+        self.sim = MergeSimulation(scenario, models)
+        self.traffic = self.p.traffic_model
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.world_pub = self.create_publisher(WorldState, WORLD_TOPIC, qos)
+        self.result_pub = self.create_publisher(EpisodeResult, RESULT_TOPIC, qos)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.create_subscription(JerkCommand, COMMAND_TOPIC, self.on_command, qos)
+        self.create_service(ResetEpisode, RESET_SERVICE, self.on_reset)
+        self.exit_code = 0
+        self.episodes_done = 0
+        self.clock_offset = 0.0      # sim seconds of earlier episodes, so /clock never runs backwards
+        self.running = False
+        self.waiting_since = 0.0
+        self.pending_jerk: float | None = None
+        self.started_at = time.monotonic()
+        self.tick_overheads: list[float] = []
+        if self.p.mode == "lockstep":
+            self.timer = self.create_timer(0.005, self.on_lockstep_timer)
+        else:
+            self.timer = self.create_timer(scenario.tick / self.p.real_time_factor, self.on_free_running_timer)
+        self.get_logger().info(f"bridge up: {self.p.mode}, traffic {self.traffic}, seed {self.p.seed}, "
+                               f"episodes {self.p.episodes or 'unbounded'}")
+
+    # ------------------------------------------------------------------ episodes
+    def start_episode(self, traffic: str, seed: int) -> None:
+        self.sim.reset(traffic, seed)
+        self.traffic = traffic
+        self.running = True
+        self.publish_state()
+
+    def publish_state(self) -> None:
+        snap = self.sim.snapshot
+        stamp = self.clock_offset + snap.time
+        self.clock_pub.publish(Clock(clock=to_time(stamp)))
+        self.world_pub.publish(snapshot_to_msg(snap, stamp))
+        self.pending_jerk = None
+        self.waiting_since = time.monotonic()
+
+    def advance(self, jerk: float | None) -> None:
+        """Step one tick with ``jerk``, or the fallback when None."""
+        if jerk is None:
+            e = self.sim.snapshot.ego
+            lim = self.sim.limits
+            jerk = fallback_jerk(self.p.fallback, e.accel, self.p.fallback_decel, self.sim.snapshot.dt,
+                                 lim.jerk_min, lim.jerk_max)
+            self.sim.metrics.fallback_commands += 1
+        res = self.sim.step(jerk)
+        if res.done:
+            self.finish_episode()
+        else:
+            self.publish_state()
+
+    def finish_episode(self) -> None:
+        m = self.sim.metrics
+        snap = self.sim.snapshot
+        msg = EpisodeResult(episode_id=m.episode_id, traffic_model=m.traffic_model, seed=m.seed,
+                            outcome=int(m.outcome), ticks=m.ticks, time_to_merge=float(m.time_to_merge),
+                            mean_abs_jerk=float(m.mean_abs_jerk), min_gap=float(m.min_gap),
+                            max_highway_brake=float(m.max_highway_brake), initial_speed=float(m.initial_speed),
+                            fallback_commands=m.fallback_commands, rejected_commands=m.rejected_commands)
+        msg.header.stamp = to_time(self.clock_offset + snap.time)
+        self.result_pub.publish(msg)
+        self.clock_offset += snap.time + snap.dt
+        self.running = False
+        self.episodes_done += 1
+        self.get_logger().info(
+            f"episode {m.episode_id} seed {m.seed} {m.traffic_model}: {m.outcome.name.lower()} "
+            f"t={m.ticks * snap.dt:.1f}s mean|jerk|={m.mean_abs_jerk:.3f} fallbacks={m.fallback_commands} "
+            f"rejected={m.rejected_commands}")
+        if self.p.episodes and self.episodes_done >= self.p.episodes:
+            self.get_logger().info("all episodes done; shutting down")
+            self.timer.cancel()
+            raise SystemExit(0)
+        if self.p.episodes:
+            self.start_episode(self.traffic, self.p.seed + self.episodes_done)
+
+    # ------------------------------------------------------------------ callbacks
+    def reject(self, why: str) -> None:
+        if self.sim.metrics is not None:
+            self.sim.metrics.rejected_commands += 1
+        self.get_logger().warning(f"rejected jerk command: {why}", throttle_duration_sec=1.0)
+
+    def on_command(self, msg: JerkCommand) -> None:
+        if not self.running:
+            return
+        snap = self.sim.snapshot
+        if msg.episode_id != snap.episode_id or msg.tick != snap.tick:
+            # late answers to an earlier tick are normal after a deadline; anything else is a client bug
+            self.reject(f"for episode {msg.episode_id} tick {msg.tick}, expected episode {snap.episode_id} "
+                        f"tick {snap.tick}")
+            return
+        if not math.isfinite(msg.jerk):
+            self.reject(f"jerk is not finite ({msg.jerk!r}) from {msg.source!r}")
+            return
+        if self.p.mode == "lockstep":
+            self.tick_overheads.append(time.monotonic() - self.waiting_since)
+            self.advance(msg.jerk)
+        else:
+            self.pending_jerk = msg.jerk
+
+    def on_lockstep_timer(self) -> None:
+        if not self.running:
+            if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
+                ready = self.count_publishers(COMMAND_TOPIC) > 0 and self.count_subscribers(WORLD_TOPIC) > 0
+                if ready or time.monotonic() - self.started_at > self.p.start_timeout:
+                    if not ready:
+                        self.get_logger().warning("no planner connected before start_timeout; starting anyway")
+                    self.start_episode(self.traffic, self.p.seed)
+            return
+        if time.monotonic() - self.waiting_since > self.p.command_deadline:
+            self.get_logger().warning(f"no valid command for tick {self.sim.snapshot.tick} within "
+                                      f"{self.p.command_deadline}s: fallback", throttle_duration_sec=1.0)
+            self.advance(None)
+
+    def on_free_running_timer(self) -> None:
+        if not self.running:
+            if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
+                self.start_episode(self.traffic, self.p.seed)
+            return
+        self.advance(self.pending_jerk)
+
+    def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
+        traffic = request.traffic_model or self.traffic
+        if traffic not in self.sim.models:
+            response.success = False
+            response.message = f"unknown traffic model {traffic!r}; known: {', '.join(sorted(self.sim.models))}"
+            return response
+        if self.running:  # abandon the episode in progress: it is not reported as a result
+            self.clock_offset += self.sim.snapshot.time + self.sim.snapshot.dt
+        self.start_episode(traffic, int(request.seed))
+        response.success = True
+        response.episode_id = self.sim.snapshot.episode_id
+        response.message = f"episode {response.episode_id}: {traffic}, seed {request.seed}"
+        return response
+
+    def destroy_node(self) -> None:
+        self.sim.close()
+        super().destroy_node()
+
+
+def main(args=None) -> int:
+    try:
+        return run_node(SumoBridge, args)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

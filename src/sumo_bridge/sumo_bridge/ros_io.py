@@ -1,0 +1,96 @@
+"""ROS side of the bridge core: message <-> snapshot conversion, typed node parameters, and a node main().
+
+Only nodes import this module; the cores stay ROS-free.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Callable, TypeVar
+
+import rclpy
+from builtin_interfaces.msg import Time
+from merge_interfaces.msg import VehicleState as VehicleStateMsg
+from merge_interfaces.msg import WorldState
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from .config import ConfigError, from_dict
+from .world import EgoPath, VehicleState, WorldSnapshot, validate_snapshot
+
+T = TypeVar("T")
+ROS_BUILTIN_PARAMS = {"use_sim_time", "start_type_description_service"}  # every rclpy node declares these
+
+
+def to_time(t: float) -> Time:
+    sec = int(math.floor(t))
+    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def from_time(stamp: Time) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _vehicle_msg(v: VehicleState, snap: WorldSnapshot) -> VehicleStateMsg:
+    return VehicleStateMsg(id=v.id, x=float(v.x), y=float(v.y), s=float(v.s), speed=float(v.speed),
+                           accel=float(v.accel), length=float(v.length), on_ego_path=bool(v.s > snap.merge_s))
+
+
+def snapshot_to_msg(snap: WorldSnapshot, stamp: float | None = None) -> WorldState:
+    msg = WorldState()
+    msg.header.stamp = to_time(snap.time if stamp is None else stamp)
+    msg.header.frame_id = "map"
+    msg.episode_id = int(snap.episode_id)
+    msg.tick = int(snap.tick)
+    msg.dt = float(snap.dt)
+    msg.merge_s = float(snap.merge_s)
+    msg.goal_s = float(snap.goal_s)
+    msg.sensor_range = float(snap.sensor_range)
+    msg.ego = _vehicle_msg(snap.ego, snap)
+    msg.vehicles = [_vehicle_msg(v, snap) for v in snap.others]
+    return msg
+
+
+def msg_to_snapshot(msg: WorldState, path: EgoPath | None = None, episode_time: float | None = None
+                    ) -> WorldSnapshot:
+    """Convert and validate; raises ValueError naming the bad field (NaN, negative speed, duplicate id, ...)."""
+    def veh(m: VehicleStateMsg) -> VehicleState:
+        return VehicleState(m.id, m.x, m.y, m.s, m.speed, m.accel, m.length)
+    others = tuple(sorted((veh(v) for v in msg.vehicles), key=lambda c: c.s))
+    t = msg.tick * msg.dt if episode_time is None else episode_time
+    snap = WorldSnapshot(time=t, tick=int(msg.tick), episode_id=int(msg.episode_id), merge_s=msg.merge_s,
+                         goal_s=msg.goal_s, ego=veh(msg.ego), others=others, dt=msg.dt,
+                         sensor_range=msg.sensor_range, path=path)
+    validate_snapshot(snap)
+    return snap
+
+
+def load_params(node: Node, cls: type[T]) -> T:
+    """Read every parameter given to the node (params file, -p overrides) into dataclass ``cls``.
+
+    The node must be created with automatically_declare_parameters_from_overrides=True; unknown keys, wrong types and
+    out-of-range values raise ConfigError naming the key.
+    """
+    given = {name: p.value for name, p in node.get_parameters_by_prefix("").items() if name not in ROS_BUILTIN_PARAMS}
+    return from_dict(cls, given, node.get_name())
+
+
+def run_node(factory: Callable[[], Node], args=None) -> int:
+    """ros2/examples-style main: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ConfigError as exc:
+        print(f"configuration error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            code = getattr(node, "exit_code", code) or code
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
