@@ -51,6 +51,7 @@ def main(n: int = 1000, seed: int = 0) -> dict:
         "loop_median_ms": float(np.median(lt)), "loop_p99_ms": float(np.percentile(lt, 99)),
         "loop_plans": int(lt.size), "loop_sources": loop_src,
     }
+    out["planner_stats"] = dict(planner.stats)
     for k, v in out.items():
         print(f"{k}: {v}")
     return out

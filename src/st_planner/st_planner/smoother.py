@@ -74,7 +74,7 @@ class QPSmoother:
         self.q = np.zeros(n)
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, self.q, self.A, self.l, self.u, verbose=False, eps_abs=config.qp_eps_abs,
-                          eps_rel=config.qp_eps_rel, max_iter=config.qp_max_iter, polish=config.qp_polish,
+                          eps_rel=config.qp_eps_rel, max_iter=config.qp_max_iter, polishing=config.qp_polish,
                           warm_starting=True)
 
     def solve(self, v0: float, a0: float, s_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
@@ -95,7 +95,7 @@ class QPSmoother:
         self.l[b:b + N] = lower
         self.u[b:b + N] = upper
         self.solver.update(q=self.q, l=self.l, u=self.u)
-        res = self.solver.solve()
+        res = self.solver.solve(raise_error=False)
         status = str(res.info.status)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED or res.x is None or not np.all(np.isfinite(res.x)):
             return QPResult(False, status, None, int(res.info.iter))

@@ -12,21 +12,26 @@ from .world import WorldSnapshot
 @dataclass(frozen=True)
 class GapSeekingParams:
     desired_speed: float = 25.0  # m/s
-    time_gap: float = 1.2        # s
+    time_gap: float = 0.8        # s
     standstill_gap: float = 3.0  # m
     accel: float = 2.0           # m/s^2, IDM a
     comfort_decel: float = 3.0   # m/s^2, IDM b
-    response: float = 0.5        # s, jerk = (a_desired - a) / response
+    response: float = 1.0        # s, jerk = (a_desired - a) / response
+    alongside_distance: float = 3.0  # m before the merge point from which a car alongside counts as a leader
 
 
 def gap_seeking_jerk(snap: WorldSnapshot, p: GapSeekingParams = GapSeekingParams()) -> float:
     e = snap.ego
-    lead = next((c for c in snap.others if c.s - c.length > e.s), None)
+    # leader: the first car whose rear is ahead of our front; close to the merge point, also a car alongside us
+    # (front ahead, rear behind), which we must fall in behind. On the route only the part past the merge counts.
+    near_merge = e.s > snap.merge_s - p.alongside_distance
+    lead = next((c for c in snap.others if c.s - (0.0 if near_merge else c.length) > e.s), None)
     free = 1.0 - (e.speed / p.desired_speed) ** 4
     if lead is None:
         a_des = p.accel * free
     else:
-        gap = max(lead.s - lead.length - e.s, 0.1)
+        rear = max(lead.s - lead.length, snap.merge_s) if lead.s > snap.merge_s else lead.s - lead.length
+        gap = max(rear - e.s, 0.1)
         s_star = p.standstill_gap + max(0.0, e.speed * p.time_gap
                                         + e.speed * (e.speed - lead.speed) / (2 * math.sqrt(p.accel * p.comfort_decel)))
         a_des = p.accel * (free - (s_star / gap) ** 2)

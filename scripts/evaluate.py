@@ -1,0 +1,83 @@
+#!/usr/bin/env python3
+"""Evaluate an agent in-process over N episodes of a traffic model (parallel worker processes, one libsumo each).
+
+    scripts/evaluate.py --agent st --traffic heavy --episodes 500 --seed 0 --workers 2 --json runs/eval/st-heavy.json
+
+Episode k uses scenario seed seed + k, so results are identical whatever the worker count, and two agents evaluated
+with the same --seed see the same traffic (paired comparison).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _worker(job: tuple[str, str, list[int], dict]) -> list[dict]:
+    agent_name, traffic, seeds, options = job
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from merge_supervisor.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    sim = MergeSimulation()
+    agent = make_agent(agent_name, **options)
+    out = [run_episode(sim, agent, traffic, s) for s in seeds]
+    sim.close()
+    return out
+
+
+def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, options: dict | None = None
+             ) -> list[dict]:
+    seeds = list(range(seed, seed + episodes))
+    chunks = max(1, min(len(seeds), workers * 8))
+    jobs = [(agent, traffic, seeds[i::chunks], options or {}) for i in range(chunks)]
+    if workers <= 1:
+        results = [r for j in jobs for r in _worker(j)]
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            results = [r for part in pool.imap_unordered(_worker, jobs) for r in part]
+    return sorted(results, key=lambda r: r["seed"])
+
+
+def code_revision() -> str:
+    try:
+        return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main() -> int:
+    from merge_supervisor.agents import AGENTS
+    from sumo_bridge.metrics import format_summary, summarize
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--agent", default="st", choices=AGENTS)
+    ap.add_argument("--traffic", default="heavy")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args()
+    t0 = time.perf_counter()
+    results = evaluate(a.agent, a.traffic, a.episodes, a.seed, a.workers)
+    wall = time.perf_counter() - t0
+    s = summarize(results)
+    print(format_summary(s, f"{a.agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))
+    print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        doc = {"agent": a.agent, "traffic": a.traffic, "episodes": a.episodes, "seed": a.seed,
+               "workers": a.workers, "wall_s": wall, "code_revision": code_revision(), **s, "per_episode": results}
+        a.json.write_text(json.dumps(doc, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

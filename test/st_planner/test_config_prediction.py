@@ -1,0 +1,111 @@
+import math
+
+import numpy as np
+import pytest
+
+from sumo_bridge.world import EgoPath, VehicleState
+from st_planner.config import STPlannerConfig, PAPER_LIMITS
+from st_planner.prediction import ego_step, predict_obstacles, step_world
+from st_planner.scenes import make_snapshot
+
+
+def test_config_paper_values():
+    c = STPlannerConfig(warmup=False)
+    assert (c.n_steps, c.n_layers, c.n_cells, c.n_ticks) == (17, 18, 3001, 25)
+    assert c.t_max == pytest.approx(5.1)
+    assert (c.w1, c.w2, c.w3, c.w4, c.w5, c.v_star, c.d_c) == (1e7, 10, 0.5, 10, 10, 30, 5)
+
+
+def test_config_from_dict():
+    c = STPlannerConfig.from_dict({"ds": 0.1, "warmup": False, "qp_max_iter": 100})
+    assert c.ds == 0.1 and c.qp_max_iter == 100
+    with pytest.raises(ValueError, match="bogus"):
+        STPlannerConfig.from_dict({"bogus": 1})
+    with pytest.raises(ValueError, match="ds"):
+        STPlannerConfig.from_dict({"ds": -1.0})
+    with pytest.raises(ValueError, match="horizon"):
+        STPlannerConfig.from_dict({"horizon": float("nan")})
+    with pytest.raises(ValueError, match="a_min"):
+        STPlannerConfig.from_dict({"a_min": 1.0})
+    with pytest.raises(ValueError, match="warmup"):
+        STPlannerConfig.from_dict({"warmup": 1})
+    with pytest.raises(ValueError, match="qp_max_iter"):
+        STPlannerConfig.from_dict({"qp_max_iter": 1.5})
+
+
+@pytest.mark.parametrize("s,v,a,u,exp", [
+    (0.0, 10.0, 0.0, 1.0, (10.0 * 0.2 + 0.04 * 0.2, 10.04, 0.2, 1.0)),       # plain
+    (0.0, 10.0, 0.0, 100.0, (0.0 + (10.0 + 0.2) * 0.2, 10.2, 1.0, 5.0)),     # jerk clipped to 5
+    (0.0, 10.0, 4.4, 5.0, (0.0 + (10.0 + 0.9) * 0.2, 10.9, 4.5, 0.5)),       # accel clipped to 4.5
+    (0.0, 10.0, -5.9, -5.0, (0.0 + (10.0 - 1.2) * 0.2, 8.8, -6.0, -0.5)),    # accel clipped to -6
+    (5.0, 0.5, -6.0, -5.0, (5.0, 0.0, -2.5, 17.5)),                          # speed clipped at 0
+    (0.0, 29.9, 2.0, 0.0, (0.0 + 30.0 * 0.2, 30.0, 0.5, -7.5)),              # speed clipped at 30
+])
+def test_ego_step_clipping(s, v, a, u, exp):
+    got = ego_step(s, v, a, u, 0.2, PAPER_LIMITS)
+    assert got == pytest.approx(exp, abs=1e-12)
+
+
+def test_prediction_keeps_speed_and_never_accelerates():
+    snap = make_snapshot(ego_s=0.0, cars=[(100.0, 10.0), (200.0, 5.0), (160.0, 20.0)])
+    t = np.arange(0, 5.11, 0.1)
+    S, V, L = predict_obstacles(snap, t)
+    assert S.shape == V.shape == (3, t.size)
+    assert np.all(np.diff(V, axis=1) <= 1e-12)         # never accelerates
+    assert np.all(V >= 0)
+    # the lone car at 100 m (its leader is 60 m ahead, slower but far away at first) keeps 10 m/s initially
+    i = [o.s for o in snap.others].index(100.0)
+    assert V[i, 0] == 10.0 and S[i, 10] == pytest.approx(110.0)
+
+
+def test_prediction_decelerates_behind_slower_leader():
+    # gap 5 m < 15 * 1 s + 2 m and faster than the leader: brakes at 4 m/s^2 at once
+    snap = make_snapshot(cars=[(200.0, 5.0), (190.0, 15.0)])
+    idx = {o.s: n for n, o in enumerate(snap.others)}
+    S, V, _ = predict_obstacles(snap, [0.0, 0.1, 0.2])
+    assert V[idx[190.0], 1] == pytest.approx(15.0 - 0.4)
+    assert V[idx[190.0], 2] == pytest.approx(15.0 - 0.8)
+    # gap 19 m > 17 m: no reaction at first, then braking down to (never below) the leader's speed
+    snap = make_snapshot(cars=[(200.0, 5.0), (176.0, 15.0)])
+    idx = {o.s: n for n, o in enumerate(snap.others)}
+    t = np.arange(0, 5.01, 0.1)
+    S, V, _ = predict_obstacles(snap, t)
+    f, ld = idx[176.0], idx[200.0]
+    assert V[f, 1] == 15.0
+    assert np.all(np.diff(V[f]) >= -0.4 - 1e-12)
+    assert V[f, -1] == pytest.approx(5.0) and V[f].min() >= 5.0 - 1e-12
+    assert np.all(V[ld] == 5.0)
+    assert np.all((S[ld] - 5.0) - S[f] > 0)             # it never runs into its leader here
+    # a leader far ahead: no reaction
+    _, V2, _ = predict_obstacles(make_snapshot(cars=[(300.0, 5.0), (190.0, 15.0)]), [0.0, 0.1])
+    assert V2[0, 1] == 15.0
+
+
+def test_prediction_needed_decel_smaller_than_cap():
+    snap = make_snapshot(cars=[(200.0, 10.0), (195.0, 10.2)])
+    _, V, _ = predict_obstacles(snap, [0.1])
+    assert V[0, 0] == pytest.approx(10.0)               # needed 2 m/s^2 < 4: matches the leader in one step
+
+
+def test_prediction_deterministic_and_consistent_with_step_world():
+    snap = make_snapshot(ego_s=50.0, ego_v=12.0, cars=[(150.0, 12.0), (170.0, 8.0), (140.0, 14.0)])
+    a = predict_obstacles(snap, np.arange(0, 2.01, 0.2))
+    b = predict_obstacles(snap, np.arange(0, 2.01, 0.2))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    w = snap
+    for k in range(10):
+        w = step_world(w, 1.0)
+        assert w.tick == k + 1 and w.time == pytest.approx(0.2 * (k + 1))
+        got = sorted(o.s for o in w.others)
+        assert got == pytest.approx(sorted(a[0][:, k + 1]), abs=1e-9)
+
+
+def test_step_world_ego_and_path():
+    path = EgoPath(np.array([0.0, 300.0]), np.array([-161.5, 138.5]), np.array([-20.0, 10.0]))
+    snap = make_snapshot(ego_s=10.0, ego_v=10.0, ego_a=0.0)
+    from dataclasses import replace
+    snap = replace(snap, path=path)
+    w = step_world(snap, 2.0)
+    s1, v1, a1, _ = ego_step(10.0, 10.0, 0.0, 2.0, 0.2)
+    assert (w.ego.s, w.ego.speed, w.ego.accel) == pytest.approx((s1, v1, a1))
+    assert (w.ego.x, w.ego.y) == pytest.approx(path.xy(s1))
