@@ -4,6 +4,10 @@
 nodes:
   sumo_bridge:  {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
   gap_seeking:  {package: sumo_bridge, executable: gap_seeking_node}
+  st_planner:   {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml}
+  st_commander: {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml,
+                 overrides: ["publish_command:=true"]}
 agents:
   gap_seeking: [gap_seeking]
-default_agent: gap_seeking
+  st: [st_commander]
+default_agent: st

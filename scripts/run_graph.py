@@ -50,7 +50,7 @@ def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
     cmd = [str(exe), "--ros-args"]
     if spec.get("params"):
         cmd += ["--params-file", str(ROOT / spec["params"])]
-    for o in overrides:
+    for o in list(spec.get("overrides", [])) + overrides:
         cmd += ["-p", o]
     return cmd
 

@@ -48,6 +48,8 @@ class Plan:
     source: str            # "dp+qp", "exact_search+qp", "dp_only", "braking"
     timing: dict = field(default_factory=dict)   # ms: predict, dp, exact, qp, total
     min_gap: float = math.inf  # smallest predicted bumper gap along the plan (m)
+    lattice_t: np.ndarray | None = None  # the lattice path the plan smooths (s from now), None when none was found
+    lattice_s: np.ndarray | None = None  # its absolute path coordinate
 
 
 # ----------------------------------------------------------------------------------------------- validation
@@ -374,7 +376,8 @@ class STPlanner:
         timing["total"] = (time.perf_counter() - t0) * 1e3
         return Plan(t=self.t_tick.copy(), s=s + s0, v=v, a=a, j=j, feasible=feasible, reason=why,
                     cost=float(res.cost), jerk_command=float(j[1]), source=source, timing=timing,
-                    min_gap=float(gap))
+                    min_gap=float(gap), lattice_t=self.t_lat.copy() if res.found else None,
+                    lattice_s=res.s + s0 if res.found else None)
 
 
 def profile_min_gap(snapshot: WorldSnapshot, plan_or_s, times=None, config: STPlannerConfig | None = None) -> float:

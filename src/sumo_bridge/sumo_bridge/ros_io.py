@@ -71,8 +71,7 @@ def load_params(node: Node, cls: type[T]) -> T:
     The node must be created with automatically_declare_parameters_from_overrides=True; unknown keys, wrong types and
     out-of-range values raise ConfigError naming the key.
     """
-    given = {name: p.value for name, p in node.get_parameters_by_prefix("").items() if name not in ROS_BUILTIN_PARAMS}
-    return from_dict(cls, given, node.get_name())
+    return from_dict(cls, all_params(node), node.get_name())
 
 
 def run_node(factory: Callable[[], Node], args=None) -> int:
@@ -94,3 +93,18 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def speed_profile_msg(header, episode_id: int, tick: int, planner: str, plan) -> "SpeedProfile":
+    """A SpeedProfile message from any plan object with t, s, v, a, j arrays, feasible, reason, cost, jerk_command."""
+    from merge_interfaces.msg import SpeedProfile
+    msg = SpeedProfile(episode_id=int(episode_id), tick=int(tick), planner=planner, feasible=bool(plan.feasible),
+                       reason=str(plan.reason), cost=float(plan.cost), jerk_command=float(plan.jerk_command))
+    msg.header = header
+    msg.t, msg.s, msg.v, msg.a, msg.j = ([float(x) for x in arr] for arr in (plan.t, plan.s, plan.v, plan.a, plan.j))
+    return msg
+
+
+def all_params(node: Node) -> dict:
+    """Every parameter given to a node (automatically_declare_parameters_from_overrides=True), minus rclpy's own."""
+    return {name: p.value for name, p in node.get_parameters_by_prefix("").items() if name not in ROS_BUILTIN_PARAMS}

@@ -1,0 +1,102 @@
+"""st_planner node: plans from every world state and publishes the plan for the same tick.
+
+In:  /merge/world_state (WorldState).  Out: /merge/st_plan (SpeedProfile, planner "st"); with publish_command,
+also /merge/jerk_command (the plan's first jerk: the ST agent alone). Service /merge/st_plan_from_state
+(PlanFromState): plan from a given, e.g. predicted, state. A world state that fails validation (NaN, negative
+speed, duplicate ids, a tick that repeats or runs backwards) is logged and answered with nothing; the node keeps
+running and the consumer's deadline fallback takes over.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from merge_interfaces.srv import PlanFromState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from sumo_bridge.config import ConfigError, from_dict
+from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
+from sumo_bridge.ros_io import all_params, msg_to_snapshot, run_node, speed_profile_msg
+
+from .config import STPlannerConfig
+from .planner import STPlanner
+
+PLAN_TOPIC = "/merge/st_plan"
+PLAN_SERVICE = "/merge/st_plan_from_state"
+
+
+@dataclass(frozen=True)
+class STNodeParams:
+    plan_topic: str = PLAN_TOPIC
+    publish_command: bool = False   # true: also command the ego (the ST agent alone, no supervisor)
+    command_topic: str = COMMAND_TOPIC
+
+
+class STPlannerNode(Node):
+    def __init__(self) -> None:
+        super().__init__("st_planner", automatically_declare_parameters_from_overrides=True)
+        given = all_params(self)
+        node_keys = {f.name for f in fields(STNodeParams)}
+        self.p = from_dict(STNodeParams, {k: v for k, v in given.items() if k in node_keys}, "st_planner")
+        try:
+            cfg = STPlannerConfig.from_dict({k: v for k, v in given.items() if k not in node_keys})
+        except ValueError as exc:
+            raise ConfigError(f"st_planner: {exc}") from exc
+        self.planner = STPlanner(cfg)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
+        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        self.create_service(PlanFromState, PLAN_SERVICE, self.on_plan_request)
+        self.last = (-1, -1)  # (episode, tick) last planned
+        self.rejected = 0
+
+    def plan_msg(self, msg: WorldState) -> SpeedProfile | None:
+        try:
+            snap = msg_to_snapshot(msg)
+            plan = self.planner.plan(snap)
+        except ValueError as exc:
+            self.rejected += 1
+            self.get_logger().error(f"cannot plan episode {msg.episode_id} tick {msg.tick}: {exc}",
+                                    throttle_duration_sec=1.0)
+            return None
+        out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, "st", plan)
+        out.reason = plan.reason or plan.source
+        return out
+
+    def on_world(self, msg: WorldState) -> None:
+        key = (msg.episode_id, msg.tick)
+        if msg.episode_id == self.last[0] and msg.tick <= self.last[1]:
+            self.rejected += 1
+            self.get_logger().warning(f"ignoring repeated or out-of-order tick {msg.tick} (last {self.last[1]})",
+                                      throttle_duration_sec=1.0)
+            return
+        out = self.plan_msg(msg)
+        if out is None:
+            return
+        self.last = key
+        self.plan_pub.publish(out)
+        if self.cmd_pub is not None:
+            cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=out.jerk_command, source="st",
+                              reason=out.reason)
+            cmd.header = msg.header
+            self.cmd_pub.publish(cmd)
+
+    def on_plan_request(self, request: PlanFromState.Request, response: PlanFromState.Response):
+        out = self.plan_msg(request.state)
+        if out is None:
+            response.plan.feasible = False
+            response.plan.reason = "invalid world state (see the node's log)"
+            response.plan.planner = "st"
+        else:
+            response.plan = out
+        return response
+
+
+def main(args=None) -> int:
+    return run_node(STPlannerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,73 @@
+"""The st_planner node answers over DDS from another process; bad world states are logged, not fatal."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from merge_interfaces.msg import SpeedProfile, WorldState
+from merge_interfaces.srv import PlanFromState
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from graph_helpers import call_service, spin_until, start_node, stop
+from st_planner.planner import STPlanner
+from st_planner.scenes import make_snapshot
+from sumo_bridge.ros_io import snapshot_to_msg
+
+pytestmark = pytest.mark.graph
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    node = rclpy.create_node("st_node_test")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def test_plans_for_the_same_tick_over_dds(ros):
+    proc = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="st_node")
+    plans: list[SpeedProfile] = []
+    pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, QOS)
+    client = ros.create_client(PlanFromState, "/merge/st_plan_from_state")
+    try:
+        snap = make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(150.0, 7.0), (139.0, 7.0), (128.0, 7.0)])
+        assert spin_until(ros, lambda: ros.count_subscribers("/merge/world_state") > 0, 20)
+        msg = snapshot_to_msg(snap)
+        msg.episode_id, msg.tick = 4, 7
+        pub.publish(msg)
+        assert spin_until(ros, lambda: plans, 20), "no plan received"
+        p = plans[-1]
+        assert (p.episode_id, p.tick, p.planner) == (4, 7, "st") and p.feasible
+        # the node's plan is the in-process planner's plan for the same state
+        local = STPlanner().plan(snap)
+        assert p.jerk_command == pytest.approx(local.jerk_command, abs=1e-9)
+        np.testing.assert_allclose(p.s, local.s, atol=1e-9)
+        # NaN in the state: no plan, the node survives and plans the next valid state
+        bad = snapshot_to_msg(snap)
+        bad.episode_id, bad.tick = 4, 8
+        bad.vehicles[0].speed = math.nan
+        pub.publish(bad)
+        ok = snapshot_to_msg(snap)
+        ok.episode_id, ok.tick = 4, 9
+        pub.publish(ok)
+        assert spin_until(ros, lambda: plans[-1].tick == 9, 20)
+        assert [q.tick for q in plans] == [7, 9]
+        # repeated tick is ignored
+        pub.publish(ok)
+        spin_until(ros, lambda: False, 0.5)
+        assert [q.tick for q in plans] == [7, 9]
+        # the service plans from a given (e.g. predicted) state
+        req = PlanFromState.Request(state=snapshot_to_msg(snap))
+        resp = call_service(ros, client, req)
+        assert resp.plan.feasible and resp.plan.jerk_command == pytest.approx(local.jerk_command, abs=1e-9)
+        req.state.ego.length = -1.0
+        resp = call_service(ros, client, req)
+        assert not resp.plan.feasible and "invalid" in resp.plan.reason
+        assert proc.poll() is None
+    finally:
+        assert stop(proc) == 0
