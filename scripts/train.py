@@ -34,7 +34,7 @@ from pathlib import Path  # noqa: E402
 import torch  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
-from ddpg_policy.artefact import export_artefact  # noqa: E402
+from ddpg_policy.artefact import export_artefact, jsonable  # noqa: E402
 from ddpg_policy.evaluate_rl import eval_seeds, write_rows_csv  # noqa: E402
 from ddpg_policy.train_config import (add_override_arguments, load_train_config, overrides_from_args,  # noqa: E402
                                       save_train_config)
@@ -137,10 +137,10 @@ def main(argv=None) -> int:
     t1 = time.perf_counter()
     final, rows = evaluate_model(model, cfg.traffic, eval_seeds(cfg.final_eval_episodes, cfg.eval_seed_base))
     final = {"step": model.num_timesteps, **final}
-    (run_dir / "final_eval.json").write_text(json.dumps(final, indent=2) + "\n")
+    (run_dir / "final_eval.json").write_text(json.dumps(jsonable(final), indent=2) + "\n")
     write_rows_csv(rows, run_dir / "final_eval_episodes.csv")
     print(f"final evaluation ({final['episodes']} episodes, {time.perf_counter() - t1:.0f}s): "
-          f"{json.dumps(final)}", flush=True)
+          f"{json.dumps(jsonable(final))}", flush=True)
 
     export_artefact(model, run_dir / "artefact", meta={
         "algorithm": cfg.algorithm, "traffic_model": cfg.traffic, "seed": cfg.seed,
@@ -152,8 +152,8 @@ def main(argv=None) -> int:
                "train_wall_s": round(train_wall, 1),
                "train_steps_per_s": round(steps_done / train_wall, 1) if train_wall > 0 else None,
                "final_eval": final, "artefact": str(run_dir / "artefact")}
-    (run_dir / "run_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"done: {json.dumps(summary)}", flush=True)
+    (run_dir / "run_summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
+    print(f"done: {json.dumps(jsonable(summary))}", flush=True)
     env.close()
     return 0
 

@@ -126,7 +126,7 @@ def write_artefact(actor: JerkActor, directory: str | os.PathLike, meta: dict | 
     }
     meta_path = directory / META_FILE
     tmp = meta_path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(_jsonable(metadata), indent=2, sort_keys=False) + "\n")
+    tmp.write_text(json.dumps(jsonable(metadata), indent=2, sort_keys=False) + "\n")
     os.replace(tmp, meta_path)
     return directory
 
@@ -154,11 +154,11 @@ def sha256_file(path: str | os.PathLike) -> str:
     return h.hexdigest()
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, (np.integer,)):
         return int(x)
     if isinstance(x, (np.floating, float)):

@@ -1,0 +1,143 @@
+"""Algorithm 1 of the paper: the ST planner supervising the RL policy, one decision per tick.
+
+1. Roll the policy out n ticks through the prediction model f-hat: u_{i-1} = pi(x_{i-1}), x_i = f-hat(x_{i-1}, u_{i-1});
+   if any x_i is unsafe -> ST ("rl_rollout_unsafe").
+2. Plan ST from the rollout's terminal state x_n; if that plan is infeasible or unsafe -> ST ("rl_terminal_unsafe").
+3. Plan ST from the current state x_0; k = min(n, ST horizon in ticks); compare the mean absolute jerk and the distance
+   travelled over the first k ticks: RL stands still (d_RL = 0) -> ST ("rl_standing_still"); with the strictly-better
+   test, d_RL < d_ST and j_RL > j_ST -> ST ("st_strictly_better"); otherwise RL ("rl_safe").
+
+IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, measured centre to centre for full-length cars:
+the route bumper gap (world.route_gap) < d_min - (L_ego + L_car) / 2. With 5 m cars and d_min = 5.1 this is a bumper
+gap below 0.1 m, as in the paper. The steps are split (rollout_check / terminal_check / compare) so the node can run
+step 2 through a planner service and the in-process agent through a direct call, with the same rules.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from sumo_bridge.config import check
+from sumo_bridge.world import WorldSnapshot, route_gap
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    rollout_ticks: int = 5          # n: RL rollout length (the authors' code: 5 ticks = 1 s)
+    d_min: float = 5.1              # m, centre distance (5 m car + 0.1 m)
+    strictly_better: bool = True    # lines 21-23 of Algorithm 1
+    standing_still_eps: float = 1e-6  # m: d_RL at or below this counts as "= 0"
+
+    def __post_init__(self) -> None:
+        check(self.rollout_ticks >= 1, "rollout_ticks must be >= 1")
+        check(self.d_min >= 0, "d_min must be >= 0")
+
+
+@dataclass
+class Decision:
+    controller: str                 # "rl" or "st"
+    rule: str                       # which rule fired (see the module docstring)
+    jerk: float                     # m/s^3, the command
+    rl_jerks: list[float] = field(default_factory=list)   # the rollout's commands u_0..u_{n-1}
+    rl_states: list[WorldSnapshot] = field(default_factory=list)  # x_0..x_n (or up to the unsafe state)
+    unsafe_tick: int | None = None  # rollout step i at which x_i was unsafe
+    st_plan: object | None = None   # the ST plan from x_0
+    decision_time: float = 0.0      # s
+
+
+def min_centre_clearance(snap: WorldSnapshot) -> float:
+    """min over cars on the route of (bumper gap + (L_ego + L_car) / 2), i.e. the centre distance; inf if none."""
+    e = snap.ego
+    best = math.inf
+    for c in snap.others:
+        g = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
+        if g < math.inf:
+            best = min(best, g + 0.5 * (e.length + c.length))
+    return best
+
+
+def is_unsafe(snap: WorldSnapshot, d_min: float) -> bool:
+    return min_centre_clearance(snap) < d_min
+
+
+def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.ndarray) -> float:
+    """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat."""
+    from st_planner.prediction import predict_obstacles
+    if not snap.others:
+        return math.inf
+    S, _, L = predict_obstacles(snap, times)
+    e_len = snap.ego.length
+    s_e = np.asarray(s_abs, dtype=float)[None, :]
+    on = S > snap.merge_s
+    rear = np.maximum(S - L[:, None], snap.merge_s)
+    gap = np.where(rear >= s_e, rear - s_e,
+                   np.where(S <= s_e - e_len, (s_e - e_len) - S, -np.minimum(S - (s_e - e_len), s_e - rear)))
+    centre = np.where(on, gap + 0.5 * (e_len + L[:, None]), np.inf)
+    return float(centre.min())
+
+
+def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], cfg: SupervisorConfig,
+                  jerks: list[float] | None = None) -> tuple[list[WorldSnapshot], list[float], list[float], int | None]:
+    """Lines 1-7: states x_0..x_i, the commands, the applied jerks, and the first unsafe step (None if safe).
+
+    With ``jerks`` given (the RL node's published rollout) the policy is not called: the states are rebuilt with
+    f-hat from those commands, which is what the policy node itself computed.
+    """
+    from st_planner.prediction import step_world
+    states, commands, applied = [x0], [], []
+    for i in range(1, cfg.rollout_ticks + 1):
+        x = states[-1]
+        u = float(jerks[i - 1]) if jerks is not None else float(policy(x))
+        nxt = step_world(x, u, x.dt)
+        commands.append(u)
+        applied.append((nxt.ego.accel - x.ego.accel) / x.dt)
+        states.append(nxt)
+        if is_unsafe(nxt, cfg.d_min):
+            return states, commands, applied, i
+    return states, commands, applied, None
+
+
+def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig) -> bool:
+    """Lines 8-11: True when the ST plan from x_n is feasible and keeps d_min along its whole horizon."""
+    if plan is None or not plan.feasible:
+        return False
+    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s)) >= cfg.d_min
+
+
+def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig) -> str:
+    """Lines 12-25: the rule that decides between a safe RL rollout and the ST plan from x_0."""
+    k = min(cfg.rollout_ticks, len(st_plan.t) - 1, len(states) - 1)
+    j_st = float(np.mean(np.abs(np.asarray(st_plan.j[1:k + 1]))))
+    j_rl = float(np.mean(np.abs(np.asarray(applied[:k]))))
+    d_st = float(st_plan.s[k] - st_plan.s[0])
+    d_rl = states[k].ego.s - states[0].ego.s
+    if d_rl <= cfg.standing_still_eps:
+        return "rl_standing_still"
+    if cfg.strictly_better and d_rl < d_st and j_rl > j_st:
+        return "st_strictly_better"
+    return "rl_safe"
+
+
+def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_from: Callable[[WorldSnapshot], object],
+           cfg: SupervisorConfig = SupervisorConfig()) -> Decision:
+    """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command)."""
+    t0 = time.perf_counter()
+    states, commands, applied, unsafe = rollout_check(x0, policy, cfg)
+    st0 = None
+    if unsafe is not None:
+        rule = "rl_rollout_unsafe"
+    elif not terminal_check(states[-1], st_plan_from(states[-1]), cfg):
+        rule = "rl_terminal_unsafe"
+    else:
+        st0 = st_plan_from(x0)
+        rule = compare(states, applied, st0, cfg)
+    if rule == "rl_safe":
+        controller, jerk = "rl", commands[0]
+    else:
+        st0 = st0 if st0 is not None else st_plan_from(x0)
+        controller, jerk = "st", float(st0.jerk_command)
+    return Decision(controller, rule, jerk, commands, states, unsafe, st0, time.perf_counter() - t0)

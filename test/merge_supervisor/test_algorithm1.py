@@ -1,0 +1,69 @@
+"""Each rule of Algorithm 1 on constructed scenes, with scripted policies."""
+from __future__ import annotations
+
+import pytest
+
+from merge_supervisor.algorithm1 import SupervisorConfig, decide, is_unsafe, min_centre_clearance
+from st_planner.planner import STPlanner
+from st_planner.scenes import MERGE_S, make_snapshot
+
+
+@pytest.fixture(scope="module")
+def planner():
+    return STPlanner()
+
+
+def const(j):
+    return lambda snap: j
+
+
+def test_clearance_is_a_centre_distance_on_the_route():
+    snap = make_snapshot(ego_s=MERGE_S + 20.0, ego_v=10.0, cars=[(MERGE_S + 30.1, 10.0)])
+    # car rear at +25.1, ego front at +20: bumper gap 5.1, centre distance 10.1
+    assert min_centre_clearance(snap) == pytest.approx(10.1)
+    assert not is_unsafe(snap, 5.1)
+    close = make_snapshot(ego_s=MERGE_S + 20.0, ego_v=10.0, cars=[(MERGE_S + 25.05, 10.0)])
+    assert is_unsafe(close, 5.1)  # 0.05 m bumper gap
+    # a car that has not reached the merge point is not on the ego's route
+    assert min_centre_clearance(make_snapshot(ego_s=100.0, cars=[(MERGE_S - 1.0, 10.0)])) == float("inf")
+
+
+def test_safe_smooth_rl_is_used(planner):
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=20.0, cars=[(MERGE_S + 120.0, 20.0)])
+    d = decide(snap, const(0.0), planner.plan)
+    assert (d.controller, d.rule) == ("rl", "rl_safe") and d.jerk == 0.0
+    assert len(d.rl_states) == 6  # x_0..x_5
+
+
+def test_unsafe_rollout_hands_over_to_st(planner):
+    # 8 m/s faster than the car 6 m ahead, and the policy accelerates: the rollout closes to < 0.1 m
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=15.0, cars=[(MERGE_S + 21.0, 7.0)])
+    d = decide(snap, const(5.0), planner.plan)
+    assert (d.controller, d.rule) == ("st", "rl_rollout_unsafe")
+    assert d.unsafe_tick is not None and 1 <= d.unsafe_tick <= 5
+    assert d.jerk == pytest.approx(planner.plan(snap).jerk_command)
+
+
+def test_unsafe_terminal_state_hands_over_to_st(planner):
+    # a stopped car 40 m ahead: 5 ticks at full speed stay clear, but from there no stop is possible
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=25.0, ego_a=4.5, cars=[(MERGE_S + 60.0, 0.0)])
+    d = decide(snap, const(5.0), planner.plan)
+    assert d.unsafe_tick is None
+    assert (d.controller, d.rule) == ("st", "rl_terminal_unsafe")
+
+
+def test_st_strictly_better(planner):
+    # free road: ST accelerates smoothly towards 30 m/s; a jerky RL that brakes travels less with more jerk
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=15.0, cars=[])
+    wobble = iter([-5.0, 5.0, -5.0, 5.0, -5.0] * 3)
+    d = decide(snap, lambda s: next(wobble), planner.plan)
+    assert (d.controller, d.rule) == ("st", "st_strictly_better")
+    d2 = decide(snap, lambda s: -5.0 if s.tick % 2 == 0 else 5.0, planner.plan,
+                SupervisorConfig(strictly_better=False))
+    assert (d2.controller, d2.rule) == ("rl", "rl_safe")
+
+
+def test_rl_standing_still(planner):
+    snap = make_snapshot(ego_s=100.0, ego_v=0.0, ego_a=0.0, cars=[(MERGE_S + 60.0, 7.0)])
+    d = decide(snap, const(-5.0), planner.plan)
+    assert (d.controller, d.rule) == ("st", "rl_standing_still")
