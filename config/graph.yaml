@@ -1,13 +1,21 @@
-# The node graph scripts/run.sh starts. A node is a console script of a colcon package plus its parameter file;
-# an agent is the list of nodes that, with the bridge, close the loop. Put another planner in place of ours by
-# adding a node here and naming it in an agent: the bridge and the supervisor need no change.
+# The node graph scripts/run.sh starts. A node is a console script of a colcon package plus its parameter file and
+# overrides; an agent is the list of nodes that, with the bridge, close the loop. Put another planner in place of
+# ours by adding a node here and naming it in an agent: the bridge and the supervisor need no change (the supervisor
+# reads its plan topics and service names from its parameters).
 nodes:
-  sumo_bridge:  {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
-  gap_seeking:  {package: sumo_bridge, executable: gap_seeking_node}
-  st_planner:   {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml}
-  st_commander: {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml,
-                 overrides: ["publish_command:=true"]}
+  sumo_bridge:    {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
+  gap_seeking:    {package: sumo_bridge, executable: gap_seeking_node}
+  st_planner:     {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml}
+  ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: config/ddpg_policy.param.yaml}
+  supervisor:     {package: merge_supervisor, executable: merge_supervisor_node,
+                   params: config/merge_supervisor.param.yaml}
+  supervisor_st:  {package: merge_supervisor, executable: merge_supervisor_node,
+                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"]}
+  supervisor_rl:  {package: merge_supervisor, executable: merge_supervisor_node,
+                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=rl"]}
 agents:
+  combined: [st_planner, ddpg_policy, supervisor]
+  st: [st_planner, supervisor_st]
+  rl: [ddpg_policy, supervisor_rl]
   gap_seeking: [gap_seeking]
-  st: [st_commander]
-default_agent: st
+default_agent: combined

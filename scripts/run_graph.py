@@ -58,6 +58,8 @@ def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
 def main() -> int:
     args = parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
     log_dir = ROOT / "log" / "graph"
     log_dir.mkdir(parents=True, exist_ok=True)
     extra: dict[str, list[str]] = {}
@@ -67,9 +69,9 @@ def main() -> int:
     names = ["sumo_bridge"] + list(args.graph["agents"][args.agent])
     procs: dict[str, subprocess.Popen] = {}
     bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
-                     f"command_deadline:={args.deadline}"]
+                     f"command_deadline:={args.deadline}", f"min_subscribers:={len(names) - 1}"]
     results: list[dict] = []
-    rclpy.init()
+    rclpy.init(args=[])  # our own argv is not ROS arguments
     node = rclpy.create_node("merge_run")
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 

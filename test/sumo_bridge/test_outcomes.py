@@ -179,4 +179,4 @@ def test_s_coordinate_consistent(sim, ls, traffic):
         if highway_checks >= 50 and ahead and behind:
             break
     assert highway_checks >= 50 and ahead > 0 and behind > 0 and ramp_checks > 20, \
-        f"too few checks on the highway ({highway_checks}: {ahead} ahead, {behind} behind)"
+        f"too few checks on the highway ({highway_checks}: {ahead} ahead, {behind} behind; worst {worst:.3f} m)"

@@ -41,11 +41,11 @@ def _check_uniform_headways(gaps, lo: float, hi: float, what: str) -> None:
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_initial_headways_uniform(sim, ls, name):
+def test_initial_headways_uniform(sim, ls, name, seeds=SEEDS):
     """At reset, consecutive highway cars are headway*speed apart (front to front) and all drive at the model speed."""
     model = sim.models[name]
     gaps = []
-    for seed in SEEDS:
+    for seed in seeds:
         snap = sim.reset(name, seed)
         ids = highway_ids(ls)
         assert len(ids) > 20
@@ -67,12 +67,12 @@ def test_initial_headways_uniform(sim, ls, name):
 
 
 @pytest.mark.parametrize("name", MODELS)
-def test_detector_headways_uniform(sim, ls, name):
+def test_detector_headways_uniform(sim, ls, name, seeds=SEEDS, detect_time=DETECT_TIME):
     """Time gaps between successive fronts crossing x = -300 (crossing times interpolated between ticks) while the
     ego brakes to a stop on the ramp: pre-placed cars and the entering stream alike, and nobody brakes."""
     model = sim.models[name]
     gaps = []
-    for seed in SEEDS:
+    for seed in seeds:
         sim.reset(name, seed)
         t_prev = 0.0
         x_prev = {v: ls.vehicle.getPosition(v)[0] for v in highway_ids(ls)}
@@ -80,8 +80,9 @@ def test_detector_headways_uniform(sim, ls, name):
         crossings: dict[str, float] = {}
         while True:
             res = sim.step(-5.0)
-            assert res.outcome == Outcome.RUNNING
             t = res.snapshot.time
+            assert res.outcome == Outcome.RUNNING or (res.outcome == Outcome.TIMED_OUT
+                                                      and t >= sim.params.time_limit - 1e-9), res.outcome
             x_now = {}
             for v in highway_ids(ls):
                 x = ls.vehicle.getPosition(v)[0]
@@ -94,22 +95,22 @@ def test_detector_headways_uniform(sim, ls, name):
                     assert abs(speed - model.speed) < 1e-6, \
                         f"{name} seed {seed}: {v} crossed x={DETECTOR_X} at {speed:.3f} m/s (model {model.speed})"
             x_prev, t_prev = x_now, t
-            if t >= DETECT_TIME - 1e-9:
+            if t >= detect_time - 1e-9:
                 break
         assert res.snapshot.ego.speed == 0.0 and res.snapshot.ego.x < -30.0  # the ego stopped well before the merge
         times = np.sort(list(crossings.values()))
-        assert len(times) >= DETECT_TIME / model.headway_max - 2
+        assert len(times) >= detect_time / model.headway_max - 2
         gaps.extend(np.diff(times))
         assert set(crossings) - at_reset, f"{name} seed {seed}: no car of the entering stream crossed the detector"
     _check_uniform_headways(gaps, model.headway_min, model.headway_max, f"{name} at x={DETECTOR_X}")
 
 
-def test_start_speed_uniform(sim):
+def test_start_speed_uniform(sim, n=200):
     """The ego's start speed ~ U(5, 25) m/s over 200 seeds; the ego starts at s = 0 with zero acceleration."""
     e = sim.params.ego
     assert (e.start_speed_min, e.start_speed_max) == (5.0, 25.0)
     speeds = []
-    for seed in range(200):
+    for seed in range(n):
         snap = sim.reset("heavy", 1000 + seed)
         assert snap.ego.speed == pytest.approx(sim.metrics.initial_speed, abs=1e-9)
         assert snap.ego.s == 0.0 and snap.ego.accel == 0.0 and snap.tick == 0
@@ -123,3 +124,17 @@ def test_start_speed_uniform(sim):
     ks = ks_uniform((v - lo) / (hi - lo))
     assert ks < ks_limit(len(v)), f"{msg}; KS {ks:.3f}"
     assert len(np.unique(np.round(v, 6))) == len(v)
+
+
+# ----------------------------------------------------------------------------- longer statistical checks
+@pytest.mark.slow
+@pytest.mark.parametrize("name", MODELS)
+def test_headways_uniform_many_seeds(sim, ls, name):
+    """The same checks on 40 seeds and whole 100 s episodes (thousands of headways per model)."""
+    test_initial_headways_uniform(sim, ls, name, seeds=range(100, 140))
+    test_detector_headways_uniform(sim, ls, name, seeds=range(100, 140), detect_time=100.0)
+
+
+@pytest.mark.slow
+def test_start_speed_uniform_many_seeds(sim):
+    test_start_speed_uniform(sim, n=3000)

@@ -261,6 +261,17 @@ def plot_learning_curve(run_dir: Path, png: Path, title: str = "") -> Path:
         a_ret.plot(step, _col(ev, "return"), "s--", color="tab:orange", label="return eval")
         a_ret.set_ylabel("episode return")
         a_ret.legend(loc="upper right", fontsize=8)
+    final_path = run_dir / "final_eval.json"
+    if final_path.exists():
+        import json
+        fe = json.loads(final_path.read_text())
+        x = [fe.get("step", np.nan)]
+        for key, color in (("merge_rate", "tab:green"), ("crash_rate", "tab:red"), ("timeout_rate", "tab:gray")):
+            a_eval.plot(x, [fe.get(key) if fe.get(key) is not None else np.nan], "*", color=color, markersize=14)
+        a_eval.plot([], [], "k*", label=f"final ({fe.get('episodes')} seeds)")
+        a_ttm.plot(x, [fe.get("time_to_merge") if fe.get("time_to_merge") is not None else np.nan], "*",
+                   color="tab:blue", markersize=14, label="final")
+        a_jerk.plot(x, [fe.get("mean_abs_jerk")], "*", color="tab:purple", markersize=14, label="|jerk| final")
     a_train.set_title("training episodes (rate over last 100)")
     a_eval.set_title(f"deterministic evaluation ({ev[0]['episodes'] if ev else '?'} held-out seeds)")
     a_ttm.set_title("time to merge (s, merged episodes)")

@@ -7,8 +7,9 @@ Bounds: v in [v_min, v_max - m], a in [a_min + m, a_max - m], j in [j_min + m, j
 absorbs the solver tolerance) and the corridor lower_i <= s_i <= upper_i.
 Objective: sum_i (s_i - s_ref_i)^2 + qp_jerk_weight * sum_i j_i^2.
 
-The sparsity is fixed: the problem is set up once and each solve only updates q, l, u (OSQP warm-starts from the
-previous solution).  The returned jerk sequence is re-integrated with the exact ``ego_step`` by the caller.
+The sparsity is fixed: the problem is set up once and each solve only updates q, l, u. Every solve warm-starts from
+the reference path itself (not from the previous solution) with a fixed rho, so a plan depends on its input alone:
+the planner gives the same answer whatever it planned before (the graph and the in-process run agree exactly).  The returned jerk sequence is re-integrated with the exact ``ego_step`` by the caller.
 """
 from __future__ import annotations
 
@@ -75,7 +76,8 @@ class QPSmoother:
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, self.q, self.A, self.l, self.u, verbose=False, eps_abs=config.qp_eps_abs,
                           eps_rel=config.qp_eps_rel, max_iter=config.qp_max_iter, polishing=config.qp_polish,
-                          warm_starting=True)
+                          warm_starting=True, adaptive_rho=False)
+        self.y0 = np.zeros(r)
 
     def solve(self, v0: float, a0: float, s_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
         """s_ref, lower, upper: (N,) at ticks 1..N, relative to the current position."""
@@ -95,8 +97,17 @@ class QPSmoother:
         self.l[b:b + N] = lower
         self.u[b:b + N] = upper
         self.solver.update(q=self.q, l=self.l, u=self.u)
+        self.solver.warm_start(x=self._reference_state(v0, a0, np.asarray(s_ref, dtype=np.float64)), y=self.y0)
         res = self.solver.solve(raise_error=False)
         status = str(res.info.status)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED or res.x is None or not np.all(np.isfinite(res.x)):
             return QPResult(False, status, None, int(res.info.iter))
         return QPResult(True, status, np.array(res.x[iJ:iJ + N]), int(res.info.iter))
+
+    def _reference_state(self, v0: float, a0: float, s_ref: np.ndarray) -> np.ndarray:
+        """(s, v, a, j) of the reference path by backward differences: the deterministic warm start."""
+        dt = self.cfg.tick_dt
+        v = np.diff(np.concatenate(([0.0], s_ref))) / dt
+        a = np.diff(np.concatenate(([v0], v))) / dt
+        j = np.diff(np.concatenate(([a0], a))) / dt
+        return np.concatenate((s_ref, v, a, j))

@@ -31,3 +31,8 @@ def ego_step(s: float, v: float, a: float, jerk: float, dt: float, lim: EgoLimit
     v1 = min(max(v + a1 * dt, 0.0), lim.speed_max)
     a1 = (v1 - v) / dt
     return s + v1 * dt, v1, a1, (a1 - a) / dt
+
+
+def braking_jerk(accel: float, decel: float, dt: float, lim: EgoLimits = EgoLimits()) -> float:
+    """The jerk that moves the acceleration towards -decel within the jerk limits (the graph's brake fallback)."""
+    return min(max((-decel - accel) / dt, lim.jerk_min), lim.jerk_max)

@@ -23,6 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from .config import ConfigError, check
+from .kinematics import braking_jerk
 from .ros_io import load_params, run_node, snapshot_to_msg, to_time
 from .scenario import load_scenario, load_traffic_models
 from .simulation import MergeSimulation, Outcome
@@ -43,7 +44,9 @@ class BridgeParams:
     real_time_factor: float = 1.0    # free_running: sim seconds per wall second
     fallback: str = "brake"          # "brake" or "hold"
     fallback_decel: float = 2.0      # m/s^2, the deceleration the brake fallback moves towards
-    start_timeout: float = 20.0      # s (wall) to wait for a command publisher before the first episode
+    start_timeout: float = 20.0      # s (wall) to wait for the graph before the first episode
+    min_subscribers: int = 1         # world-state subscribers to wait for before the first episode
+    start_delay: float = 0.5         # s (wall) after they appear, for the rest of the graph's discovery
     scenario_file: str = ""          # default: config/scenario.yaml
     traffic_file: str = ""           # default: config/traffic_models.yaml
 
@@ -54,12 +57,6 @@ class BridgeParams:
         check(self.real_time_factor > 0, "real_time_factor must be > 0")
         check(self.episodes >= 0 and self.seed >= 0, "episodes and seed must be >= 0")
         check(self.fallback_decel >= 0, "fallback_decel must be >= 0")
-
-
-def fallback_jerk(kind: str, accel: float, decel: float, dt: float, jerk_min: float, jerk_max: float) -> float:
-    if kind == "hold":
-        return 0.0
-    return min(max((-decel - accel) / dt, jerk_min), jerk_max)
 
 
 class SumoBridge(Node):
@@ -86,6 +83,7 @@ class SumoBridge(Node):
         self.waiting_since = 0.0
         self.pending_jerk: float | None = None
         self.started_at = time.monotonic()
+        self.ready_since: float | None = None
         self.tick_overheads: list[float] = []
         if self.p.mode == "lockstep":
             self.timer = self.create_timer(0.005, self.on_lockstep_timer)
@@ -112,10 +110,9 @@ class SumoBridge(Node):
     def advance(self, jerk: float | None) -> None:
         """Step one tick with ``jerk``, or the fallback when None."""
         if jerk is None:
-            e = self.sim.snapshot.ego
-            lim = self.sim.limits
-            jerk = fallback_jerk(self.p.fallback, e.accel, self.p.fallback_decel, self.sim.snapshot.dt,
-                                 lim.jerk_min, lim.jerk_max)
+            snap = self.sim.snapshot
+            jerk = 0.0 if self.p.fallback == "hold" else braking_jerk(snap.ego.accel, self.p.fallback_decel,
+                                                                       snap.dt, self.sim.limits)
             self.sim.metrics.fallback_commands += 1
         res = self.sim.step(jerk)
         if res.done:
@@ -174,10 +171,14 @@ class SumoBridge(Node):
     def on_lockstep_timer(self) -> None:
         if not self.running:
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
-                ready = self.count_publishers(COMMAND_TOPIC) > 0 and self.count_subscribers(WORLD_TOPIC) > 0
-                if ready or time.monotonic() - self.started_at > self.p.start_timeout:
+                now = time.monotonic()
+                ready = (self.count_publishers(COMMAND_TOPIC) > 0
+                         and self.count_subscribers(WORLD_TOPIC) >= self.p.min_subscribers)
+                if ready and self.ready_since is None:
+                    self.ready_since = now
+                if (ready and now - self.ready_since >= self.p.start_delay) or now - self.started_at > self.p.start_timeout:
                     if not ready:
-                        self.get_logger().warning("no planner connected before start_timeout; starting anyway")
+                        self.get_logger().warning("the graph was not connected before start_timeout; starting anyway")
                     self.start_episode(self.traffic, self.p.seed)
             return
         if time.monotonic() - self.waiting_since > self.p.command_deadline:

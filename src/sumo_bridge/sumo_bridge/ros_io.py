@@ -57,7 +57,7 @@ def msg_to_snapshot(msg: WorldState, path: EgoPath | None = None, episode_time: 
     def veh(m: VehicleStateMsg) -> VehicleState:
         return VehicleState(m.id, m.x, m.y, m.s, m.speed, m.accel, m.length)
     others = tuple(sorted((veh(v) for v in msg.vehicles), key=lambda c: c.s))
-    t = msg.tick * msg.dt if episode_time is None else episode_time
+    t = round(msg.tick * msg.dt, 9) if episode_time is None else episode_time
     snap = WorldSnapshot(time=t, tick=int(msg.tick), episode_id=int(msg.episode_id), merge_s=msg.merge_s,
                          goal_s=msg.goal_s, ego=veh(msg.ego), others=others, dt=msg.dt,
                          sensor_range=msg.sensor_range, path=path)

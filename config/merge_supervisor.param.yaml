@@ -1,0 +1,12 @@
+# Parameters of the merge_supervisor node (Algorithm 1).
+merge_supervisor:
+  ros__parameters:
+    mode: combined         # combined (Algorithm 1) | st | rl (one planner alone, same tick checks)
+    rollout_ticks: 5       # n: RL rollout length, ticks
+    d_min: 5.1             # m, centre distance (5 m car + 0.1 m)
+    strictly_better: true  # the "ST strictly better" comparison (lines 21-23)
+    input_deadline: 0.3    # s wall: fallbacks after this (below the bridge's command_deadline)
+    fallback_decel: 2.0    # m/s^2
+    st_plan_topic: /merge/st_plan
+    st_plan_service: /merge/st_plan_from_state
+    rl_plan_topic: /merge/rl_plan

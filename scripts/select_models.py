@@ -1,0 +1,199 @@
+#!/usr/bin/env python
+"""Pick the best seed per traffic model from runs/train/ and ship its artefact under models/<traffic>/.
+
+    source scripts/env.sh
+    python scripts/select_models.py                     # every traffic model with finished runs
+    python scripts/select_models.py --traffic heavy     # just one
+    python scripts/select_models.py --dry-run           # print the ranking, copy nothing
+
+Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json).
+Score: the final deterministic evaluation of the exported actor (final_eval.json: the same held-out scenario
+seeds eval_seed_base + k for every run), ranked by
+    1. failure rate = crash rate + timeout rate (= 1 - merge rate; the paper's runs never time out, so this is
+       its crash rate, but a policy that avoids crashes by never merging must not win),
+    2. crash rate,
+    3. mean time to merge (merged episodes), 4. mean |jerk|, 5. lower seed.
+Copied into models/<traffic>/ (kept small, no checkpoints or replay buffers): actor.pt, metadata.json,
+config.yaml, train_episodes.csv, eval.csv, final_eval.json, final_eval_episodes.csv, learning_curve.png,
+run_summary.json, and selection.json (every candidate's score). models/README.md is regenerated.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy
+from sumo_bridge.config import repo_root
+
+TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
+RUN_FILES = ("config.yaml", "train_episodes.csv", "eval.csv", "final_eval.json", "final_eval_episodes.csv",
+             "learning_curve.png", "run_summary.json")
+MAX_FOLDER_BYTES = 3 * 1024 * 1024
+
+
+def _num(x, default=math.inf) -> float:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return default
+    return default if math.isnan(v) else v
+
+
+def candidates(runs_dir: Path, traffic: str, algorithm: str) -> list[dict]:
+    out = []
+    for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
+        summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
+        if not (summary_path.is_file() and final_path.is_file() and (run / "artefact" / META_FILE).is_file()):
+            continue
+        summary = json.loads(summary_path.read_text())
+        final = json.loads(final_path.read_text())
+        meta = json.loads((run / "artefact" / META_FILE).read_text())
+        crash, timeout = _num(final.get("crash_rate")), _num(final.get("timeout_rate"), 0.0)
+        out.append({
+            "run": run.name, "path": str(run), "seed": int(meta.get("seed", -1)), "steps": summary.get("steps"),
+            "train_steps_per_s": summary.get("train_steps_per_s"), "eval_episodes": final.get("episodes"),
+            "merge_rate": final.get("merge_rate"), "crash_rate": final.get("crash_rate"),
+            "timeout_rate": final.get("timeout_rate"), "time_to_merge": final.get("time_to_merge"),
+            "mean_abs_jerk": final.get("mean_abs_jerk"), "return": final.get("return"),
+            "score": [crash + timeout, crash, _num(final.get("time_to_merge")), _num(final.get("mean_abs_jerk")),
+                      int(meta.get("seed", 0))],
+        })
+    out.sort(key=lambda c: c["score"])
+    return out
+
+
+def ship(best: dict, ranked: list[dict], dest: Path) -> None:
+    run = Path(best["path"])
+    tmp = dest.with_name(dest.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for name in (ACTOR_FILE, META_FILE):
+        shutil.copy2(run / "artefact" / name, tmp / name)
+    for name in RUN_FILES:
+        if (run / name).exists():
+            shutil.copy2(run / name, tmp / name)
+    selection = {"rule": "min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on "
+                         "final_eval.json (held-out seeds eval_seed_base + k)",
+                 "chosen": best["run"], "candidates": ranked}
+    (tmp / "selection.json").write_text(json.dumps(jsonable(selection), indent=2) + "\n")
+    load_policy(tmp)  # verify hash, spec and shapes before replacing what is shipped
+    size = sum(p.stat().st_size for p in tmp.iterdir())
+    if size > MAX_FOLDER_BYTES:
+        print(f"warning: {dest} is {size / 1e6:.1f} MB (> 3 MB)", file=sys.stderr)
+    shutil.rmtree(dest, ignore_errors=True)
+    tmp.rename(dest)
+
+
+def _f(x, fmt):
+    v = _num(x, math.nan)
+    return "-" if math.isnan(v) else format(v, fmt)
+
+
+README_HEAD = """\
+# Shipped DDPG merge policies
+
+One folder per traffic model (config/traffic_models.yaml). Each holds the deployable artefact
+(`actor.pt` + `metadata.json`, loaded by `ddpg_policy.artefact.load_policy(folder)` with torch alone) and the
+training record of the seed that was selected: `config.yaml` (the resolved `TrainConfig`), `train_episodes.csv`,
+`eval.csv` (periodic deterministic evaluation), `final_eval.json` + `final_eval_episodes.csv` (evaluation of the
+shipped actor), `learning_curve.png`, `run_summary.json` and `selection.json` (every seed's score).
+This file is regenerated by `scripts/select_models.py`.
+
+## How they were trained
+
+    source scripts/env.sh
+    nohup scripts/train_all.sh > runs/train/train_all.log 2>&1 &
+
+`scripts/train_all.sh` runs, one process at a time, for seed 0 then 1 then 2 and for each traffic model
+(heavy, medium, moderate, low, fast):
+
+    python scripts/train.py --traffic <traffic> --seed <seed> --total_steps <STEPS>
+
+and after every run `python scripts/select_models.py --traffic <traffic>`. Everything else is
+`config/ddpg_default.yaml` (the paper's DDPG implementation): stable-baselines3 DDPG, discount 0.98, Adam
+learning rate 2e-4 with cosine decay to 0 over the run, batch 100, polyak 0.005, replay 1e6, 5000 warm-up steps,
+Gaussian exploration noise of std 0.5 m/s^3 on the jerk, actor and critic 400-300 ReLU, one gradient step per
+0.2 s tick, observation = the paper's 20 scaled components (`PAPER_SPEC`), reward = the paper's
+(+-10 merge/crash, -0.02 per tick, -0.02 jerk^2).
+
+Differences from the authors' run (see /work/shared/notes/paper-vs-original-code.md), all deliberate or forced:
+- **Far fewer steps.** The authors trained 1e6 steps and then 1e6 more at lr 2e-5; here a run has the budget in
+  the table below, chosen so that one run takes about 12 minutes on the shared 2-core CPU machine (about 100-140
+  training steps/s single-threaded). Expect higher crash rates than the paper's 0.2-3 %.
+- **Exploration noise.** std 0.5 m/s^3 as specified for this project (0.1 in SB3's [-1, 1] action space).
+  The authors' autonomous-learning-library scales its `noise` by half the action range, so their "0.5" is
+  probably 2.5 m/s^3; `--exploration_sigma 2.5` reproduces that.
+- **Warm-up.** SB3 fills the first `learning_starts` transitions with uniformly random jerks; the authors' library
+  acts with the (untrained) policy plus noise.
+- **No time feature** (20 inputs, the paper's, not their code's 21); episode timeouts are treated as truncation.
+
+## Selection rule
+
+Per traffic model, among the finished seeds, the one with the best **final evaluation** of its exported actor
+(`final_eval.json`: deterministic policy on the same held-out scenario seeds 10_000_000 + k, k < 200, for every
+run; training scenarios are drawn at random from [0, 2^62)), ranked by
+1. failure rate = crash rate + timeout rate (= 1 - merge rate; it is the paper's crash rate whenever nothing
+   times out, but it keeps a policy that avoids crashes by never merging from winning),
+2. crash rate, 3. mean time to merge (merged episodes), 4. mean |jerk|, 5. the lower seed.
+
+## Results (final evaluation of the shipped actor)
+
+| traffic | seed | steps | episodes | crash | timeout | merge | mean abs jerk (m/s^3) | time to merge (s) | seeds considered |
+|---|---|---|---|---|---|---|---|---|---|
+"""
+
+
+def write_readme(models_dir: Path) -> None:
+    lines = [README_HEAD]
+    for traffic in TRAFFIC_ORDER + tuple(sorted({p.name for p in models_dir.iterdir() if p.is_dir()}
+                                               - set(TRAFFIC_ORDER))):
+        sel = models_dir / traffic / "selection.json"
+        if not sel.is_file():
+            continue
+        s = json.loads(sel.read_text())
+        best = next(c for c in s["candidates"] if c["run"] == s["chosen"])
+        seeds = ", ".join(f"s{c['seed']}: crash {_f(c['crash_rate'], '.1%')}, ttm {_f(c['time_to_merge'], '.1f')}"
+                          for c in sorted(s["candidates"], key=lambda c: c["seed"]))
+        lines.append(f"| {traffic} | {best['seed']} | {best['steps']} | {best['eval_episodes']} | "
+                     f"{_f(best['crash_rate'], '.1%')} | {_f(best['timeout_rate'], '.1%')} | "
+                     f"{_f(best['merge_rate'], '.1%')} | {_f(best['mean_abs_jerk'], '.3f')} | "
+                     f"{_f(best['time_to_merge'], '.1f')} | {seeds} |\n")
+    lines.append("\nTraffic models not listed have no finished run yet.\n")
+    (models_dir / "README.md").write_text("".join(lines))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    root = repo_root()
+    ap.add_argument("--runs", type=Path, default=root / "runs" / "train")
+    ap.add_argument("--models", type=Path, default=root / "models")
+    ap.add_argument("--algorithm", default="ddpg")
+    ap.add_argument("--traffic", action="append", help="traffic model(s) to select (default: all found)")
+    ap.add_argument("--dry-run", action="store_true")
+    args = ap.parse_args(argv)
+    traffics = args.traffic or [t for t in TRAFFIC_ORDER]
+    args.models.mkdir(parents=True, exist_ok=True)
+    for traffic in traffics:
+        ranked = candidates(args.runs, traffic, args.algorithm)
+        if not ranked:
+            print(f"{traffic}: no finished {args.algorithm} runs under {args.runs}")
+            continue
+        for c in ranked:
+            print(f"{traffic}: {c['run']:<22} steps {c['steps']} crash {_f(c['crash_rate'], '.1%')} "
+                  f"timeout {_f(c['timeout_rate'], '.1%')} ttm {_f(c['time_to_merge'], '.1f')} "
+                  f"|jerk| {_f(c['mean_abs_jerk'], '.3f')}")
+        best = ranked[0]
+        print(f"{traffic}: -> {best['run']}")
+        if not args.dry_run:
+            ship(best, ranked, args.models / traffic)
+    if not args.dry_run:
+        write_readme(args.models)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+"""The planned RL trajectory: the policy rolled out n ticks through f-hat (the first lines of Algorithm 1)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumo_bridge.world import WorldSnapshot
+
+
+@dataclass
+class RLTrajectory:
+    t: np.ndarray          # s from now, tick grid, t[0] = 0
+    s: np.ndarray          # m, ego path coordinate
+    v: np.ndarray
+    a: np.ndarray
+    j: np.ndarray          # applied jerk over the interval ending at each sample, j[0] = 0
+    commands: list[float]  # the policy's commands u_0..u_{n-1}
+    jerk_command: float    # u_0
+    feasible: bool = True
+    reason: str = ""
+    cost: float = float("nan")
+
+
+def rl_rollout(x0: WorldSnapshot, policy, n: int) -> RLTrajectory:
+    from st_planner.prediction import step_world
+    states, commands = [x0], []
+    for _ in range(n):
+        u = float(policy(states[-1]))
+        commands.append(u)
+        states.append(step_world(states[-1], u, x0.dt))
+    a = np.array([x.ego.accel for x in states])
+    j = np.concatenate([[0.0], np.diff(a) / x0.dt])
+    return RLTrajectory(t=np.arange(n + 1) * x0.dt, s=np.array([x.ego.s for x in states]),
+                        v=np.array([x.ego.speed for x in states]), a=a, j=j, commands=commands,
+                        jerk_command=commands[0])

@@ -1,0 +1,1 @@
+"""Recording (MCAP) and visualisation of the merge graph."""

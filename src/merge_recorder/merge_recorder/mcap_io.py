@@ -1,0 +1,294 @@
+"""MCAP files of the merge graph: ros2msg schema text from the ament prefixes, message type import, and reading
+with a clear error on a truncated or corrupt file (the shared code of the recorder node and scripts/replay.py,
+scripts/recording_metrics.py, scripts/repair_mcap.py).
+
+Schema text is the standard ROS 2 MCAP ("ros2msg") concatenation that rosbag2 writes: the type's .msg file, then
+for every (recursive) dependency a line of 80 '=', a line ``MSG: pkg/Name`` and that type's .msg file. It is read
+from ``<prefix>/share/<pkg>/msg/<Name>.msg`` of every prefix on AMENT_PREFIX_PATH (plus $VIRTUAL_ENV).
+
+This module imports neither rclpy nor a message package at import time: repair_mcap.py needs only mcap.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import importlib
+import os
+import re
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterable, Iterator
+
+SEPARATOR = "=" * 80
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
+              "int64", "uint64", "string", "wstring", "time", "duration"}
+
+
+class UnknownType(LookupError):
+    """No .msg definition (or no Python class) for a message type."""
+
+
+class RecordingError(RuntimeError):
+    """A recording that cannot be read completely; the message says how much was readable."""
+
+    def __init__(self, message: str, scan: "Recording | None" = None):
+        super().__init__(message)
+        self.scan = scan
+
+
+# ---------------------------------------------------------------------------------------------------- types
+def split_type(type_name: str) -> tuple[str, str]:
+    """'pkg/msg/Name' or 'pkg/Name' -> ('pkg', 'Name')."""
+    parts = type_name.strip().split("/")
+    if len(parts) == 3 and parts[1] == "msg":
+        return parts[0], parts[2]
+    if len(parts) == 2:
+        return parts[0], parts[1]
+    raise UnknownType(f"not a message type name: {type_name!r} (expected pkg/msg/Name)")
+
+
+def ament_prefixes() -> list[Path]:
+    seen, out = set(), []
+    for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) + [os.environ.get("VIRTUAL_ENV", "")]:
+        if p and p not in seen:
+            seen.add(p)
+            out.append(Path(p))
+    return out
+
+
+def find_msg_file(pkg: str, name: str) -> Path:
+    for prefix in ament_prefixes():
+        f = prefix / "share" / pkg / "msg" / f"{name}.msg"
+        if f.is_file():
+            return f
+    raise UnknownType(f"no definition {pkg}/msg/{name}.msg under the ament prefixes (AMENT_PREFIX_PATH)")
+
+
+def _field_types(text: str, pkg: str) -> list[tuple[str, str]]:
+    """The (pkg, Name) of every non-primitive field type in a .msg text, in order."""
+    out = []
+    for line in text.splitlines():
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        tok = line.split()[0]
+        tok = re.sub(r"\[.*\]$", "", tok)       # arrays: T[], T[3], T[<=3]
+        tok = tok.split("<=", 1)[0]             # bounded strings: string<=10
+        if tok in PRIMITIVES:
+            continue
+        if "/" in tok:
+            out.append(split_type(tok))
+        elif tok == "Header":
+            out.append(("std_msgs", "Header"))
+        else:
+            out.append((pkg, tok))
+    return out
+
+
+@lru_cache(maxsize=None)
+def message_definition(type_name: str) -> str:
+    """The concatenated ros2msg definition of ``type_name`` (pkg/msg/Name), dependencies depth-first, each once."""
+    pkg, name = split_type(type_name)
+    main = find_msg_file(pkg, name).read_text()
+    order: list[tuple[str, str]] = []
+    texts: dict[tuple[str, str], str] = {}
+
+    def visit(p: str, n: str, text: str) -> None:
+        for dep in _field_types(text, p):
+            if dep in texts or dep == (pkg, name):
+                continue
+            texts[dep] = find_msg_file(*dep).read_text()
+            order.append(dep)
+            visit(dep[0], dep[1], texts[dep])
+    visit(pkg, name, main)
+    parts = [main.rstrip("\n")]
+    for p, n in order:
+        parts.append(f"{SEPARATOR}\nMSG: {p}/{n}\n{texts[(p, n)].rstrip(chr(10))}")
+    return "\n".join(parts) + "\n"
+
+
+@lru_cache(maxsize=None)
+def import_message_type(type_name: str):
+    """The generated Python class of pkg/msg/Name; UnknownType if the package is not importable."""
+    pkg, name = split_type(type_name)
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError) as exc:
+        raise UnknownType(f"{pkg}/msg/{name}: no Python message class ({exc})") from exc
+
+
+def canonical_type(type_name: str) -> str:
+    pkg, name = split_type(type_name)
+    return f"{pkg}/msg/{name}"
+
+
+# ---------------------------------------------------------------------------------------------------- reading
+@dataclass
+class RecordedMessage:
+    topic: str
+    schema_name: str      # pkg/msg/Name
+    log_time: int         # ns (recorder receive time, wall clock)
+    publish_time: int     # ns (publisher's source timestamp where DDS gave one)
+    data: bytes           # raw CDR
+    sequence: int = 0
+
+
+@dataclass
+class Recording:
+    path: Path
+    messages: list[RecordedMessage] = field(default_factory=list)   # in log-time order
+    schemas: dict = field(default_factory=dict)      # id -> mcap Schema record
+    channels: dict = field(default_factory=dict)     # id -> mcap Channel record
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    chunks: int = 0
+    complete: bool = False    # the footer was reached: every record read and checked
+    error: str = ""           # why reading stopped early
+    error_offset: int = 0     # byte offset of the first unreadable record
+    size: int = 0
+
+    def topics(self) -> dict[str, str]:
+        """topic -> schema name, of every channel that was read."""
+        return {c.topic: (self.schemas[c.schema_id].name if c.schema_id in self.schemas else "")
+                for c in self.channels.values()}
+
+    def on(self, topic: str) -> list[RecordedMessage]:
+        return [m for m in self.messages if m.topic == topic]
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for m in self.messages:
+            out[m.topic] = out.get(m.topic, 0) + 1
+        return out
+
+    def readable_summary(self) -> str:
+        if not self.messages:
+            return f"{self.chunks} complete chunk(s), 0 messages"
+        t0, t1 = self.messages[0].log_time, max(m.log_time for m in self.messages)
+        return (f"{len(self.messages)} messages in {self.chunks} complete chunk(s), log time "
+                f"{format_ns(t0)} .. {format_ns(t1)} ({(t1 - t0) * 1e-9:.1f} s)")
+
+
+def format_ns(t: int) -> str:
+    return _dt.datetime.fromtimestamp(t * 1e-9, tz=_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
+def scan(path: str | Path, keep_messages: bool = True) -> Recording:
+    """Read every record in file order with the streaming reader (CRCs checked), stopping at the first record that
+    is missing, truncated or corrupt. Never raises for a bad file: see ``complete``, ``error`` and ``error_offset``.
+    Records of a chunk count only once the whole chunk has been read and its CRC checked."""
+    from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader, breakup_chunk
+    path = Path(path)
+    rec = Recording(path=path, size=path.stat().st_size)
+    with open(path, "rb") as f:
+        reader = StreamReader(f, emit_chunks=True, validate_crcs=True, record_size_limit=1 << 30)
+
+        def take(r) -> None:
+            if isinstance(r, Schema):
+                rec.schemas[r.id] = r
+            elif isinstance(r, Channel):
+                rec.channels[r.id] = r
+            elif isinstance(r, Message):
+                if keep_messages:
+                    ch = rec.channels.get(r.channel_id)
+                    if ch is None:
+                        return  # a message of an unknown channel cannot be used
+                    sc = rec.schemas.get(ch.schema_id)
+                    rec.messages.append(RecordedMessage(ch.topic, sc.name if sc else "", r.log_time,
+                                                        r.publish_time, r.data, r.sequence))
+                else:
+                    rec.messages.append(RecordedMessage("", "", r.log_time, r.publish_time, b"", r.sequence))
+            elif isinstance(r, Metadata):
+                rec.metadata[r.name] = dict(r.metadata)
+        try:
+            records = reader.records
+            while True:
+                try:
+                    r = next(records)
+                except StopIteration:
+                    break
+                if isinstance(r, Chunk):
+                    inner = breakup_chunk(r, validate_crc=True)  # raises on a corrupt chunk: nothing of it counts
+                    rec.chunks += 1
+                    for x in inner:
+                        take(x)
+                else:
+                    take(r)
+                if isinstance(r, Footer):
+                    rec.complete = True
+                rec.error_offset = f.tell()
+        except Exception as exc:  # noqa: BLE001 - any failure ends the readable part
+            name = type(exc).__name__
+            rec.error = f"{name}: {exc}" if str(exc) else name
+            if name == "EndOfFile":
+                rec.error = "the file ends inside a record (truncated)"
+    rec.messages.sort(key=lambda m: m.log_time)
+    if not rec.complete and not rec.error:
+        rec.error = "no footer (the recorder did not close the file)"
+    return rec
+
+
+def load_recording(path: str | Path) -> Recording:
+    """The whole recording; RecordingError (with how much was readable and the repair command) unless complete."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such file")
+    rec = scan(path)
+    if not rec.complete:
+        raise RecordingError(
+            f"{path}: the recording is truncated or corrupt ({rec.error}; first unreadable byte {rec.error_offset} "
+            f"of {rec.size}). Readable: {rec.readable_summary()}.\n"
+            f"Recover the readable part with:  python scripts/repair_mcap.py {path} "
+            f"{path.with_name(path.stem + '.repaired.mcap')}", rec)
+    return rec
+
+
+# ---------------------------------------------------------------------------------------------------- decoding
+class Decoders:
+    """Deserialise recorded messages: the generated rclpy class where importable, else mcap_ros2's dynamic decoder
+    from the schema text. ``skipped`` collects the schema names neither could handle."""
+
+    def __init__(self, rec: Recording):
+        self.rec = rec
+        self.skipped: dict[str, str] = {}
+        self._fn: dict[str, object] = {}
+
+    def typed(self, schema_name: str):
+        """The rclpy message class of a schema name, or None (and listed in ``skipped``)."""
+        try:
+            return import_message_type(schema_name)
+        except UnknownType as exc:
+            self.skipped.setdefault(schema_name, str(exc))
+            return None
+
+    def decode(self, m: RecordedMessage):
+        cls = self.typed(m.schema_name)
+        if cls is None:
+            return None
+        from rclpy.serialization import deserialize_message
+        return deserialize_message(m.data, cls)
+
+
+def message_fields(msg) -> dict:
+    """A generated rclpy message as nested plain Python values (arrays as lists)."""
+    out = {}
+    for name in msg.get_fields_and_field_types():
+        v = getattr(msg, name)
+        if hasattr(v, "get_fields_and_field_types"):
+            v = message_fields(v)
+        elif isinstance(v, (list, tuple)) or type(v).__name__ in ("ndarray", "array"):
+            v = [message_fields(x) if hasattr(x, "get_fields_and_field_types") else x for x in list(v)]
+        out[name] = v
+    return out
+
+
+def iter_decoded(rec: Recording, topics: Iterable[str], decoders: Decoders | None = None) -> Iterator[tuple]:
+    decoders = decoders or Decoders(rec)
+    wanted = set(topics)
+    for m in rec.messages:
+        if m.topic in wanted:
+            msg = decoders.decode(m)
+            if msg is not None:
+                yield m, msg

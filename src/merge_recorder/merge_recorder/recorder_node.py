@@ -1,0 +1,392 @@
+"""recorder node: records every topic of the graph into one MCAP file (raw CDR, ros2msg schemas, zstd chunks).
+
+Topics: those named in ``topics`` ("name:pkg/msg/Type", subscribed at start-up, so nothing published after the
+recorder is up is missed) plus every topic discovered every ``discovery_period`` s (get_topic_names_and_types),
+minus ``exclude`` (fnmatch patterns). Each is subscribed raw (bytes, no Python conversion) with a QoS that matches
+its publishers (best effort / transient local where every publisher is), depth ``depth``.
+
+A topic whose type has no .msg definition under the ament prefixes or no Python class is skipped, logged once and
+listed in the "recorder" metadata record at close; the recorder never takes the graph down (every callback catches).
+
+Metadata records: "run" (scenario, traffic model, seeds, agent, code revision, start time, ...), "config_files"
+(the contents of config/*.yaml), "models" (sha256 of models/**/actor.pt), "bridge_parameters" (read from the
+running /sumo_bridge node's parameter service), and at close "recorder" (message counts, skipped topics, stop time).
+
+Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
+and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
+complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the pending callbacks are drained, the
+"recorder" metadata and the summary/footer are written, exit 0.
+"""
+from __future__ import annotations
+
+import datetime as dt
+import fnmatch
+import hashlib
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from sumo_bridge.config import ConfigError, from_dict, repo_root
+from sumo_bridge.ros_io import all_params
+
+from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
+    message_definition
+
+DEFAULT_TOPICS = [
+    "/merge/world_state:merge_interfaces/msg/WorldState",
+    "/merge/jerk_command:merge_interfaces/msg/JerkCommand",
+    "/merge/episode_result:merge_interfaces/msg/EpisodeResult",
+    "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
+    "/merge/rl_plan:merge_interfaces/msg/SpeedProfile",
+    "/merge/decision:merge_interfaces/msg/MergeDecision",
+    "/clock:rosgraph_msgs/msg/Clock",
+]
+
+
+def merge_root() -> Path:
+    try:
+        return repo_root()
+    except ConfigError:
+        return Path.cwd()
+
+
+def default_output() -> Path:
+    return merge_root() / "runs" / "recordings" / (dt.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    output: str = ""                 # MCAP path; default runs/recordings/<timestamp>.mcap under $MERGE_ROOT
+    topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
+    exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
+    discovery_period: float = 0.5    # s (wall) between topic discoveries
+    depth: int = 100                 # subscription queue depth (keep last)
+    chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
+    flush_period: float = 1.0        # s (wall): a chunk is written at least this often (bounds kill -9 loss)
+    compression: str = "zstd"        # zstd | lz4 | none
+    # what the run was; written into the "run" metadata record (the bridge's own parameters are read as well)
+    scenario: str = ""               # scenario file (default config/scenario.yaml)
+    traffic_model: str = ""
+    seed: int = -1
+    episodes: int = -1
+    agent: str = ""
+    config_dir: str = ""             # default $MERGE_ROOT/config
+    models_dir: str = ""             # default $MERGE_ROOT/models
+    bridge_node: str = "/sumo_bridge"
+
+    def __post_init__(self) -> None:
+        if self.compression not in ("zstd", "lz4", "none"):
+            raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
+        if self.chunk_size <= 0 or self.flush_period <= 0 or self.discovery_period <= 0 or self.depth <= 0:
+            raise ConfigError("recorder: chunk_size, flush_period, discovery_period and depth must be > 0")
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def code_revision(root: Path) -> str:
+    try:
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5)
+        return out.stdout.strip() if out.returncode == 0 else f"unknown ({out.stderr.strip()[:200]})"
+    except (OSError, subprocess.SubprocessError) as exc:
+        return f"unknown ({exc})"
+
+
+class Recorder(Node):
+    def __init__(self) -> None:
+        super().__init__("recorder", automatically_declare_parameters_from_overrides=True)
+        self.p = from_dict(RecorderParams, all_params(self), "recorder")
+        from mcap.writer import CompressionType, Writer
+        self.path = Path(self.p.output) if self.p.output else default_output()
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.file = open(self.path, "wb")
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+        self.writer = Writer(self.file, chunk_size=self.p.chunk_size, compression=comp[self.p.compression])
+        self.writer.start(profile="ros2", library="merge_recorder")
+        self.started_ns = time.time_ns()
+        self.closed = False
+        self.schemas: dict[str, int] = {}        # type -> schema id
+        self.channels: dict[str, int] = {}       # topic -> channel id (registered at the first message)
+        self.subs: dict[str, object] = {}        # topic -> subscription
+        self.types: dict[str, str] = {}          # topic -> type
+        self.counts: dict[str, int] = {}
+        self.skipped: dict[str, str] = {}        # "topic (type)" -> why
+        self.errors = 0
+        self.unflushed = 0
+        self.last_flush = time.monotonic()
+        self.bridge_params_state = "pending"
+        self._param_futures = None
+        self.write_start_metadata()
+        for spec in self.p.topics:
+            topic, _, type_name = str(spec).partition(":")
+            if topic and type_name:
+                self.subscribe(topic.strip(), type_name.strip())
+        self.create_timer(self.p.discovery_period, self.safe(self.discover))
+        self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
+        self.discover()
+        self.get_logger().info(f"recording to {self.path}")
+
+    # ------------------------------------------------------------------ helpers
+    def safe(self, fn):
+        def wrapped(*a):
+            try:
+                fn(*a)
+            except Exception as exc:  # noqa: BLE001 - the recorder must never take the graph down
+                self.errors += 1
+                self.get_logger().error(f"recorder: {fn.__name__}: {type(exc).__name__}: {exc}",
+                                        throttle_duration_sec=2.0)
+        wrapped.__name__ = getattr(fn, "__name__", "callback")
+        return wrapped
+
+    def excluded(self, topic: str) -> bool:
+        return any(pat and fnmatch.fnmatchcase(topic, pat) for pat in self.p.exclude)
+
+    def skip(self, topic: str, type_name: str, why: str) -> None:
+        key = f"{topic} ({type_name})"
+        if key not in self.skipped:
+            self.skipped[key] = why
+            self.get_logger().warning(f"not recording {key}: {why}")
+
+    def qos_for(self, topic: str) -> QoSProfile:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p.depth,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # noqa: BLE001
+            infos = []
+        if infos:
+            if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
+                qos.reliability = ReliabilityPolicy.BEST_EFFORT
+            if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
+                qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        return qos
+
+    # ------------------------------------------------------------------ topics
+    def subscribe(self, topic: str, type_name: str) -> None:
+        if topic in self.subs or self.excluded(topic):
+            return
+        key = f"{topic} ({type_name})"
+        if key in self.skipped:
+            return
+        try:
+            type_name = canonical_type(type_name)
+            cls = import_message_type(type_name)
+            if type_name not in self.schemas:
+                text = message_definition(type_name)
+                self.schemas[type_name] = self.writer.register_schema(type_name, SCHEMA_ENCODING, text.encode())
+        except UnknownType as exc:
+            self.skip(topic, type_name, str(exc))
+            return
+        self.types[topic] = type_name
+        self.subs[topic] = self.create_subscription(cls, topic, self.make_callback(topic), self.qos_for(topic),
+                                                    raw=True)
+
+    def discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or self.excluded(topic):
+                continue
+            if len(types) != 1:
+                self.skip(topic, ",".join(types), "more than one type on the topic")
+                continue
+            self.subscribe(topic, types[0])
+        self.maybe_fetch_bridge_params()
+
+    def make_callback(self, topic: str):
+        def on_message(data: bytes, info) -> None:
+            try:
+                now = time.time_ns()
+                cid = self.channels.get(topic)
+                if cid is None:
+                    cid = self.writer.register_channel(topic, MESSAGE_ENCODING, self.schemas[self.types[topic]],
+                                                       {"type": self.types[topic]})
+                    self.channels[topic] = cid
+                log_time = info.get("received_timestamp") or now if isinstance(info, dict) else now
+                pub_time = info.get("source_timestamp") or log_time if isinstance(info, dict) else log_time
+                n = self.counts.get(topic, 0)
+                self.writer.add_message(cid, log_time=int(log_time), data=bytes(data), publish_time=int(pub_time),
+                                        sequence=n)
+                self.counts[topic] = n + 1
+                self.unflushed += 1
+            except Exception as exc:  # noqa: BLE001
+                self.errors += 1
+                self.get_logger().error(f"recorder: {topic}: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
+        return on_message
+
+    def maybe_flush(self) -> None:
+        if self.unflushed and time.monotonic() - self.last_flush >= self.p.flush_period:
+            self.flush()
+
+    def flush(self) -> None:
+        self.writer.flush()   # closes the chunk in progress, writes it and its message indexes, flushes the file
+        self.unflushed = 0
+        self.last_flush = time.monotonic()
+
+    # ------------------------------------------------------------------ metadata
+    def write_start_metadata(self) -> None:
+        root = merge_root()
+        cfg = Path(self.p.config_dir) if self.p.config_dir else root / "config"
+        scenario = Path(self.p.scenario) if self.p.scenario else cfg / "scenario.yaml"
+        run = {
+            "scenario_file": str(scenario),
+            "scenario": scenario.read_text() if scenario.is_file() else "",
+            "traffic_model": self.p.traffic_model,
+            "seed": str(self.p.seed) if self.p.seed >= 0 else "",
+            "episodes": str(self.p.episodes) if self.p.episodes >= 0 else "",
+            "seeds": (f"{self.p.seed}..{self.p.seed + self.p.episodes - 1}"
+                      if self.p.seed >= 0 and self.p.episodes > 0 else ""),
+            "agent": self.p.agent,
+            "code_revision": code_revision(root),
+            "recorder_start_time": dt.datetime.fromtimestamp(self.started_ns * 1e-9, tz=dt.timezone.utc).isoformat(),
+            "recorder_start_time_ns": str(self.started_ns),
+            "host": socket.gethostname(),
+            "ros_domain_id": os.environ.get("ROS_DOMAIN_ID", "0"),
+            "rmw_implementation": os.environ.get("RMW_IMPLEMENTATION", ""),
+            "output": str(self.path),
+        }
+        self.writer.add_metadata("run", run)
+        files = {}
+        if cfg.is_dir():
+            for f in sorted(cfg.glob("*.yaml")):
+                try:
+                    files[str(f.relative_to(root)) if f.is_relative_to(root) else str(f)] = f.read_text()
+                except OSError as exc:
+                    files[str(f)] = f"<unreadable: {exc}>"
+        self.writer.add_metadata("config_files", files)
+        models_dir = Path(self.p.models_dir) if self.p.models_dir else root / "models"
+        models = {}
+        if models_dir.is_dir():
+            for f in sorted(models_dir.rglob("actor.pt")):
+                key = str(f.relative_to(root)) if f.is_relative_to(root) else str(f)
+                models[key] = sha256_file(f)
+        self.writer.add_metadata("models", models)
+        self.file.flush()
+
+    def maybe_fetch_bridge_params(self) -> None:
+        """Once the bridge is up, ask its parameter service for every parameter (the truth about seeds, traffic)."""
+        if self.bridge_params_state != "pending":
+            return
+        name = self.p.bridge_node
+        ns, _, base = name.rpartition("/")
+        if (base, ns or "/") not in self.get_node_names_and_namespaces():
+            return
+        from rcl_interfaces.srv import GetParameters, ListParameters
+        if self._param_futures is None:
+            if getattr(self, "_list_cli", None) is None:
+                self._list_cli = self.create_client(ListParameters, f"{name}/list_parameters")
+                self._get_cli = self.create_client(GetParameters, f"{name}/get_parameters")
+            if not self._list_cli.service_is_ready():
+                return
+            self._param_futures = [self._list_cli.call_async(ListParameters.Request()), None]
+            self._param_names = None
+            self._param_deadline = time.monotonic() + 5.0
+            self.bridge_params_state = "asking"
+            self._param_timer = self.create_timer(0.1, self.safe(self.poll_bridge_params))
+
+    def poll_bridge_params(self) -> None:
+        if self.bridge_params_state != "asking":
+            return
+        from rcl_interfaces.srv import GetParameters
+        lf, gf = self._param_futures
+        if time.monotonic() > self._param_deadline:
+            self.bridge_params_state = "timeout"
+        elif gf is None and lf.done():
+            names = list(lf.result().result.names)
+            self._param_names = names
+            self._param_futures[1] = self._get_cli.call_async(GetParameters.Request(names=names))
+        elif gf is not None and gf.done():
+            values = gf.result().values
+            out = {n: json.dumps(param_value(v)) for n, v in zip(self._param_names, values)}
+            out["node"] = self.p.bridge_node
+            self.writer.add_metadata("bridge_parameters", out)
+            self.file.flush()
+            self.bridge_params_state = "done"
+        if self.bridge_params_state != "asking":
+            self._param_timer.cancel()
+
+    # ------------------------------------------------------------------ close
+    def close(self) -> None:
+        if self.closed:
+            return
+        self.closed = True
+        stop_ns = time.time_ns()
+        self.writer.add_metadata("recorder", {
+            "stop_time": dt.datetime.fromtimestamp(stop_ns * 1e-9, tz=dt.timezone.utc).isoformat(),
+            "duration_s": f"{(stop_ns - self.started_ns) * 1e-9:.3f}",
+            "message_counts": json.dumps(self.counts, sort_keys=True),
+            "skipped_topics": json.dumps(self.skipped, sort_keys=True),
+            "callback_errors": str(self.errors),
+            "bridge_parameters": self.bridge_params_state,
+        })
+        self.writer.finish()
+        self.file.close()
+        total = sum(self.counts.values())
+        self.get_logger().info(f"closed {self.path}: {total} messages on {len(self.counts)} topics"
+                               + (f"; skipped {', '.join(sorted(self.skipped))}" if self.skipped else ""))
+
+
+def param_value(v):
+    """rcl_interfaces/ParameterValue -> Python value."""
+    return {1: lambda: v.bool_value, 2: lambda: v.integer_value, 3: lambda: v.double_value,
+            4: lambda: v.string_value, 5: lambda: list(v.byte_array_value), 6: lambda: list(v.bool_array_value),
+            7: lambda: list(v.integer_array_value), 8: lambda: list(v.double_array_value),
+            9: lambda: list(v.string_array_value)}.get(v.type, lambda: None)()
+
+
+def main(args=None) -> int:
+    """Own signal handling: SIGINT/SIGTERM end the spin loop, pending callbacks are drained, the file is closed."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = None
+    code = 0
+    executor = SingleThreadedExecutor()
+    try:
+        node = Recorder()
+        executor.add_node(node)
+        while not stop["flag"] and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        end = time.monotonic() + 0.3   # drain what has already arrived
+        while time.monotonic() < end and rclpy.ok():
+            executor.spin_once(timeout_sec=0.02)
+    except ConfigError as exc:
+        print(f"configuration error: {exc}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except Exception as exc:  # noqa: BLE001
+                print(f"recorder: closing the file failed: {exc}", file=sys.stderr)
+                code = code or 1
+            executor.remove_node(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

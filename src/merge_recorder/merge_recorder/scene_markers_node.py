@@ -1,0 +1,151 @@
+"""scene_markers node: the merge scene as visualization_msgs/MarkerArray on /merge/markers, for Foxglove's 3D panel.
+
+In: /merge/world_state (WorldState), the plan topics (SpeedProfile; default /merge/st_plan and /merge/rl_plan).
+Out: /merge/markers, one MarkerArray per world state, frame "map" (the SUMO network frame, metres):
+  ns "route"    LINE_STRIP: the ego's route (grey)
+  ns "vehicles" CUBE per car, centred half a length behind the front bumper (x, y are front-bumper centres):
+                the ego green, yawed along its route; highway cars white, along +x
+  ns "plans"    LINE_STRIP per plan topic along the ego's route: (x, y) = path.xy(s_i) of the plan's samples
+                (st blue, rl orange, others magenta); drawn while the plan's episode is the current one
+  ns "label"    TEXT_VIEW_FACING above the ego: episode, tick, speed
+The first marker of every array is DELETEALL, so cars that left the sensor range disappear.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from geometry_msgs.msg import Point
+from merge_interfaces.msg import SpeedProfile, WorldState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from sumo_bridge.ros_io import load_params, run_node
+
+MARKER_TOPIC = "/merge/markers"
+GREEN = (0.1, 0.9, 0.2, 1.0)
+WHITE = (1.0, 1.0, 1.0, 1.0)
+GREY = (0.5, 0.5, 0.5, 0.8)
+PLAN_COLORS = {"st": (0.2, 0.4, 1.0, 1.0), "rl": (1.0, 0.55, 0.0, 1.0)}
+OTHER_PLAN = (0.9, 0.2, 0.9, 1.0)
+CAR_WIDTH, CAR_HEIGHT = 1.8, 1.5
+
+
+@dataclass(frozen=True)
+class SceneMarkerParams:
+    world_topic: str = "/merge/world_state"
+    plan_topics: list = field(default_factory=lambda: ["/merge/st_plan", "/merge/rl_plan"])
+    marker_topic: str = MARKER_TOPIC
+    max_plan_age_ticks: int = 5      # a plan older than this many ticks of the current episode is not drawn
+
+
+def ego_path():
+    from sumo_bridge.geometry import route_geometry
+    from sumo_bridge.network import build_network
+    from sumo_bridge.scenario import load_scenario
+    return route_geometry(build_network(), load_scenario()).path
+
+
+def _color(rgba) -> ColorRGBA:
+    return ColorRGBA(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+
+
+def _yaw_quat(marker: Marker, yaw: float) -> None:
+    marker.pose.orientation.z = math.sin(yaw / 2.0)
+    marker.pose.orientation.w = math.cos(yaw / 2.0)
+
+
+def path_yaw(path, s: float) -> float:
+    x0, y0 = path.xy(s - 0.5)
+    x1, y1 = path.xy(s + 0.5)
+    return math.atan2(y1 - y0, x1 - x0)
+
+
+def scene_markers(world: WorldState, plans: dict, path, max_plan_age_ticks: int = 5) -> MarkerArray:
+    """The MarkerArray of one world state and the latest plan per topic (a dict topic -> SpeedProfile)."""
+    out = MarkerArray()
+    header = world.header
+    if not header.frame_id:
+        header.frame_id = "map"
+
+    def marker(ns: str, mid: int, mtype: int) -> Marker:
+        m = Marker(ns=ns, id=mid, type=mtype, action=Marker.ADD)
+        m.header = header
+        m.pose.orientation.w = 1.0
+        return m
+
+    clear = Marker(action=Marker.DELETEALL)
+    clear.header = header
+    out.markers.append(clear)
+
+    route = marker("route", 0, Marker.LINE_STRIP)
+    route.scale.x = 0.2
+    route.color = _color(GREY)
+    route.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in zip(path.x_points, path.y_points)]
+    out.markers.append(route)
+
+    e = world.ego
+    yaw = path_yaw(path, e.s)
+    cx, cy = path.xy(e.s - e.length / 2.0)
+    ego = marker("vehicles", 0, Marker.CUBE)
+    ego.pose.position.x, ego.pose.position.y, ego.pose.position.z = float(cx), float(cy), CAR_HEIGHT / 2
+    _yaw_quat(ego, yaw)
+    ego.scale.x, ego.scale.y, ego.scale.z = float(e.length), CAR_WIDTH, CAR_HEIGHT
+    ego.color = _color(GREEN)
+    out.markers.append(ego)
+    for i, v in enumerate(world.vehicles, start=1):
+        m = marker("vehicles", i, Marker.CUBE)
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(v.x - v.length / 2.0), float(v.y), \
+            CAR_HEIGHT / 2
+        m.scale.x, m.scale.y, m.scale.z = float(v.length), CAR_WIDTH, CAR_HEIGHT
+        m.color = _color(WHITE)
+        out.markers.append(m)
+
+    for i, (topic, plan) in enumerate(sorted(plans.items())):
+        if plan is None or plan.episode_id != world.episode_id or not len(plan.s):
+            continue
+        if world.tick - plan.tick > max_plan_age_ticks or plan.tick > world.tick:
+            continue
+        m = marker("plans", i, Marker.LINE_STRIP)
+        m.scale.x = 0.35
+        m.color = _color(PLAN_COLORS.get(plan.planner, OTHER_PLAN))
+        m.points = [Point(x=float(x), y=float(y), z=0.3) for x, y in (path.xy(float(s)) for s in plan.s)]
+        out.markers.append(m)
+
+    label = marker("label", 0, Marker.TEXT_VIEW_FACING)
+    label.pose.position.x, label.pose.position.y, label.pose.position.z = float(e.x), float(e.y), 4.0
+    label.scale.z = 1.5
+    label.color = _color(GREEN)
+    label.text = f"ep {world.episode_id} tick {world.tick}  v {e.speed:.1f} m/s"
+    out.markers.append(label)
+    return out
+
+
+class SceneMarkers(Node):
+    def __init__(self) -> None:
+        super().__init__("scene_markers", automatically_declare_parameters_from_overrides=True)
+        self.p = load_params(self, SceneMarkerParams)
+        self.path = ego_path()
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub = self.create_publisher(MarkerArray, self.p.marker_topic, qos)
+        self.plans: dict[str, SpeedProfile | None] = {t: None for t in self.p.plan_topics}
+        self.create_subscription(WorldState, self.p.world_topic, self.on_world, qos)
+        for t in self.p.plan_topics:
+            self.create_subscription(SpeedProfile, t, lambda msg, t=t: self.plans.__setitem__(t, msg), qos)
+
+    def on_world(self, msg: WorldState) -> None:
+        try:
+            self.pub.publish(scene_markers(msg, self.plans, self.path, self.p.max_plan_age_ticks))
+        except Exception as exc:  # noqa: BLE001 - a visualisation must never take the graph down
+            self.get_logger().error(f"cannot draw tick {msg.tick}: {type(exc).__name__}: {exc}",
+                                    throttle_duration_sec=2.0)
+
+
+def main(args=None) -> int:
+    return run_node(SceneMarkers, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

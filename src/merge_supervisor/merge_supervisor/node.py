@@ -1,0 +1,211 @@
+"""merge_supervisor node: Algorithm 1 over the graph, one command per world-state tick.
+
+In: /merge/world_state, /merge/rl_plan (the policy's rollout, SpeedProfile), /merge/st_plan (the ST plan from the
+current state); the ST plan from the rollout's terminal state comes from the planner's PlanFromState service.
+Out: /merge/jerk_command and /merge/decision (MergeDecision: controller and rule).
+
+Only plans that answer the current (episode, tick) are used. Fallbacks, each counted and reported in the decision's
+rule: no RL plan by ``input_deadline`` -> the ST plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
+-fallback_decel ("st_missing"); the terminal-state service unanswered by the deadline -> treated as unsafe -> ST
+("rl_terminal_unanswered"); an infeasible ST plan is still the ST plan (it is the planner's safe braking profile).
+mode "st" / "rl" passes one planner's command through the same checks of tick and freshness (the agents alone).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
+from merge_interfaces.srv import PlanFromState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from sumo_bridge.config import check, from_dict
+from sumo_bridge.geometry import route_geometry
+from sumo_bridge.kinematics import braking_jerk
+from sumo_bridge.network import build_network
+from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
+from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, snapshot_to_msg
+from sumo_bridge.scenario import load_scenario
+
+from .algorithm1 import SupervisorConfig, compare, rollout_check, terminal_check
+
+DECISION_TOPIC = "/merge/decision"
+
+
+@dataclass(frozen=True)
+class SupervisorNodeParams:
+    mode: str = "combined"           # "combined" (Algorithm 1), "st" or "rl" (one planner alone)
+    rollout_ticks: int = 5
+    d_min: float = 5.1
+    strictly_better: bool = True
+    input_deadline: float = 0.3      # s wall after the world state: then the fallbacks apply
+    fallback_decel: float = 2.0      # m/s^2
+    st_plan_topic: str = "/merge/st_plan"
+    st_plan_service: str = "/merge/st_plan_from_state"
+    rl_plan_topic: str = "/merge/rl_plan"
+    command_topic: str = COMMAND_TOPIC
+    decision_topic: str = DECISION_TOPIC
+
+    def __post_init__(self) -> None:
+        check(self.mode in ("combined", "st", "rl"), f"mode must be combined, st or rl, got {self.mode!r}")
+        check(self.input_deadline > 0, "input_deadline must be > 0")
+
+
+@dataclass
+class Profile:
+    """A SpeedProfile message as the arrays Algorithm 1 reads."""
+    t: np.ndarray
+    s: np.ndarray
+    j: np.ndarray
+    feasible: bool
+    jerk_command: float
+
+    @classmethod
+    def from_msg(cls, m: SpeedProfile) -> "Profile":
+        return cls(np.asarray(m.t), np.asarray(m.s), np.asarray(m.j), bool(m.feasible), float(m.jerk_command))
+
+
+@dataclass
+class TickInputs:
+    world: WorldState
+    received: float
+    snapshot: object = None
+    rl: SpeedProfile | None = None
+    st: SpeedProfile | None = None
+    waiting_terminal: bool = False
+    done: bool = False
+    counts: dict = field(default_factory=dict)
+
+
+class MergeSupervisor(Node):
+    def __init__(self) -> None:
+        super().__init__("merge_supervisor", automatically_declare_parameters_from_overrides=True)
+        self.p = load_params(self, SupervisorNodeParams)
+        self.cfg = from_dict(SupervisorConfig, {"rollout_ticks": self.p.rollout_ticks, "d_min": self.p.d_min,
+                                                "strictly_better": self.p.strictly_better}, "merge_supervisor")
+        self.path = route_geometry(build_network(), load_scenario()).path
+        self.warm_up()  # before subscribing: the bridge starts once every node listens, so no tick waits on a JIT
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
+        self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, qos)
+        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        if self.p.mode in ("combined", "st"):
+            self.create_subscription(SpeedProfile, self.p.st_plan_topic, self.on_st, qos)
+        if self.p.mode in ("combined", "rl"):
+            self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos)
+        self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
+        self.cur: TickInputs | None = None
+        self.rule_counts: dict[str, int] = {}
+        self.create_timer(0.005, self.on_timer)
+
+    def warm_up(self) -> None:
+        from st_planner.scenes import make_snapshot
+        from .algorithm1 import plan_min_centre_clearance
+        snap = make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)])
+        states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks)
+        plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]))
+        snapshot_to_msg(states[-1])
+
+    # ------------------------------------------------------------------ inputs
+    def matches(self, m) -> bool:
+        return self.cur is not None and not self.cur.done and (m.episode_id, m.tick) == (
+            self.cur.world.episode_id, self.cur.world.tick)
+
+    def on_world(self, msg: WorldState) -> None:
+        try:
+            snap = msg_to_snapshot(msg, self.path)
+        except ValueError as exc:
+            self.get_logger().error(f"ignoring world state: {exc}", throttle_duration_sec=1.0)
+            return
+        self.cur = TickInputs(msg, time.monotonic(), snap)
+        self.try_decide()
+
+    def on_st(self, msg: SpeedProfile) -> None:
+        if self.matches(msg):
+            self.cur.st = msg
+            self.try_decide()
+
+    def on_rl(self, msg: SpeedProfile) -> None:
+        if self.matches(msg):
+            self.cur.rl = msg
+            self.try_decide()
+
+    # ------------------------------------------------------------------ decision
+    def try_decide(self) -> None:
+        c = self.cur
+        if c is None or c.done or c.waiting_terminal:
+            return
+        if self.p.mode == "st":
+            if c.st is not None:
+                self.publish(c.st.jerk_command, "st", "st_only")
+            return
+        if self.p.mode == "rl":
+            if c.rl is not None:
+                self.publish(c.rl.jerk_command, "rl", "rl_only")
+            return
+        if c.rl is None or c.st is None:
+            return
+        t0 = time.perf_counter()
+        jerks = list(c.rl.j[1:self.cfg.rollout_ticks + 1])
+        states, commands, applied, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks)
+        c.counts = {"t0": t0, "states": states, "applied": applied}
+        if unsafe is not None:
+            self.publish(c.st.jerk_command, "st", "rl_rollout_unsafe", t0)
+            return
+        if not self.terminal_client.service_is_ready():
+            self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered", t0)
+            return
+        c.waiting_terminal = True
+        key = (c.world.episode_id, c.world.tick)
+        fut = self.terminal_client.call_async(PlanFromState.Request(state=snapshot_to_msg(states[-1])))
+        fut.add_done_callback(lambda f, key=key: self.on_terminal(f, key))
+
+    def on_terminal(self, future, key) -> None:
+        c = self.cur
+        if c is None or c.done or (c.world.episode_id, c.world.tick) != key:
+            return  # answered too late: the tick was already decided
+        c.waiting_terminal = False
+        plan = Profile.from_msg(future.result().plan)
+        states, applied, t0 = c.counts["states"], c.counts["applied"], c.counts["t0"]
+        if not terminal_check(states[-1], plan, self.cfg):
+            self.publish(c.st.jerk_command, "st", "rl_terminal_unsafe", t0)
+            return
+        rule = compare(states, applied, Profile.from_msg(c.st), self.cfg)
+        if rule == "rl_safe":
+            self.publish(c.rl.jerk_command, "rl", rule, t0)
+        else:
+            self.publish(c.st.jerk_command, "st", rule, t0)
+
+    def on_timer(self) -> None:
+        c = self.cur
+        if c is None or c.done or time.monotonic() - c.received < self.p.input_deadline:
+            return
+        if c.st is not None:
+            self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered" if c.waiting_terminal else "rl_missing")
+        else:  # nothing safe to follow (and RL never runs unsupervised in combined mode): brake within the limits
+            e = c.snapshot.ego
+            self.publish(braking_jerk(e.accel, self.p.fallback_decel, c.snapshot.dt), "fallback",
+                         "rl_missing" if self.p.mode == "rl" else "st_missing")
+
+    def publish(self, jerk: float, controller: str, rule: str, t0: float | None = None) -> None:
+        c = self.cur
+        c.done = True
+        w = c.world
+        cmd = JerkCommand(episode_id=w.episode_id, tick=w.tick, jerk=float(jerk), source=controller, reason=rule)
+        cmd.header = w.header
+        self.cmd_pub.publish(cmd)
+        dec = MergeDecision(episode_id=w.episode_id, tick=w.tick, controller=controller, rule=rule, jerk=float(jerk),
+                            decision_time=(time.perf_counter() - t0) if t0 is not None else 0.0)
+        dec.header = w.header
+        self.decision_pub.publish(dec)
+        self.rule_counts[rule] = self.rule_counts.get(rule, 0) + 1
+
+
+def main(args=None) -> int:
+    return run_node(MergeSupervisor, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

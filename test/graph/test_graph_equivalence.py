@@ -1,0 +1,62 @@
+"""The full graph (bridge, ST planner, DDPG policy, supervisor as processes) and the in-process combined agent give
+the same commands and outcomes for the same seeds."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from graph_helpers import ROOT
+from merge_supervisor.agents import make_agent
+from sumo_bridge.episodes import run_episode
+from sumo_bridge.simulation import MergeSimulation
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope="module")
+def artefact(tmp_path_factory):
+    """A small deterministic policy: the real artefact format, untrained weights (CI needs no training)."""
+    from ddpg_policy.artefact import write_artefact
+    from ddpg_policy.policy import JerkActor
+    torch.manual_seed(3)
+    actor = JerkActor()
+    with torch.no_grad():
+        actor.layers[-1].weight.mul_(0.05)  # small jerks, so both planners get their turn
+    d = tmp_path_factory.mktemp("policy")
+    write_artefact(actor, d, {"traffic_model": "test", "seed": 3})
+    return d
+
+
+def run_graph(agent: str, traffic: str, episodes: int, seed: int, model_dir, out) -> dict:
+    cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", agent, "--traffic", traffic,
+           "--episodes", str(episodes), "--seed", str(seed), "--json", str(out), "--timeout", "240",
+           "--param", f"ddpg_policy:model_dir:={model_dir}",
+           # generous deadlines: this test is about equal decisions, not timing on a loaded 2-core machine
+           "--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0",
+           "--param", "supervisor_st:input_deadline:=3.0"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return json.loads(out.read_text())
+
+
+@pytest.mark.parametrize("agent", ["combined", "st"])
+def test_graph_matches_in_process(agent, artefact, tmp_path):
+    traffic, episodes, seed = "medium", 2, 40
+    graph = run_graph(agent, traffic, episodes, seed, artefact, tmp_path / "graph.json")
+    sim = MergeSimulation()
+    local_agent = make_agent(agent, model_dir=artefact)
+    local = [run_episode(sim, local_agent, traffic, s) for s in range(seed, seed + episodes)]
+    sim.close()
+    assert len(graph["episodes"]) == episodes
+    for g, l in zip(graph["episodes"], local):
+        assert g["seed"] == l["seed"]
+        assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0
+        assert (g["outcome"], g["ticks"]) == (l["outcome"], l["ticks"])
+        assert g["mean_abs_jerk"] == pytest.approx(l["mean_abs_jerk"], abs=1e-9)
+        assert (math.isnan(g["time_to_merge"]) and math.isnan(l["time_to_merge"])) or \
+            g["time_to_merge"] == pytest.approx(l["time_to_merge"], abs=1e-9)
