@@ -4,9 +4,10 @@
 mapped affinely onto [jerk_min, jerk_max]; the same math as SB3's DDPG/TD3 actor followed by ``unscale_action``
 (and as SB3's SAC actor's deterministic action, tanh of the Gaussian mean).
 
-:class:`TorchPolicy` evaluates it per tick. A torch call on a single 20-vector costs tens of microseconds of
-dispatch overhead, so the policy keeps the weights as float32 numpy arrays and does the three matrix products in
-numpy (about 20 us a call); :meth:`TorchPolicy.act_torch` runs the torch module itself, for verification.
+:class:`TorchPolicy` evaluates it per tick. A torch call on a single 20-vector costs about 70 us (median, one
+thread; its tail reaches milliseconds on a busy machine), so the policy keeps the weights as float32 numpy arrays
+and does the three matrix products in numpy (about 20 us a call, equal to the torch module within 1e-5);
+:meth:`TorchPolicy.act_torch` runs the torch module itself, for verification.
 """
 from __future__ import annotations
 

@@ -38,8 +38,10 @@ def from_dict(cls: type[T], data: Any, where: str) -> T:
     kwargs = {name: _coerce(hints[name], value, f"{where}.{name}") for name, value in data.items()}
     try:
         return cls(**kwargs)
-    except ConfigError:
-        raise
+    except ConfigError as exc:  # a range check of this level; nested levels already named their place
+        if str(exc).startswith(where.split(".")[0]):
+            raise
+        raise ConfigError(f"{where}: {exc}") from exc
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{where}: {exc}") from exc
 

@@ -84,24 +84,13 @@ def load_traffic_models(path: str | Path | None = None) -> dict[str, TrafficMode
     for name, body in data.items():
         if not isinstance(body, dict):
             raise ConfigError(f"traffic_models.{name}: expected a mapping")
-        models[str(name)] = _from_dict_located(TrafficModel, {"name": str(name), **body}, f"traffic_models.{name}")
+        models[str(name)] = from_dict(TrafficModel, {"name": str(name), **body}, f"traffic_models.{name}")
     return models
 
 
 def load_scenario(path: str | Path | None = None) -> ScenarioParams:
     path = Path(path) if path else config_path("scenario.yaml")
-    return _from_dict_located(ScenarioParams, load_yaml(path), "scenario")
-
-
-def _from_dict_located(cls, data, where: str):
-    """from_dict, but a range check failing in a (nested) __post_init__ also says where (e.g. which traffic model):
-    from_dict re-raises those ConfigErrors without a location ("tau must be > 0")."""
-    try:
-        return from_dict(cls, data, where)
-    except ConfigError as exc:
-        if str(exc).startswith(where):
-            raise
-        raise ConfigError(f"{where}: {exc}") from exc
+    return from_dict(ScenarioParams, load_yaml(path), "scenario")
 
 
 def traffic_model(name: str, models: dict[str, TrafficModel] | None = None) -> TrafficModel:
