@@ -286,6 +286,10 @@ def test_numpy_path_equals_torch_and_is_fast(tmp_path):
     assert np.median(times) < 0.2e-3, f"act takes {np.median(times) * 1e6:.0f} us"
     with pytest.raises(ValueError, match="shape"):
         policy.act(np.zeros(19, np.float32))
+    bad = x.copy()
+    bad[3] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        policy.act(bad)
 
 
 # ---------------------------------------------------------------------------------------------------- evaluation

@@ -99,7 +99,7 @@ class TorchPolicy:
         h *= self._half
         h += self._mid
         if not np.all(np.isfinite(h)):
-            raise FloatingPointError("policy produced a non-finite jerk (non-finite observation?)")
+            raise ValueError("policy produced a non-finite jerk: the observation has non-finite values")
         return h
 
     # ------------------------------------------------------------------ reference
