@@ -58,24 +58,34 @@ def main() -> int:
     from merge_supervisor.agents import AGENTS
     from sumo_bridge.metrics import format_summary, summarize
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--agent", default="st", choices=AGENTS)
+    ap.add_argument("--agent", default="st", choices=AGENTS + ("all",),
+                    help="'all': rl, st and combined on the same episodes (paired)")
+    ap.add_argument("--model", type=Path, help="RL artefact folder (default: models/<--trained-on>)")
+    ap.add_argument("--trained-on", default=None, help="traffic model whose shipped RL weights to use (default: --traffic)")
     ap.add_argument("--traffic", default="heavy")
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
-    t0 = time.perf_counter()
-    results = evaluate(a.agent, a.traffic, a.episodes, a.seed, a.workers)
-    wall = time.perf_counter() - t0
-    s = summarize(results)
-    print(format_summary(s, f"{a.agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))
-    print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
+    options = {"trained_on": a.trained_on or a.traffic}
+    if a.model:
+        options["model_dir"] = str(a.model)
+    docs = []
+    for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
+        t0 = time.perf_counter()
+        results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options)
+        wall = time.perf_counter() - t0
+        s = summarize(results)
+        print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))
+        print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
+        docs.append({"agent": agent, "traffic": a.traffic, "episodes": a.episodes, "seed": a.seed,
+                     "rl_model": options.get("model_dir") or f"models/{options['trained_on']}" if agent != "st" else None,
+                     "workers": a.workers, "wall_s": wall, "code_revision": code_revision(), **s,
+                     "per_episode": results})
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        doc = {"agent": a.agent, "traffic": a.traffic, "episodes": a.episodes, "seed": a.seed,
-               "workers": a.workers, "wall_s": wall, "code_revision": code_revision(), **s, "per_episode": results}
-        a.json.write_text(json.dumps(doc, indent=1))
+        a.json.write_text(json.dumps(docs[0] if len(docs) == 1 else docs, indent=1))
     return 0
 
 

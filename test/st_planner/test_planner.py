@@ -127,12 +127,6 @@ def test_exact_fallback_reported(planner):
     assert r2.cost <= r.cost + 1e-9 or r2.source == "exact_search"
 
 
-def test_timing_reasonable(planner):
-    rng = np.random.default_rng(5)
-    t = [planner.plan(random_scene(rng)).timing["total"] for _ in range(100)]
-    assert np.median(t) < 10.0      # loose: the benchmark (bench.py) measures the real numbers
-
-
 # ---------------------------------------------------------------------------------------------- input validation
 def test_nan_and_empty_inputs(planner):
     snap = make_snapshot(ego_s=10.0, cars=[(150.0, 10.0)])
@@ -148,12 +142,13 @@ def test_nan_and_empty_inputs(planner):
     bad = replace(snap, merge_s=float("nan"))
     with pytest.raises(ValueError, match="merge_s"):
         planner.plan(bad)
-    bad = replace(snap, path=EgoPath(np.array([]), np.array([]), np.array([])))
+    # a bad route geometry is refused when it is built, so no snapshot can carry one
     with pytest.raises(ValueError, match="s_points"):
-        planner.plan(bad)
-    bad = replace(snap, path=EgoPath(np.array([0.0, 1.0]), np.array([0.0, np.nan]), np.array([0.0, 0.0])))
+        EgoPath(np.array([]), np.array([]), np.array([]))
     with pytest.raises(ValueError, match="x_points"):
-        planner.plan(bad)
+        EgoPath(np.array([0.0, 1.0]), np.array([0.0, np.nan]), np.array([0.0, 0.0]))
+    with pytest.raises(ValueError, match="path"):
+        planner.plan(replace(snap, path="not a path"))
 
 
 _FIELDS = ("x", "y", "s", "speed", "accel", "length")

@@ -19,14 +19,13 @@ Sources, in order of preference:
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
-from sumo_bridge.world import EgoPath, VehicleState, WorldSnapshot
+from sumo_bridge.world import WorldSnapshot, validate_snapshot  # noqa: F401 (validate_snapshot: re-exported)
 
 from .config import STPlannerConfig
 from .lattice import LatticeSpec, STLattice, START_COLLIDES, BUDGET
@@ -52,66 +51,6 @@ class Plan:
     lattice_s: np.ndarray | None = None  # its absolute path coordinate
 
 
-# ----------------------------------------------------------------------------------------------- validation
-_VEHICLE_FIELDS = ("x", "y", "s", "speed", "accel", "length")
-
-
-def _check_number(val, what: str) -> float:
-    if isinstance(val, bool) or not isinstance(val, numbers.Real):
-        raise ValueError(f"{what} must be a real number, got {val!r}")
-    f = float(val)
-    if not math.isfinite(f):
-        raise ValueError(f"{what} is not finite: {val!r}")
-    return f
-
-
-def _check_vehicle(v: VehicleState, role: str) -> None:
-    if not isinstance(v, VehicleState):
-        raise ValueError(f"{role} must be a VehicleState, got {type(v).__name__}")
-    for name in _VEHICLE_FIELDS:
-        _check_number(getattr(v, name), f"field {name!r} of vehicle {v.id!r} ({role})")
-    if v.speed < 0:
-        raise ValueError(f"field 'speed' of vehicle {v.id!r} ({role}) is negative: {v.speed!r}")
-    if v.length <= 0:
-        raise ValueError(f"field 'length' of vehicle {v.id!r} ({role}) must be > 0: {v.length!r}")
-
-
-def validate_snapshot(snapshot: WorldSnapshot) -> None:
-    """Raise ValueError (naming the field and the vehicle id) on NaN/inf, negative speed, bad arrays."""
-    if not isinstance(snapshot, WorldSnapshot):
-        raise ValueError(f"snapshot must be a WorldSnapshot, got {type(snapshot).__name__}")
-    for name in ("time", "merge_s", "goal_s", "dt", "sensor_range"):
-        _check_number(getattr(snapshot, name), f"snapshot field {name!r}")
-    if snapshot.dt <= 0:
-        raise ValueError(f"snapshot field 'dt' must be > 0: {snapshot.dt!r}")
-    _check_vehicle(snapshot.ego, "ego")
-    if not isinstance(snapshot.others, tuple):
-        raise ValueError(f"snapshot field 'others' must be a tuple, got {type(snapshot.others).__name__}")
-    for o in snapshot.others:
-        _check_vehicle(o, "other")
-    p = snapshot.path
-    if p is not None:
-        if not isinstance(p, EgoPath):
-            raise ValueError(f"snapshot field 'path' must be an EgoPath or None, got {type(p).__name__}")
-        shape = None
-        for name in ("s_points", "x_points", "y_points"):
-            try:
-                arr = np.asarray(getattr(p, name), dtype=np.float64)
-            except (TypeError, ValueError) as e:
-                raise ValueError(f"path field {name!r} is not a numeric array: {e}") from None
-            if arr.ndim != 1 or arr.size == 0:
-                raise ValueError(f"path field {name!r} must be a non-empty 1-D array, got shape {arr.shape}")
-            if not np.all(np.isfinite(arr)):
-                raise ValueError(f"path field {name!r} contains non-finite values")
-            if shape is None:
-                shape = arr.shape
-            elif arr.shape != shape:
-                raise ValueError(f"path field {name!r} has shape {arr.shape}, expected {shape}")
-            if name == "s_points" and arr.size > 1 and np.any(np.diff(arr) <= 0):
-                raise ValueError("path field 's_points' must be strictly increasing")
-
-
-# ----------------------------------------------------------------------------------------------- kernels
 @njit(cache=True)
 def rollout(v0, a0, jerks, dt, lim):
     """Exact ego_step roll-out from s = 0: arrays (N+1,) s, v, a, applied j (j[0] = 0)."""

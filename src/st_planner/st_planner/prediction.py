@@ -123,7 +123,7 @@ def predict_obstacles(snapshot: WorldSnapshot, times, config: STPlannerConfig | 
 
     Returns (s_pred, v_pred, length), s_pred and v_pred of shape (n_cars, n_times), length of shape (n_cars,).
     """
-    cfg = config or STPlannerConfig(warmup=False)
+    cfg = config or _DEFAULT_CONFIG
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     if times.size and (not np.all(np.isfinite(times)) or np.min(times) < 0):
         raise ValueError("times must be finite and >= 0")
@@ -135,10 +135,13 @@ def predict_obstacles(snapshot: WorldSnapshot, times, config: STPlannerConfig | 
     return So, Vo, length
 
 
+_DEFAULT_CONFIG = STPlannerConfig(warmup=False)
+
+
 def step_world(snapshot: WorldSnapshot, jerk: float, dt: float = 0.2,
                config: STPlannerConfig | None = None) -> WorldSnapshot:
     """f-hat(x, u): the world one tick later under the ego jerk command ``jerk``."""
-    cfg = config or STPlannerConfig(warmup=False)
+    cfg = config or _DEFAULT_CONFIG
     ego = snapshot.ego
     s1, v1, a1, _ = ego_step(ego.s, ego.speed, ego.accel, jerk, dt, cfg.limits)
     new_ego = ego.moved(s1 - ego.s, v1, a1, snapshot.path)

@@ -8,7 +8,9 @@ Frames and units
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import math
+import numbers
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -30,7 +32,7 @@ class VehicleState:
             x, y = path.xy(s)
         else:
             x, y = self.x + ds, self.y
-        return replace(self, x=float(x), y=float(y), s=float(s), speed=float(speed), accel=float(accel))
+        return VehicleState(self.id, float(x), float(y), float(s), float(speed), float(accel), self.length)
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,23 @@ class EgoPath:
     s_points: np.ndarray  # (n,) increasing
     x_points: np.ndarray  # (n,)
     y_points: np.ndarray  # (n,)
+
+    def __post_init__(self) -> None:
+        shape = None
+        for name in ("s_points", "x_points", "y_points"):
+            try:
+                arr = np.asarray(getattr(self, name), dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"path field {name!r} is not a numeric array: {exc}") from None
+            if arr.ndim != 1 or arr.size == 0:
+                raise ValueError(f"path field {name!r} must be a non-empty 1-D array, got shape {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"path field {name!r} contains non-finite values")
+            if shape is not None and arr.shape != shape:
+                raise ValueError(f"path field {name!r} has shape {arr.shape}, expected {shape}")
+            shape = arr.shape
+            if name == "s_points" and arr.size > 1 and np.any(np.diff(arr) <= 0):
+                raise ValueError("path field 's_points' must be strictly increasing")
 
     def xy(self, s: float) -> tuple[float, float]:
         return (float(np.interp(s, self.s_points, self.x_points)),
@@ -88,24 +107,52 @@ def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_
     return -min(car_s - (ego_s - ego_len), ego_s - car_rear)  # overlap depth
 
 
+_VEHICLE_FIELDS = ("x", "y", "s", "speed", "accel", "length")
+
+
+def _check_number(val, what: str) -> float:
+    if isinstance(val, bool) or not isinstance(val, numbers.Real):
+        raise ValueError(f"{what} must be a real number, got {val!r}")
+    if not math.isfinite(float(val)):
+        raise ValueError(f"{what} is not finite: {val!r}")
+    return float(val)
+
+
+def _check_vehicle(v, role: str) -> None:
+    if not isinstance(v, VehicleState):
+        raise ValueError(f"{role} must be a VehicleState, got {type(v).__name__}")
+    for name in _VEHICLE_FIELDS:
+        _check_number(getattr(v, name), f"world state: field {name!r} of vehicle {v.id!r} ({role})")
+    if v.speed < 0:
+        raise ValueError(f"world state: field 'speed' of vehicle {v.id!r} ({role}) is negative: {v.speed!r}")
+    if v.length <= 0:
+        raise ValueError(f"world state: field 'length' of vehicle {v.id!r} ({role}) must be > 0: {v.length!r}")
+
+
 def validate_snapshot(snap: WorldSnapshot) -> None:
-    """Raise ValueError naming the field and vehicle when a snapshot cannot be planned on."""
-    import math
+    """Raise ValueError naming the field and vehicle when a snapshot cannot be planned on (NaN/inf, negative speed,
+    non-positive length, duplicate ids, bad types). Vectorised: the per-vehicle checks run only to name a failure."""
+    if not isinstance(snap, WorldSnapshot):
+        raise ValueError(f"snapshot must be a WorldSnapshot, got {type(snap).__name__}")
     for name in ("time", "merge_s", "goal_s", "dt", "sensor_range"):
-        if not math.isfinite(getattr(snap, name)):
-            raise ValueError(f"world state: {name} is not finite ({getattr(snap, name)!r})")
+        _check_number(getattr(snap, name), f"world state: field {name!r}")
     if snap.dt <= 0:
-        raise ValueError(f"world state: dt must be > 0, got {snap.dt!r}")
-    seen = set()
-    for role, v in [("ego", snap.ego)] + [("vehicle", c) for c in snap.others]:
-        for name in ("x", "y", "s", "speed", "accel", "length"):
-            val = getattr(v, name)
-            if not math.isfinite(val):
-                raise ValueError(f"world state: {role} {v.id!r} field {name} is not finite ({val!r})")
-        if v.speed < 0:
-            raise ValueError(f"world state: {role} {v.id!r} has negative speed {v.speed!r}")
-        if v.length <= 0:
-            raise ValueError(f"world state: {role} {v.id!r} has non-positive length {v.length!r}")
-        if v.id in seen:
-            raise ValueError(f"world state: duplicate vehicle id {v.id!r}")
-        seen.add(v.id)
+        raise ValueError(f"world state: field 'dt' must be > 0, got {snap.dt!r}")
+    if not isinstance(snap.others, tuple):
+        raise ValueError(f"world state: field 'others' must be a tuple, got {type(snap.others).__name__}")
+    if snap.path is not None and not isinstance(snap.path, EgoPath):
+        raise ValueError(f"world state: field 'path' must be an EgoPath or None, got {type(snap.path).__name__}")
+    vehicles = (snap.ego,) + snap.others
+    try:
+        arr = np.array([[v.x, v.y, v.s, v.speed, v.accel, v.length] for v in vehicles], dtype=np.float64)
+        ok = bool(np.isfinite(arr).all() and (arr[:, 3] >= 0).all() and (arr[:, 5] > 0).all())
+    except (TypeError, ValueError, AttributeError):
+        ok = False
+    if not ok or any(type(getattr(v, f)) is bool for v in vehicles for f in _VEHICLE_FIELDS):
+        _check_vehicle(snap.ego, "ego")
+        for v in snap.others:
+            _check_vehicle(v, "other")
+    ids = [v.id for v in vehicles]
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise ValueError(f"world state: duplicate vehicle id {dup!r}")

@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+"""One benchmark for the whole stack, printed in one run:
+
+  ST plan time (median, p99), Algorithm 1 decision time (median, p99), episodes/s per agent in-process, the graph's
+  lockstep tick latency with the combined agent (median, p99), training steps/s, peak memory; with --compare OLD.json
+  the ratio of each figure to an earlier run.
+
+    source scripts/env.sh && python scripts/bench.py --json runs/bench.json [--compare runs/bench-old.json]
+
+The RL policy is the shipped models/heavy artefact (or --model). Timings are wall clock on a shared 2-core machine:
+compare figures as ratios within one run or between runs on the same machine.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+
+
+def pct(x) -> dict:
+    x = np.asarray(x, dtype=float) * 1e3
+    return {"median_ms": float(np.median(x)), "p99_ms": float(np.percentile(x, 99)), "n": int(x.size)}
+
+
+def bench_planning(instances, model_dir) -> dict:
+    from merge_supervisor.agents import make_agent
+    from merge_supervisor.algorithm1 import decide
+    from st_planner.planner import STPlanner
+    planner = STPlanner()
+    combined = make_agent("combined", model_dir=model_dir)
+    for _, snap in instances[:30]:
+        planner.plan(snap)
+        decide(snap, combined.policy, combined.planner.plan, combined.cfg)
+    st_t, a1_t, rules = [], [], {}
+    for _, snap in instances:
+        t = time.perf_counter()
+        planner.plan(snap)
+        st_t.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        d = decide(snap, combined.policy, combined.planner.plan, combined.cfg)
+        a1_t.append(time.perf_counter() - t)
+        rules[d.rule] = rules.get(d.rule, 0) + 1
+    return {"st_plan": pct(st_t), "algorithm1": {**pct(a1_t), "rules": rules}}
+
+
+def bench_episodes(model_dir, episodes: int) -> dict:
+    from merge_supervisor.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    sim = MergeSimulation()
+    out = {}
+    for name in ("gap_seeking", "st", "rl", "combined"):
+        agent = make_agent(name, model_dir=model_dir)
+        run_episode(sim, agent, "heavy", 0)
+        t = time.perf_counter()
+        ticks = sum(run_episode(sim, agent, "heavy", s)["ticks"] for s in range(1, episodes + 1))
+        wall = time.perf_counter() - t
+        out[name] = {"episodes_per_s": episodes / wall, "ticks_per_s": ticks / wall}
+    sim.close()
+    return out
+
+
+def bench_graph(model_dir, episodes: int) -> dict:
+    """Observe the world-state inter-arrival time of a running combined graph: one full tick round trip
+    (bridge -> st_planner + ddpg_policy -> supervisor (+ PlanFromState) -> bridge -> sim step)."""
+    import rclpy
+    from merge_interfaces.msg import WorldState
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    env = dict(os.environ, ROS_DOMAIN_ID=str(180 + os.getpid() % 40))
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    rclpy.init(args=[])
+    node = rclpy.create_node("bench_observer")
+    arrivals: list[tuple[int, int, float]] = []
+    node.create_subscription(WorldState, "/merge/world_state",
+                             lambda m: arrivals.append((m.episode_id, m.tick, time.perf_counter())),
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
+                             "--episodes", str(episodes), "--seed", "0", "--traffic", "heavy",
+                             "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    while proc.poll() is None:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    out = proc.stdout.read()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    periods = [b[2] - a[2] for a, b in zip(arrivals, arrivals[1:]) if a[0] == b[0] and b[1] == a[1] + 1]
+    fallbacks = [ln for ln in out.splitlines() if "fallback / rejected" in ln]
+    return {"tick_round_trip": pct(periods), "graph_summary": fallbacks[-1].strip() if fallbacks else out[-500:]}
+
+
+def bench_training(steps: int) -> dict:
+    from ddpg_policy.train_config import load_train_config
+    from ddpg_policy.training import build_model, make_env
+    cfg = load_train_config(overrides={"learning_starts": 200, "total_steps": steps + 200})
+    model = build_model(cfg, make_env(cfg))
+    model.learn(total_timesteps=200)
+    t = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    return {"ddpg_steps_per_s": steps / (time.perf_counter() - t)}
+
+
+def flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        elif isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[key] = float(v)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--instances", type=int, default=500, help="planning instances for the ST / Algorithm 1 timings")
+    ap.add_argument("--episodes", type=int, default=10, help="episodes per agent for episodes/s")
+    ap.add_argument("--graph-episodes", type=int, default=2)
+    ap.add_argument("--train-steps", type=int, default=1000)
+    ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--compare", type=Path, help="an earlier --json output: print each figure's ratio to it")
+    a = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+    torch.set_num_threads(1)
+    from bench_st import record_instances
+    if not (a.model / "actor.pt").is_file():
+        sys.exit(f"no RL artefact at {a.model} (train one or pass --model)")
+    res: dict = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]}}
+    instances = record_instances(-(-a.instances // 5), 0)
+    res.update(bench_planning(instances, a.model))
+    print(f"ST plan             median {res['st_plan']['median_ms']:.3f} ms  p99 {res['st_plan']['p99_ms']:.3f} ms "
+          f"({res['st_plan']['n']} instances, all five traffic models)")
+    print(f"Algorithm 1 decide  median {res['algorithm1']['median_ms']:.3f} ms  p99 {res['algorithm1']['p99_ms']:.3f} ms "
+          f"(rules {res['algorithm1']['rules']})")
+    res["episodes"] = bench_episodes(a.model, a.episodes)
+    print("episodes/s in-process (heavy): " + ", ".join(f"{k} {v['episodes_per_s']:.2f}"
+                                                         for k, v in res["episodes"].items()))
+    res["graph"] = bench_graph(a.model, a.graph_episodes)
+    g = res["graph"]["tick_round_trip"]
+    print(f"graph tick (combined) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
+          f"{res['graph']['graph_summary']}")
+    res["training"] = bench_training(a.train_steps)
+    print(f"training            {res['training']['ddpg_steps_per_s']:.0f} DDPG steps/s (SB3, one thread)")
+    res["peak_rss_mb"] = {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                          "children": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024}
+    print(f"peak memory         {res['peak_rss_mb']['self']:.0f} MB (this process), "
+          f"{res['peak_rss_mb']['children']:.0f} MB (largest node process)")
+    if a.compare:
+        old = flatten(json.loads(a.compare.read_text()))
+        new = flatten(res)
+        print(f"ratios to {a.compare} (new / old):")
+        for k in sorted(new):
+            if k in old and old[k] and not k.endswith(".n") and not k.startswith(("machine", "algorithm1.rules")):
+                print(f"  {k:40s} {new[k] / old[k]:6.2f}")
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(res, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
