@@ -17,28 +17,22 @@ from dataclasses import replace
 import numpy as np
 from numba import njit
 
+from sumo_bridge import kinematics as _kinematics
+from sumo_bridge.kinematics import EgoLimits
 from sumo_bridge.world import VehicleState, WorldSnapshot
 
 from .config import PAPER_LIMITS, STPlannerConfig
 
 
 def ego_step(s: float, v: float, a: float, jerk: float, dt: float = 0.2, limits=PAPER_LIMITS):
-    """One ego tick, exactly as the simulator bridge integrates it.
-
-    j = clip(u, j_min, j_max); a1 = clip(a0 + j*dt, a_min, a_max); v1 = clip(v0 + a1*dt, v_min, v_max);
-    a1 = (v1 - v0)/dt; s1 = s0 + v1*dt.  Returns (s1, v1, a1, applied_jerk) with applied_jerk = (a1 - a0)/dt
-    (which differs from the clipped command when the speed clip bites).
-    """
-    j = min(max(float(jerk), limits.j_min), limits.j_max)
-    a1 = min(max(a + j * dt, limits.a_min), limits.a_max)
-    v1 = min(max(v + a1 * dt, limits.v_min), limits.v_max)
-    a1 = (v1 - v) / dt
-    s1 = s + v1 * dt
-    return s1, v1, a1, (a1 - a) / dt
+    """One ego tick, exactly as the simulator bridge integrates it (sumo_bridge.kinematics.ego_step)."""
+    return _kinematics.ego_step(s, v, a, float(jerk), dt, EgoLimits(limits.v_max, limits.a_min, limits.a_max,
+                                                                    limits.j_min, limits.j_max, limits.v_min))
 
 
 @njit(cache=True)
 def ego_step_nb(s, v, a, jerk, dt, v_min, v_max, a_min, a_max, j_min, j_max):
+    """The compiled twin of sumo_bridge.kinematics.ego_step, for the numba kernels (same integration)."""
     j = min(max(jerk, j_min), j_max)
     a1 = min(max(a + j * dt, a_min), a_max)
     v1 = min(max(v + a1 * dt, v_min), v_max)

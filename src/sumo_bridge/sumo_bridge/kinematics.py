@@ -12,6 +12,7 @@ class EgoLimits:
     accel_max: float = 4.5
     jerk_min: float = -5.0    # m/s^3
     jerk_max: float = 5.0
+    speed_min: float = 0.0    # m/s
 
     @classmethod
     def from_params(cls, ego) -> "EgoLimits":
@@ -22,13 +23,13 @@ def ego_step(s: float, v: float, a: float, jerk: float, dt: float, lim: EgoLimit
              ) -> tuple[float, float, float, float]:
     """Advance (s, v, a) one tick under ``jerk``; returns (s1, v1, a1, applied_jerk).
 
-    The jerk is clipped to its limits, the resulting acceleration to its limits, the speed to [0, speed_max]; the
+    The jerk is clipped to its limits, the resulting acceleration to its limits, the speed to [speed_min, speed_max]; the
     realised acceleration and jerk are then recomputed from the clipped speed (backward differences), and the
     position advances with the new speed (SUMO's Euler update): s1 = s + v1 * dt.
     """
     j = min(max(jerk, lim.jerk_min), lim.jerk_max)
     a1 = min(max(a + j * dt, lim.accel_min), lim.accel_max)
-    v1 = min(max(v + a1 * dt, 0.0), lim.speed_max)
+    v1 = min(max(v + a1 * dt, lim.speed_min), lim.speed_max)
     a1 = (v1 - v) / dt
     return s + v1 * dt, v1, a1, (a1 - a) / dt
 
