@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import os
 import subprocess
 import sys
@@ -18,32 +17,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _worker(job: tuple[str, str, list[int], dict]) -> list[dict]:
-    agent_name, traffic, seeds, options = job
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from merge_supervisor.agents import make_agent
-    from sumo_bridge.episodes import run_episode
-    from sumo_bridge.simulation import MergeSimulation
-    sim = MergeSimulation()
-    agent = make_agent(agent_name, **options)
-    out = [run_episode(sim, agent, traffic, s) for s in seeds]
-    sim.close()
-    return out
-
-
-def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, options: dict | None = None
-             ) -> list[dict]:
-    seeds = list(range(seed, seed + episodes))
-    chunks = max(1, min(len(seeds), workers * 8))
-    jobs = [(agent, traffic, seeds[i::chunks], options or {}) for i in range(chunks)]
-    if workers <= 1:
-        results = [r for j in jobs for r in _worker(j)]
-    else:
-        with mp.get_context("spawn").Pool(workers) as pool:
-            results = [r for part in pool.imap_unordered(_worker, jobs) for r in part]
-    return sorted(results, key=lambda r: r["seed"])
 
 
 def code_revision() -> str:
@@ -56,6 +29,7 @@ def code_revision() -> str:
 
 def main() -> int:
     from merge_supervisor.agents import AGENTS
+    from merge_supervisor.evaluation import evaluate
     from sumo_bridge.metrics import format_summary, summarize
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--agent", default="st", choices=AGENTS + ("all",),
@@ -66,6 +40,8 @@ def main() -> int:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--backend", default="local", choices=("local", "ray"))
+    ap.add_argument("--address", help="Ray cluster address (with --backend ray); default: a local Ray instance")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     options = {"trained_on": a.trained_on or a.traffic}
@@ -74,7 +50,7 @@ def main() -> int:
     docs = []
     for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
         t0 = time.perf_counter()
-        results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options)
+        results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address)
         wall = time.perf_counter() - t0
         s = summarize(results)
         print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))

@@ -1,0 +1,59 @@
+"""Evaluation at scale: episodes split over local worker processes or Ray tasks, one libsumo each.
+
+Episode k uses scenario seed seed + k; results come back sorted by seed, so they are identical whatever the backend
+and the worker count (test/tools/test_evaluate_backends.py).
+"""
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+
+
+def _worker(job: tuple[str, str, list[int], dict]) -> list[dict]:
+    agent_name, traffic, seeds, options = job
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from merge_supervisor.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    sim = MergeSimulation()
+    agent = make_agent(agent_name, **options)
+    out = [run_episode(sim, agent, traffic, s) for s in seeds]
+    sim.close()
+    return out
+
+
+def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, options: dict | None = None,
+             backend: str = "local", address: str | None = None) -> list[dict]:
+    """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count."""
+    seeds = list(range(seed, seed + episodes))
+    chunks = max(1, min(len(seeds), workers * 8))
+    jobs = [(agent, traffic, seeds[i::chunks], options or {}) for i in range(chunks)]
+    if backend == "ray":
+        results = _run_on_ray(jobs, workers, address)
+    elif backend != "local":
+        raise ValueError(f"unknown backend {backend!r}: local or ray")
+    elif workers <= 1:
+        results = [r for j in jobs for r in _worker(j)]
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            results = [r for part in pool.imap_unordered(_worker, jobs) for r in part]
+    return sorted(results, key=lambda r: r["seed"])
+
+
+def _run_on_ray(jobs: list, workers: int, address: str | None) -> list[dict]:
+    """Each job is a Ray task (one libsumo per worker process). address: an existing cluster, else a local one."""
+    import ray
+    started = not ray.is_initialized()
+    if started:
+        env = {"env_vars": {k: os.environ[k] for k in ("MERGE_ROOT", "MERGE_CACHE_DIR", "PYTHONPATH",
+                                                         "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH") if k in os.environ}}
+        if address:
+            ray.init(address=address, runtime_env=env, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, runtime_env=env)
+    try:
+        task = ray.remote(num_cpus=1)(_worker)
+        return [r for part in ray.get([task.remote(j) for j in jobs]) for r in part]
+    finally:
+        if started:
+            ray.shutdown()
