@@ -13,9 +13,14 @@ nodes:
                    params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"]}
   supervisor_rl:  {package: merge_supervisor, executable: merge_supervisor_node,
                    params: config/merge_supervisor.param.yaml, overrides: ["mode:=rl"]}
+  # recording (merge_recorder): started by `run_graph.py --record [PATH]` before the rest of the graph
+  recorder:       {package: merge_recorder, executable: recorder_node}   # parameters: see recorder_node.py
+  scene_markers:  {package: merge_recorder, executable: scene_markers_node}
 agents:
   combined: [st_planner, ddpg_policy, supervisor]
   st: [st_planner, supervisor_st]
   rl: [ddpg_policy, supervisor_rl]
   gap_seeking: [gap_seeking]
 default_agent: combined
+# the nodes `run_graph.py --record` adds (each one subscribes the world state; the bridge waits for them too)
+recording: [recorder, scene_markers]

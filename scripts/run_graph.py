@@ -37,6 +37,9 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="extra parameter override for one node, e.g. sumo_bridge:fallback:=hold")
     ap.add_argument("--timeout", type=float, default=0.0, help="give up after this many wall seconds (0: none)")
+    ap.add_argument("--record", nargs="?", const="", default=None, metavar="PATH",  # recording (merge_recorder)
+                    help="record every topic into PATH (default runs/recordings/<timestamp>.mcap) with the "
+                         "`recording` nodes of config/graph.yaml")
     args = ap.parse_args()
     args.graph = graph
     return args
@@ -55,6 +58,49 @@ def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
     return cmd
 
 
+# ------------------------------------------------------------------ recording (merge_recorder; --record)
+def recording_nodes(args) -> list[str]:
+    return list(args.graph.get("recording", ["recorder"])) if args.record is not None else []
+
+
+def start_recording(args, node, log_dir: Path, extra: dict) -> dict:
+    """Start the recording nodes before the graph, and wait until the recorder subscribes the world state (so the
+    bridge, which waits for min_subscribers including them, cannot start the first episode before)."""
+    names = recording_nodes(args)
+    if not names:
+        return {}
+    import datetime
+    path = Path(args.record) if args.record else \
+        ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
+    path = path if path.is_absolute() else Path.cwd() / path
+    run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
+                f"episodes:={args.episodes}", f"agent:={args.agent}"]
+    procs = {}
+    for name in names:
+        params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
+        procs[name] = subprocess.Popen(node_command(args.graph, name, params),
+                                       stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+    end = time.monotonic() + 15.0
+    while node.count_subscribers("/merge/world_state") < 1 and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(f"recording to {path} ({', '.join(names)})", flush=True)
+    return procs
+
+
+def stop_recording(procs: dict) -> None:
+    """After the graph has stopped: SIGINT, the recorder drains and closes the file (summary, footer)."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs.values():
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+# ------------------------------------------------------------------ end of recording
+
+
 def main() -> int:
     args = parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
@@ -69,7 +115,8 @@ def main() -> int:
     names = ["sumo_bridge"] + list(args.graph["agents"][args.agent])
     procs: dict[str, subprocess.Popen] = {}
     bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
-                     f"command_deadline:={args.deadline}", f"min_subscribers:={len(names) - 1}"]
+                     f"command_deadline:={args.deadline}",
+                     f"min_subscribers:={len(names) - 1 + len(recording_nodes(args))}"]
     results: list[dict] = []
     rclpy.init(args=[])  # our own argv is not ROS arguments
     node = rclpy.create_node("merge_run")
@@ -90,7 +137,9 @@ def main() -> int:
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
     interrupted = False
     t0 = time.monotonic()
+    rec_procs: dict[str, subprocess.Popen] = {}
     try:
+        rec_procs = start_recording(args, node, log_dir, extra)
         for name in names:
             cmd = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else []) + extra.get(name, []))
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
@@ -127,6 +176,7 @@ def main() -> int:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        stop_recording(rec_procs)
         node.destroy_node()
         rclpy.try_shutdown()
 

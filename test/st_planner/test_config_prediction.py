@@ -1,9 +1,8 @@
-import math
 
 import numpy as np
 import pytest
 
-from sumo_bridge.world import EgoPath, VehicleState
+from sumo_bridge.world import EgoPath
 from st_planner.config import STPlannerConfig, PAPER_LIMITS
 from st_planner.prediction import ego_step, predict_obstacles, step_world
 from st_planner.scenes import make_snapshot

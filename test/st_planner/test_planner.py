@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st, HealthCheck
 
-from sumo_bridge.world import EgoPath, VehicleState, route_gap
-from st_planner.config import STPlannerConfig
+from sumo_bridge.world import EgoPath, route_gap
 from st_planner.planner import STPlanner, profile_min_gap, validate_snapshot
 from st_planner.prediction import ego_step, predict_obstacles, step_world
 from st_planner.scenes import make_snapshot, random_scene, MERGE_S
@@ -116,7 +115,6 @@ def test_free_road_accelerates(planner):
 
 def test_exact_fallback_reported(planner):
     """Forcing the exact search (fast DP disabled) still yields a feasible, validated plan."""
-    cfg = planner.cfg
     snap = make_snapshot(ego_s=MERGE_S - 40.0, ego_v=12.0, cars=[(MERGE_S + 20.0, 10.0), (MERGE_S - 10.0, 10.0)])
     Slat = predict_obstacles(snap, planner.t_lat)[0]
     F = Slat - snap.ego.s

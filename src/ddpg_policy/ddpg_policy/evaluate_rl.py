@@ -13,13 +13,14 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import sys
 import time
 from typing import Any, Callable, Iterable, Sequence
 
-from sumo_bridge.reward import RewardWeights, reward
-from sumo_bridge.simulation import MergeSimulation, Outcome
+from sumo_bridge.episodes import PolicyAgent, run_episode
+from sumo_bridge.metrics import summarize  # noqa: F401  (re-exported: the summary every tool prints)
+from sumo_bridge.reward import RewardWeights
+from sumo_bridge.simulation import MergeSimulation
 from sumo_bridge.world import WorldSnapshot
 
 EVAL_SEED_BASE = 10_000_000  # held-out scenario seeds: training draws its seeds at random from [0, 2^62)
@@ -39,55 +40,19 @@ def _as_callable(policy: Any) -> Callable[[WorldSnapshot], float]:
 
 def run_episodes(policy: Any, traffic: str, seeds: Iterable[int], sim: MergeSimulation | None = None,
                  weights: RewardWeights = RewardWeights()) -> list[dict]:
-    """One episode per seed: reset(traffic, seed), step(policy jerk) until done. Returns sim.metrics.as_dict() per
-    episode plus ``return`` (the paper's RL reward summed over the episode, undiscounted).
+    """One episode per seed (sumo_bridge.episodes.run_episode): sim.metrics.as_dict() per episode plus ``return``
+    (the paper's RL reward summed over the episode, undiscounted).
 
     ``sim``: reuse this simulation (libsumo allows one per process: pass the training env's to evaluate in-process).
     """
-    act = _as_callable(policy)
+    agent = PolicyAgent(_as_callable(policy), "rl")
     own = sim is None
     sim = sim or MergeSimulation()
-    rows = []
     try:
-        for seed in seeds:
-            snap = sim.reset(traffic, int(seed))
-            ret = 0.0
-            while True:
-                jerk = float(act(snap))
-                if not math.isfinite(jerk):
-                    raise ValueError(f"policy returned a non-finite jerk {jerk!r} (seed {seed}, tick {snap.tick})")
-                jerk = min(max(jerk, sim.limits.jerk_min), sim.limits.jerk_max)
-                res = sim.step(jerk)
-                ret += reward(res.outcome, jerk, weights)
-                snap = res.snapshot
-                if res.done:
-                    break
-            row = sim.metrics.as_dict()
-            row["return"] = ret
-            rows.append(row)
+        return [run_episode(sim, agent, traffic, int(seed), reward_weights=weights) for seed in seeds]
     finally:
         if own:
             sim.close()
-    return rows
-
-
-def summarize(rows: Sequence[dict]) -> dict:
-    """merge/crash/timeout rates, mean |jerk| (over episodes), time to merge (over merged episodes), mean return."""
-    n = len(rows)
-    if n == 0:
-        return {"episodes": 0, "merge_rate": math.nan, "crash_rate": math.nan, "timeout_rate": math.nan,
-                "mean_abs_jerk": math.nan, "time_to_merge": math.nan, "return": math.nan}
-    outcomes = [r["outcome"] for r in rows]
-    merged = [r for r in rows if r["outcome"] == Outcome.MERGED.name.lower()]
-    return {
-        "episodes": n,
-        "merge_rate": len(merged) / n,
-        "crash_rate": outcomes.count(Outcome.CRASHED.name.lower()) / n,
-        "timeout_rate": outcomes.count(Outcome.TIMED_OUT.name.lower()) / n,
-        "mean_abs_jerk": sum(r["mean_abs_jerk"] for r in rows) / n,
-        "time_to_merge": sum(r["time_to_merge"] for r in merged) / len(merged) if merged else math.nan,
-        "return": sum(r["return"] for r in rows) / n,
-    }
 
 
 def write_rows_csv(rows: Sequence[dict], path) -> None:

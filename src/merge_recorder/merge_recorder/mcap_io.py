@@ -223,7 +223,9 @@ def scan(path: str | Path, keep_messages: bool = True) -> Recording:
             name = type(exc).__name__
             rec.error = f"{name}: {exc}" if str(exc) else name
             if name == "EndOfFile":
-                rec.error = "the file ends inside a record (truncated)"
+                rec.error = ("the file ends after the last complete record, without a summary or footer (the "
+                             "recorder was killed, or is still writing)" if rec.error_offset >= rec.size else
+                             "the file ends inside a record (truncated)")
     rec.messages.sort(key=lambda m: m.log_time)
     if not rec.complete and not rec.error:
         rec.error = "no footer (the recorder did not close the file)"

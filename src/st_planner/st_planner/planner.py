@@ -270,7 +270,6 @@ class STPlanner:
         out = None
         reason = ""
         if res.found:
-            N = cfg.n_ticks
             s_ref = np.interp(self.t_tick[1:], self.t_lat, res.s)
             Ftick = Stick - s0
             Rtick = np.maximum(Stick - L[:, None], merge) - s0

@@ -19,7 +19,7 @@ from numba import njit
 
 from sumo_bridge import kinematics as _kinematics
 from sumo_bridge.kinematics import EgoLimits
-from sumo_bridge.world import VehicleState, WorldSnapshot
+from sumo_bridge.world import WorldSnapshot
 
 from .config import PAPER_LIMITS, STPlannerConfig
 

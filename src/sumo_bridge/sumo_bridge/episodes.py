@@ -1,8 +1,10 @@
 """Run whole episodes in one process: the loop that evaluation, training checks and the graph equivalence test share."""
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
+from .reward import RewardWeights, reward
 from .simulation import MergeSimulation
 from .world import WorldSnapshot
 
@@ -16,18 +18,40 @@ class Agent(Protocol):
     def act(self, snapshot: WorldSnapshot) -> float: ...
 
 
-def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, trace: list | None = None) -> dict:
-    """One episode; returns EpisodeMetrics.as_dict() plus the agent name. ``trace`` collects (tick, jerk) if given."""
+def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, trace: list | None = None,
+                reward_weights: RewardWeights | None = None) -> dict:
+    """One episode; returns EpisodeMetrics.as_dict() plus the agent name, and with ``reward_weights`` the paper's RL
+    return (undiscounted sum of rewards of the clipped commands). ``trace`` collects (tick, jerk) if given."""
     snap = sim.reset(traffic, seed)
     agent.reset()
+    ret = 0.0
     while True:
         jerk = float(agent.act(snap))
+        if not math.isfinite(jerk):
+            raise ValueError(f"agent {agent.name!r} returned a non-finite jerk {jerk!r} (seed {seed}, tick {snap.tick})")
         if trace is not None:
             trace.append((snap.tick, jerk))
         res = sim.step(jerk)
+        if reward_weights is not None:
+            ret += reward(res.outcome, min(max(jerk, sim.limits.jerk_min), sim.limits.jerk_max), reward_weights)
         snap = res.snapshot
         if res.done:
             break
     out = sim.metrics.as_dict()
     out["agent"] = agent.name
+    if reward_weights is not None:
+        out["return"] = ret
     return out
+
+
+class PolicyAgent:
+    """Any callable snapshot -> jerk as an Agent."""
+
+    def __init__(self, policy, name: str = "policy"):
+        self.policy, self.name = policy, name
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, snapshot: WorldSnapshot) -> float:
+        return self.policy(snapshot)

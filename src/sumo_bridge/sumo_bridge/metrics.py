@@ -35,6 +35,13 @@ def summarize(episodes: list[dict]) -> dict:
     """Rates and means over episode metric dicts (EpisodeMetrics.as_dict()). Time to merge: merged episodes only."""
     n = len(episodes)
     out: dict = {"episodes": n}
+    if n == 0:
+        return {"episodes": 0, **{k: math.nan for k in ("crash_rate", "merge_rate", "timeout_rate", "mean_abs_jerk",
+                                                        "time_to_merge", "min_gap", "max_highway_brake", "return")},
+                **{k + "_ci95": [math.nan, math.nan] for k in ("crash_rate", "merge_rate", "timeout_rate",
+                                                               "mean_abs_jerk", "time_to_merge", "min_gap",
+                                                               "max_highway_brake")},
+                "fallback_commands": 0, "rejected_commands": 0}
     for name in ("crashed", "merged", "timed_out"):
         k = sum(1 for e in episodes if e["outcome"] == name)
         key = {"crashed": "crash_rate", "merged": "merge_rate", "timed_out": "timeout_rate"}[name]
@@ -47,6 +54,8 @@ def summarize(episodes: list[dict]) -> dict:
         m, lo, hi = mean_interval(vals)
         out[key] = m
         out[key + "_ci95"] = [lo, hi]
+    if episodes and all("return" in e for e in episodes):
+        out["return"] = float(np.mean([e["return"] for e in episodes]))
     out["fallback_commands"] = int(sum(e.get("fallback_commands", 0) for e in episodes))
     out["rejected_commands"] = int(sum(e.get("rejected_commands", 0) for e in episodes))
     return out

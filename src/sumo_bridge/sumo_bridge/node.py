@@ -26,7 +26,7 @@ from .config import ConfigError, check
 from .kinematics import braking_jerk
 from .ros_io import load_params, run_node, snapshot_to_msg, to_time
 from .scenario import load_scenario, load_traffic_models
-from .simulation import MergeSimulation, Outcome
+from .simulation import MergeSimulation
 
 WORLD_TOPIC = "/merge/world_state"
 COMMAND_TOPIC = "/merge/jerk_command"

@@ -1,0 +1,389 @@
+#!/usr/bin/env python3
+"""Replay a recording into a live graph, or check fresh planner nodes against it.
+
+    source scripts/env.sh
+    python scripts/replay.py RECORDING.mcap                       # recorded rate (log time), all recorded topics
+    python scripts/replay.py RECORDING.mcap --rate 4              # 4x faster
+    python scripts/replay.py RECORDING.mcap --as-fast-as-consumed # lockstep: next world state once answered
+    python scripts/replay.py RECORDING.mcap --check               # re-plan every world state with a fresh st_planner
+    python scripts/replay.py RECORDING.mcap --check --nodes st_planner --param st_planner:w5:=20.0
+
+Replay publishes the recorded messages raw (the recorded CDR bytes, no conversion) on their recorded topics,
+including /clock as recorded, in log-time order, paced by the recorded log times divided by --rate.
+--as-fast-as-consumed ignores the recorded times: after each /merge/world_state it waits until every live answer
+topic (--answer-topic; default the plan, command and decision topics, which are then not republished) has answered
+that (episode_id, tick), at most --answer-timeout s. /rosout and /parameter_events are not replayed by default.
+
+--check starts fresh planner nodes (--nodes, names from config/graph.yaml `nodes`; default st_planner) with their
+parameter files and --param overrides, feeds them the recorded world states one at a time (with /clock set to the
+state's stamp), and compares what they publish on the compared topics (--compare; default /merge/st_plan,
+/merge/rl_plan, /merge/jerk_command, /merge/decision: those that both the fresh nodes publish and the recording
+holds) with the recorded message for the same (episode_id, tick), field by field (--tol, --ignore-field).
+It reports the first tick where they differ (topic, field, recorded vs new value) and how many ticks differ.
+Exit code: 0 identical, 1 a difference, 2 an unusable recording (truncated/corrupt: says how much is readable and
+how to repair it), no comparable topic, or nodes that fail to start. Run it on a ROS_DOMAIN_ID no other graph uses
+(--domain-id): a second /merge/world_state publisher aborts the check.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+WORLD = "/merge/world_state"
+ANSWER_TOPICS = ["/merge/st_plan", "/merge/rl_plan", "/merge/jerk_command", "/merge/decision"]
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("recording", type=Path)
+    pace = ap.add_mutually_exclusive_group()
+    pace.add_argument("--rate", type=float, default=1.0, help="playback speed factor on the recorded log times")
+    pace.add_argument("--as-fast-as-consumed", action="store_true",
+                      help="publish the next world state once the live planner answered the previous one")
+    ap.add_argument("--topics", nargs="+", help="replay only these topics")
+    ap.add_argument("--exclude", action="append", default=None,
+                    help="do not replay this topic (repeatable; default /rosout, /parameter_events)")
+    ap.add_argument("--answer-topic", action="append", default=None,
+                    help=f"lockstep answer topic (repeatable; default {', '.join(ANSWER_TOPICS)})")
+    ap.add_argument("--answer-timeout", type=float, default=2.0, help="s to wait for an answer per world state")
+    ap.add_argument("--wait-subscribers", type=float, default=3.0,
+                    help="s to wait for a subscriber of the world state before publishing")
+    ap.add_argument("--check", action="store_true", help="check mode: fresh planner nodes vs the recorded outputs")
+    ap.add_argument("--nodes", nargs="+", default=["st_planner"], help="check mode: nodes of config/graph.yaml")
+    ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                    help="check mode: parameter override for a started node, e.g. st_planner:w5:=20.0")
+    ap.add_argument("--compare", nargs="+", default=ANSWER_TOPICS, help="check mode: output topics to compare")
+    ap.add_argument("--ignore-field", action="append", default=None,
+                    help="check mode: field name not compared (repeatable; default decision_time: wall time)")
+    ap.add_argument("--tol", type=float, default=0.0, help="check mode: absolute tolerance on float fields")
+    ap.add_argument("--tick-timeout", type=float, default=10.0, help="check mode: s to wait for each answer")
+    ap.add_argument("--start-timeout", type=float, default=30.0, help="check mode: s for the nodes to come up")
+    ap.add_argument("--stop-at-first", action="store_true", help="check mode: stop at the first differing tick")
+    ap.add_argument("--limit", type=int, default=0, help="check mode: only the first N world states")
+    ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID to run on (default: the environment's)")
+    ap.add_argument("--graph", type=Path, default=ROOT / "config" / "graph.yaml")
+    a = ap.parse_args(argv)
+    if a.rate <= 0:
+        ap.error("--rate must be > 0")
+    a.exclude = ["/rosout", "/parameter_events"] if a.exclude is None else a.exclude
+    a.answer_topic = ANSWER_TOPICS if a.answer_topic is None else a.answer_topic
+    a.ignore_field = ["decision_time"] if a.ignore_field is None else a.ignore_field
+    return a
+
+
+# ---------------------------------------------------------------------------------------------------- helpers
+def key_of(msg) -> tuple[int, int] | None:
+    if hasattr(msg, "episode_id") and hasattr(msg, "tick"):
+        return (int(msg.episode_id), int(msg.tick))
+    return None
+
+
+def spin_for(node, seconds: float) -> None:
+    import rclpy
+    end = time.monotonic() + seconds
+    while True:
+        left = end - time.monotonic()
+        if left <= 0:
+            return
+        rclpy.spin_once(node, timeout_sec=min(left, 0.05))
+
+
+def spin_until(node, pred, timeout: float) -> bool:
+    import rclpy
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        rclpy.spin_once(node, timeout_sec=0.01)
+    return pred()
+
+
+def field_diffs(rec, new, tol: float, ignore: set, path: str = "") -> list[tuple[str, object, object]]:
+    """(field path, recorded, new) of every difference between two message_fields() values."""
+    if isinstance(rec, dict) and isinstance(new, dict):
+        out = []
+        for k in rec:
+            if k in ignore:
+                continue
+            out += field_diffs(rec[k], new.get(k), tol, ignore, f"{path}.{k}" if path else k)
+        return out
+    if isinstance(rec, list) and isinstance(new, list):
+        if len(rec) != len(new):
+            return [(f"len({path})", len(rec), len(new))]
+        out = []
+        for i, (x, y) in enumerate(zip(rec, new)):
+            out += field_diffs(x, y, tol, ignore, f"{path}[{i}]")
+        return out
+    if isinstance(rec, float) and isinstance(new, float):
+        if math.isnan(rec) and math.isnan(new):
+            return []
+        if rec == new or (math.isfinite(rec) and math.isfinite(new) and abs(rec - new) <= tol):
+            return []
+        return [(path, rec, new)]
+    return [] if rec == new else [(path, rec, new)]
+
+
+def make_qos(depth: int = 10):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+# ---------------------------------------------------------------------------------------------------- replay
+def replay(a, rec) -> int:
+    import rclpy
+    from merge_recorder.mcap_io import Decoders
+    from rclpy.serialization import deserialize_message
+    dec = Decoders(rec)
+    topics = rec.topics()
+    answers = set(a.answer_topic) if a.as_fast_as_consumed else set()
+    selected = {t: s for t, s in topics.items()
+                if (a.topics is None or t in a.topics) and t not in a.exclude and t not in answers}
+    rclpy.init(args=[])
+    node = rclpy.create_node("merge_replay")
+    pubs, skipped = {}, {}
+    for t, schema in sorted(selected.items()):
+        cls = dec.typed(schema)
+        if cls is None:
+            skipped[t] = schema
+            continue
+        pubs[t] = (node.create_publisher(cls, t, make_qos(100 if t == "/clock" else 10)), cls)
+    if skipped:
+        print("skipped (unknown message types): " + ", ".join(f"{t} ({s})" for t, s in sorted(skipped.items())))
+    msgs = [m for m in rec.messages if m.topic in pubs]
+    if not msgs:
+        print("replay: nothing to publish", file=sys.stderr)
+        return 2
+    seen: dict[str, set] = {t: set() for t in answers}
+    subs = []
+    if a.as_fast_as_consumed:
+        from merge_recorder.mcap_io import import_message_type
+        for t in answers:
+            schema = topics.get(t) or ("merge_interfaces/msg/JerkCommand" if t.endswith("command") else
+                                       "merge_interfaces/msg/MergeDecision" if t.endswith("decision") else
+                                       "merge_interfaces/msg/SpeedProfile")
+            try:
+                cls = import_message_type(schema)
+            except LookupError:
+                continue
+            subs.append(node.create_subscription(cls, t, lambda m, t=t: seen[t].add(key_of(m)), make_qos()))
+    if WORLD in pubs:
+        spin_until(node, lambda: pubs[WORLD][0].get_subscription_count() > 0, a.wait_subscribers)
+    else:
+        spin_for(node, 0.5)
+    counts: dict[str, int] = {}
+    unanswered = 0
+    t_start = time.monotonic()
+    base = msgs[0].log_time
+    try:
+        for m in msgs:
+            if not a.as_fast_as_consumed:
+                target = t_start + (m.log_time - base) * 1e-9 / a.rate
+                while time.monotonic() < target:
+                    rclpy.spin_once(node, timeout_sec=min(0.05, max(0.0, target - time.monotonic())))
+            pub, cls = pubs[m.topic]
+            pub.publish(m.data)
+            counts[m.topic] = counts.get(m.topic, 0) + 1
+            if a.as_fast_as_consumed and m.topic == WORLD:
+                k = key_of(deserialize_message(m.data, cls))
+                live = [t for t in answers if node.count_publishers(t) > 0]
+                if not live:
+                    spin_until(node, lambda: any(node.count_publishers(t) > 0 for t in answers), a.answer_timeout)
+                    live = [t for t in answers if node.count_publishers(t) > 0]
+                if not spin_until(node, lambda: live and all(k in seen[t] for t in live), a.answer_timeout):
+                    unanswered += 1
+            else:
+                rclpy.spin_once(node, timeout_sec=0)
+        spin_for(node, 0.2)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+    wall = time.monotonic() - t_start
+    print(f"replayed {sum(counts.values())} messages on {len(counts)} topics in {wall:.1f} s"
+          + (f" ({unanswered} world states not answered within {a.answer_timeout} s)" if unanswered else ""))
+    for t, n in sorted(counts.items()):
+        print(f"  {t:32s} {n}")
+    node.destroy_node()
+    rclpy.try_shutdown()
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------------- check
+def start_nodes(a, log_dir: Path) -> dict[str, subprocess.Popen]:
+    import yaml
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from run_graph import node_command
+    graph = yaml.safe_load(a.graph.read_text())
+    extra: dict[str, list[str]] = {}
+    for p in a.param:
+        name, _, rest = p.partition(":")
+        extra.setdefault(name, []).append(rest)
+    unknown = [n for n in list(a.nodes) + list(extra) if n not in graph["nodes"]]
+    if unknown:
+        raise SystemExit(f"replay: unknown node(s) {', '.join(unknown)}; config/graph.yaml has "
+                         f"{', '.join(sorted(graph['nodes']))}")
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs = {}
+    for name in a.nodes:
+        cmd = node_command(graph, name, extra.get(name, []))
+        procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+    return procs
+
+
+def stop_nodes(procs: dict) -> None:
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs.values():
+        try:
+            p.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def check(a, rec) -> int:
+    import rclpy
+    from merge_recorder.mcap_io import Decoders, message_fields
+    from rclpy.serialization import deserialize_message
+    from rosgraph_msgs.msg import Clock
+    dec = Decoders(rec)
+    topics = rec.topics()
+    if WORLD not in topics or dec.typed(topics[WORLD]) is None:
+        print(f"replay --check: {a.recording} has no usable {WORLD} messages", file=sys.stderr)
+        return 2
+    world_cls = dec.typed(topics[WORLD])
+    worlds = rec.on(WORLD)
+    if a.limit:
+        worlds = worlds[:a.limit]
+    recorded: dict[str, dict] = {}
+    out_cls = {}
+    for t in a.compare:
+        if t in topics:
+            cls = dec.typed(topics[t])
+            if cls is None:
+                continue
+            out_cls[t] = cls
+            idx = recorded.setdefault(t, {})
+            for m in rec.on(t):
+                idx.setdefault(key_of(deserialize_message(m.data, cls)), m.data)
+    if dec.skipped:
+        print("skipped (unknown message types): " + "; ".join(dec.skipped))
+    log_dir = ROOT / "log" / "replay"
+    procs = start_nodes(a, log_dir)
+    rclpy.init(args=[])
+    node = rclpy.create_node("merge_replay_check")
+    got: dict[tuple, bytes] = {}
+
+    def on_output(t):
+        def cb(data: bytes) -> None:
+            k = key_of(deserialize_message(data, out_cls[t]))
+            got.setdefault((t, k), data)
+        return cb
+    subs = {t: node.create_subscription(out_cls[t], t, on_output(t), make_qos(100), raw=True) for t in out_cls}
+    world_pub = node.create_publisher(world_cls, WORLD, make_qos())
+    clock_pub = node.create_publisher(Clock, "/clock", make_qos())
+    code = 0
+    try:
+        def dead():
+            return [n for n, p in procs.items() if p.poll() is not None]
+
+        def ready():
+            if world_pub.get_subscription_count() < 1:
+                return False
+            act = [t for t in subs if node.count_publishers(t) > 0]
+            return bool(act) and all(subs[t].get_publisher_count() >= node.count_publishers(t) for t in act)
+        if not spin_until(node, lambda: ready() or dead(), a.start_timeout) or dead():
+            why = f"exited: {', '.join(dead())}" if dead() else f"not up within {a.start_timeout} s"
+            print(f"replay --check: node(s) {why}; logs in {log_dir}", file=sys.stderr)
+            for n in a.nodes:
+                print(f"--- {n}.log (tail)\n" + "".join(open(log_dir / f"{n}.log").readlines()[-15:]),
+                      file=sys.stderr)
+            return 2
+        spin_for(node, 0.5)  # the rest of the nodes' endpoints
+        active = [t for t in subs if node.count_publishers(t) > 0]
+        if not active:
+            print("replay --check: the started nodes publish none of the compared topics the recording holds "
+                  f"(recorded: {', '.join(sorted(recorded)) or 'none'})", file=sys.stderr)
+            return 2
+        not_pub = [t for t in a.compare if t in topics and t not in active]
+        print(f"check: {len(worlds)} world states -> {' + '.join(a.nodes)}; comparing {', '.join(active)}"
+              + (f" (recorded but not published by the fresh nodes: {', '.join(not_pub)})" if not_pub else ""),
+              flush=True)
+        first = None
+        differing = 0
+        checked = 0
+        ignore = set(a.ignore_field)
+        for m in worlds:
+            if node.count_publishers(WORLD) > 1:
+                print("replay --check: another node publishes /merge/world_state on this ROS_DOMAIN_ID "
+                      f"({os.environ.get('ROS_DOMAIN_ID', '0')}); use --domain-id", file=sys.stderr)
+                return 2
+            w = deserialize_message(m.data, world_cls)
+            k = key_of(w)
+            clock_pub.publish(Clock(clock=w.header.stamp))
+            world_pub.publish(m.data)
+            spin_until(node, lambda: all((t, k) in got for t in active) or dead(), a.tick_timeout)
+            if dead():
+                print(f"replay --check: node(s) exited: {', '.join(dead())}; logs in {log_dir}", file=sys.stderr)
+                return 2
+            checked += 1
+            diffs = []
+            for t in active:
+                r_raw, n_raw = recorded[t].get(k), got.get((t, k))
+                if r_raw == n_raw:
+                    continue
+                if r_raw is None or n_raw is None:
+                    diffs.append((t, "<message>", "none" if r_raw is None else "published",
+                                  "none (no answer within --tick-timeout)" if n_raw is None else "published"))
+                    continue
+                fd = field_diffs(message_fields(deserialize_message(r_raw, out_cls[t])),
+                                 message_fields(deserialize_message(n_raw, out_cls[t])), a.tol, ignore)
+                diffs += [(t, f, rv, nv) for f, rv, nv in fd]
+            if diffs:
+                differing += 1
+                if first is None:
+                    first = (k, diffs)
+                    print(f"first difference: episode {k[0]} tick {k[1]}")
+                    for t, f, rv, nv in diffs[:12]:
+                        print(f"  {t} {f}: recorded {rv!r} vs new {nv!r}")
+                    if len(diffs) > 12:
+                        print(f"  ... and {len(diffs) - 12} more differing fields at this tick")
+                if a.stop_at_first:
+                    break
+        if first is None:
+            print(f"identical: {checked} ticks, {', '.join(active)}")
+        else:
+            print(f"different: {differing} of {checked} checked ticks differ (first: episode {first[0][0]} "
+                  f"tick {first[0][1]})")
+            code = 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        stop_nodes(procs)
+    return code
+
+
+def main(argv=None) -> int:
+    a = parse_args(argv)
+    if a.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
+    from merge_recorder.mcap_io import RecordingError, load_recording
+    try:
+        rec = load_recording(a.recording)
+    except RecordingError as exc:
+        print(f"replay: {exc}", file=sys.stderr)
+        return 2
+    return check(a, rec) if a.check else replay(a, rec)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,142 @@
+"""Episode outcome and metrics recomputed from recorded world states (scripts/recording_metrics.py).
+
+What the recording holds: the bridge publishes the world state of ticks 0 .. N-1 of an episode and then, instead of
+the state of tick N (the one in which the episode ended), the EpisodeResult. So the last step is never seen and
+is reconstructed:
+
+- the ego: the bridge's own kinematics, ``ego_step`` from the last state (s, v, a) under the jerk applied for tick
+  N-1: the first finite recorded /merge/jerk_command for (episode, N-1) if there is one, else the bridge's fallback
+  (brake towards -fallback_decel or hold, from the recorded bridge parameters). That gives s_N, a_N and the last
+  applied jerk exactly.
+- the other cars: constant acceleration over the tick with SUMO's Euler update (v' = max(v + a dt, 0), s' = s + v' dt).
+
+Outcome (in the simulation's order): crashed if a car on the ego's route is predicted to overlap the ego at tick N
+(route_gap < 0); else merged if s_N >= goal_s; else timed out if N dt >= time_limit; else "unknown".
+Metrics: ticks = N; time to merge = N dt; mean |jerk| = (sum_{k=1..N-1} |a_k - a_{k-1}| / dt + |j_N|) / N (jerk from
+the ego's acceleration differences, a_0 = 0); closest gap = min route_gap over ticks 0..N-1 and the predicted tick
+N (not after a crash); highway braking = max -accel over the same (a lower bound: tick N's accelerations are not
+published); initial speed = ego speed at tick 0.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from sumo_bridge.kinematics import EgoLimits, braking_jerk, ego_step
+from sumo_bridge.world import route_gap
+
+OUTCOMES = {1: "merged", 2: "crashed", 3: "timed_out"}
+
+
+@dataclass
+class Recomputed:
+    episode_id: int
+    ticks: int = 0
+    outcome: str = "unknown"
+    time_to_merge: float = math.nan
+    mean_abs_jerk: float = math.nan
+    min_gap: float = math.inf
+    max_highway_brake: float = 0.0
+    initial_speed: float = math.nan
+    final_jerk_source: str = ""       # "command" | "fallback"
+    notes: list[str] = field(default_factory=list)
+    complete: bool = True             # ticks 0..N-1 all present
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    time: float = 1e-6       # s
+    jerk: float = 1e-6       # m/s^3
+    gap: float = 0.05        # m (tick N's gap comes from a constant-acceleration prediction of the other cars)
+    speed: float = 1e-9      # m/s
+    brake: float = 1e-6      # m/s^2 (recomputed must not exceed the recorded: it is a lower bound)
+
+
+def recompute(states: list, commands: list, limits: EgoLimits, time_limit: float, fallback: str = "brake",
+              fallback_decel: float = 2.0) -> Recomputed:
+    """One episode from its world states (merge_interfaces/WorldState, any order) and the recorded commands."""
+    by_tick = {}
+    for s in states:
+        by_tick.setdefault(int(s.tick), s)
+    ticks = sorted(by_tick)
+    st = [by_tick[k] for k in ticks]
+    r = Recomputed(episode_id=int(st[0].episode_id))
+    missing = sorted(set(range(ticks[-1] + 1)) - set(ticks))
+    if missing:
+        r.complete = False
+        r.notes.append(f"{len(missing)} tick(s) not recorded (first {missing[0]})")
+    dt = float(st[-1].dt)
+    last = st[-1]
+    n = ticks[-1] + 1
+    r.ticks = n
+    if ticks[0] == 0:
+        r.initial_speed = float(st[0].ego.speed)
+    # jerk applied on the published steps, from acceleration differences (a_0 = 0 at reset)
+    total = 0.0
+    for prev, cur in zip(st, st[1:]):
+        if cur.tick == prev.tick + 1:
+            total += abs(cur.ego.accel - prev.ego.accel) / dt
+    # the unseen last step
+    e = last.ego
+    jerk = None
+    for c in commands:
+        if int(c.episode_id) == r.episode_id and int(c.tick) == last.tick and math.isfinite(c.jerk):
+            jerk = float(c.jerk)
+            r.final_jerk_source = "command"
+            break
+    if jerk is None:
+        jerk = 0.0 if fallback == "hold" else braking_jerk(e.accel, fallback_decel, dt, limits)
+        r.final_jerk_source = "fallback"
+    s1, v1, a1, j1 = ego_step(e.s, e.speed, e.accel, jerk, dt, limits)
+    total += abs(j1)
+    r.mean_abs_jerk = total / n
+    predicted = []
+    for c in last.vehicles:
+        v = max(c.speed + c.accel * dt, 0.0)
+        predicted.append((c.s + v * dt, c.length, c.accel))
+    crash = any(route_gap(s1, e.length, cs, cl, last.merge_s) < 0 for cs, cl, _ in predicted)
+    for snap in st:
+        for c in snap.vehicles:
+            r.max_highway_brake = max(r.max_highway_brake, -c.accel)
+            r.min_gap = min(r.min_gap, route_gap(snap.ego.s, snap.ego.length, c.s, c.length, snap.merge_s))
+    if crash:
+        r.outcome = "crashed"
+    else:
+        for cs, cl, ca in predicted:
+            r.min_gap = min(r.min_gap, route_gap(s1, e.length, cs, cl, last.merge_s))
+        if s1 >= last.goal_s:
+            r.outcome = "merged"
+            r.time_to_merge = round(n * dt, 9)
+        elif n * dt >= time_limit - 1e-9:
+            r.outcome = "timed_out"
+        else:
+            r.outcome = "unknown"
+            r.notes.append("the last recorded state is neither merged, crashed nor timed out on the next tick")
+    return r
+
+
+def close(a: float, b: float, tol: float) -> bool:
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    if math.isinf(a) or math.isinf(b):
+        return a == b
+    return abs(a - b) <= tol
+
+
+def compare(res, r: Recomputed, tol: Tolerances = Tolerances()) -> list[str]:
+    """Mismatches between a recorded EpisodeResult and the recomputation, as 'field: recorded X, recomputed Y'."""
+    out = []
+    rec_outcome = OUTCOMES.get(int(res.outcome), f"code {res.outcome}")
+    if rec_outcome != r.outcome:
+        out.append(f"outcome: recorded {rec_outcome}, recomputed {r.outcome}")
+    if int(res.ticks) != r.ticks:
+        out.append(f"ticks: recorded {res.ticks}, recomputed {r.ticks}")
+    for name, t in (("time_to_merge", tol.time), ("mean_abs_jerk", tol.jerk), ("min_gap", tol.gap),
+                    ("initial_speed", tol.speed)):
+        a, b = float(getattr(res, name)), float(getattr(r, name))
+        if not close(a, b, t):
+            out.append(f"{name}: recorded {a!r}, recomputed {b!r} (tolerance {t})")
+    if r.max_highway_brake > float(res.max_highway_brake) + tol.brake:
+        out.append(f"max_highway_brake: recomputed {r.max_highway_brake!r} exceeds the recorded "
+                   f"{float(res.max_highway_brake)!r} (it is a lower bound)")
+    return out
