@@ -1,0 +1,54 @@
+"""Helpers of the recorder tests: run a short recorded graph, run the recording scripts."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from graph_helpers import ROOT, spin_until, start_node, stop
+
+WORLD = "/merge/world_state"
+
+
+def run_script(script: str, *args, timeout: float = 60.0) -> subprocess.CompletedProcess:
+    """python scripts/<script> args..., in this environment (ROS_DOMAIN_ID included); output captured."""
+    return subprocess.run([sys.executable, str(ROOT / "scripts" / script), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout, env=os.environ.copy(), cwd=ROOT)
+
+
+def start_recorder(node, out: Path, log_name: str = "recorder", **params) -> subprocess.Popen:
+    """Start the recorder and wait until it subscribes the world state (so it sees tick 0 of what follows)."""
+    n0 = node.count_subscribers(WORLD)
+    proc = start_node("merge_recorder", "recorder_node", {"output": str(out), **params}, log_name=log_name)
+    ok = spin_until(node, lambda: node.count_subscribers(WORLD) > n0 or proc.poll() is not None, 20.0)
+    assert ok and proc.poll() is None, f"recorder did not come up (see log/test/{log_name}.log)"
+    return proc
+
+
+def start_bridge(traffic: str, seed: int, min_subscribers: int, log_name: str = "rec_bridge", **params):
+    p = {"episodes": 1, "traffic_model": traffic, "seed": seed, "min_subscribers": min_subscribers,
+         "start_delay": 0.5, **params}
+    return start_node("sumo_bridge", "sumo_bridge_node", p, params_file="config/sumo_bridge.param.yaml",
+                      log_name=log_name)
+
+
+def wait_exit(proc, timeout: float) -> int | None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if proc.poll() is not None:
+            return proc.returncode
+        time.sleep(0.05)
+    return None
+
+
+def stop_all(*procs) -> list[int]:
+    return [stop(p) for p in procs if p is not None]
+
+
+def clean_shm() -> None:
+    """Remove the FastDDS shared-memory segments a kill -9 leaves behind (only unused ones are removed)."""
+    exe = Path(os.environ.get("VIRTUAL_ENV", "")) / "bin" / "fastdds"
+    if exe.exists():
+        subprocess.run([str(exe), "shm", "clean"], capture_output=True, timeout=20)

@@ -1,0 +1,212 @@
+"""The recorder in a short live graph: every topic with decodable schemas and the run metadata, a clean close on
+SIGINT, recovery after kill -9, replay (rate, as fast as consumed), check mode and the recomputed metrics."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from graph_helpers import spin_until, start_node, stop
+from merge_recorder.mcap_io import load_recording, scan
+from recorder_helpers import clean_shm, run_script, start_bridge, start_recorder, stop_all, wait_exit
+
+pytestmark = pytest.mark.graph
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+BOGUS = "/recorder_test/bogus:no_such_pkg/msg/Nope"   # a topic of an unknown type: skipped and listed
+TOPICS = ["/merge/world_state:merge_interfaces/msg/WorldState", "/merge/jerk_command:merge_interfaces/msg/JerkCommand",
+          "/merge/episode_result:merge_interfaces/msg/EpisodeResult", "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
+          "/clock:rosgraph_msgs/msg/Clock", BOGUS]
+
+
+@pytest.fixture(scope="module")
+def ros():
+    rclpy.init()
+    node = rclpy.create_node("recorder_test")
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+@pytest.fixture(scope="module")
+def recording(ros, tmp_path_factory):
+    """One episode (low traffic, seed 3, 110 ticks) of the bridge + the ST agent alone (publish_command) + scene
+    markers, recorded from the start; the recorder stopped with SIGINT afterwards."""
+    out = tmp_path_factory.mktemp("rec") / "episode.mcap"
+    t0 = time.monotonic()
+    rec = start_recorder(ros, out, topics=json.dumps(TOPICS), log_name="rec_graph")
+    markers = start_node("merge_recorder", "scene_markers_node", log_name="rec_markers")
+    st = start_node("st_planner", "st_planner_node", {"publish_command": True},
+                    params_file="config/st_planner.param.yaml", log_name="rec_st")
+    bridge = start_bridge("low", 3, min_subscribers=3)
+    try:
+        assert wait_exit(bridge, 40.0) == 0, "the bridge did not finish its episode (log/test/rec_bridge.log)"
+        time.sleep(0.3)
+    finally:
+        stop_all(bridge, st, markers)
+        rec_rc = stop(rec)
+    return {"path": out, "recorder_rc": rec_rc, "seconds": time.monotonic() - t0}
+
+
+def test_recording_has_every_topic_decodable_schemas_and_metadata(recording):
+    rec = load_recording(recording["path"])
+    counts = rec.counts()
+    for t in ("/merge/world_state", "/merge/jerk_command", "/merge/st_plan", "/merge/episode_result", "/clock",
+              "/merge/markers"):
+        assert counts.get(t, 0) > 0, f"{t} not recorded: {counts}"
+    assert counts["/merge/world_state"] == counts["/merge/st_plan"] == counts["/merge/jerk_command"] == 110
+    assert counts["/merge/episode_result"] == 1
+    # every schema is ros2msg text that mcap_ros2 decodes, for every recorded message
+    with open(recording["path"], "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        summary = reader.get_summary()
+        assert all(s.encoding == "ros2msg" for s in summary.schemas.values())
+        decoded = {}
+        for _, channel, _, msg in reader.iter_decoded_messages():
+            decoded[channel.topic] = decoded.get(channel.topic, 0) + 1
+            if channel.topic == "/merge/world_state" and msg.tick == 5:
+                assert msg.header.frame_id == "map" and msg.ego.id == "ego" and len(msg.vehicles) > 0
+        assert decoded == counts
+    ticks = [m.tick for m in (rec_decode(rec, "/merge/world_state"))]
+    assert ticks == list(range(110)), "the recorder missed world states"
+    md = rec.metadata
+    for name in ("run", "config_files", "models", "bridge_parameters", "recorder"):
+        assert name in md, f"metadata {name} missing: {list(md)}"
+    run = md["run"]
+    assert run["code_revision"] and not run["code_revision"].startswith("unknown")
+    assert "tick:" in run["scenario"] and run["recorder_start_time"]
+    assert "config/sumo_bridge.param.yaml" in md["config_files"] and "config/scenario.yaml" in md["config_files"]
+    assert json.loads(md["bridge_parameters"]["seed"]) == 3
+    assert json.loads(md["bridge_parameters"]["traffic_model"]) == "low"
+    skipped = json.loads(md["recorder"]["skipped_topics"])
+    assert any(k.startswith("/recorder_test/bogus") for k in skipped), skipped
+
+
+def rec_decode(rec, topic):
+    from merge_recorder.mcap_io import Decoders
+    d = Decoders(rec)
+    return [d.decode(m) for m in rec.on(topic)]
+
+
+def test_sigint_closes_the_file_with_summary_and_footer(recording):
+    assert recording["recorder_rc"] == 0
+    data = recording["path"].read_bytes()
+    assert data[-8:] == b"\x89MCAP0\r\n"
+    r = scan(recording["path"], keep_messages=False)
+    assert r.complete and not r.error
+    with open(recording["path"], "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    assert stats.message_count == len(r.messages) and stats.chunk_count == r.chunks >= 1
+
+
+def test_metrics_recomputed_from_the_world_states_equal_the_recorded(recording):
+    out = run_script("recording_metrics.py", recording["path"], timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "1 episode result(s) compared, 0 failing" in out.stdout
+    assert "merged/merged" in out.stdout
+
+
+def test_check_mode_identical_with_the_recorded_parameters(recording):
+    out = run_script("replay.py", recording["path"], "--check", "--limit", "60", timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "identical: 60 ticks" in out.stdout
+
+
+def test_check_mode_reports_a_changed_parameter(recording):
+    out = run_script("replay.py", recording["path"], "--check", "--param", "st_planner:w5:=20.0", "--stop-at-first",
+                     timeout=60)
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "first difference: episode 1 tick" in out.stdout
+    assert "/merge/st_plan" in out.stdout and "recorded" in out.stdout and " vs new " in out.stdout
+
+
+def test_replay_at_rate_republishes_every_world_state(ros, recording):
+    got: list[WorldState] = []
+    sub = ros.create_subscription(WorldState, "/merge/world_state", got.append, QOS)
+    try:
+        proc = subprocess.Popen([sys.executable, "scripts/replay.py", str(recording["path"]),
+                                 "--rate", "10", "--topics", "/merge/world_state", "/clock"],
+                                cwd=str(rec_root()), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        assert spin_until(ros, lambda: proc.poll() is not None, 30), "replay did not finish"
+        spin_until(ros, lambda: len(got) >= 110, 2)
+        out = proc.stdout.read()
+    finally:
+        ros.destroy_subscription(sub)
+    assert proc.returncode == 0, out
+    assert [m.tick for m in got] == list(range(110)), out
+
+
+def test_replay_as_fast_as_consumed_waits_for_the_planner(ros, recording):
+    st = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="rec_st2")
+    plans: list[SpeedProfile] = []
+    sub = ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, QOS)
+    try:
+        assert spin_until(ros, lambda: ros.count_publishers("/merge/st_plan") > 0, 20)
+        proc = subprocess.Popen([sys.executable, "scripts/replay.py", str(recording["path"]),
+                                 "--as-fast-as-consumed", "--topics", "/merge/world_state", "/clock"],
+                                cwd=str(rec_root()), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        assert spin_until(ros, lambda: proc.poll() is not None, 40), "replay did not finish"
+        out = proc.stdout.read()
+    finally:
+        ros.destroy_subscription(sub)
+        stop(st)
+    assert proc.returncode == 0, out
+    assert "not answered" not in out, out
+    assert sorted({p.tick for p in plans}) == list(range(110))
+
+
+def rec_root():
+    from graph_helpers import ROOT
+    return ROOT
+
+
+def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
+    out = tmp_path / "killed.mcap"
+    seen: list[int] = []
+    rec = start_recorder(ros, out, flush_period=0.3, log_name="rec_kill9")
+    pub = ros.create_publisher(JerkCommand, "/merge/jerk_command", QOS)
+
+    def answer(m: WorldState) -> None:       # a slow, gentle planner: keeps the episode going for a while
+        seen.append(m.tick)
+        time.sleep(0.01)
+        pub.publish(JerkCommand(episode_id=m.episode_id, tick=m.tick, jerk=-0.5, source="test"))
+    sub = ros.create_subscription(WorldState, "/merge/world_state", answer, QOS)
+    bridge = start_bridge("heavy", 1, min_subscribers=2, log_name="rec_bridge_k9")
+    try:
+        assert spin_until(ros, lambda: len(seen) >= 1, 25), "no world state"
+        t_first = time.monotonic()
+        spin_until(ros, lambda: time.monotonic() - t_first > 1.2, 5)
+        rec.send_signal(signal.SIGKILL)
+        rec.wait()
+    finally:
+        stop(bridge)
+        ros.destroy_subscription(sub)
+        ros.destroy_publisher(pub)
+        clean_shm()
+    truncated = scan(out)
+    assert not truncated.complete and len(truncated.messages) > 0
+    # the tools refuse it with how much is readable and the repair command
+    for script in ("replay.py", "recording_metrics.py"):
+        res = run_script(script, out, timeout=30)
+        assert res.returncode == 2, res.stdout + res.stderr
+        assert "truncated or corrupt" in res.stderr and "repair_mcap.py" in res.stderr
+        assert f"Readable: {len(truncated.messages)} messages" in res.stderr
+    fixed = tmp_path / "fixed.mcap"
+    res = run_script("repair_mcap.py", out, fixed, timeout=30)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert f"recovered {len(truncated.messages)} messages in {truncated.chunks} chunks" in res.stdout
+    rep = load_recording(fixed)
+    assert rep.complete and len(rep.messages) == len(truncated.messages) > 0
+    assert rep.counts().get("/merge/world_state", 0) > 0 and "run" in rep.metadata and "repair" in rep.metadata
+    with open(fixed, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        assert sum(1 for _ in reader.iter_decoded_messages()) == len(rep.messages)
