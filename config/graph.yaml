@@ -6,6 +6,8 @@ nodes:
   sumo_bridge:    {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
   gap_seeking:    {package: sumo_bridge, executable: gap_seeking_node}
   st_planner:     {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml}
+  # a different planner behind the same contract (docs/interface.md): publishes /merge/st_plan, serves the service
+  gap_planner:    {package: gap_planner, executable: gap_planner_node, params: config/gap_planner.param.yaml}
   ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: config/ddpg_policy.param.yaml}
   supervisor:     {package: merge_supervisor, executable: merge_supervisor_node,
                    params: config/merge_supervisor.param.yaml}
@@ -21,6 +23,7 @@ agents:
   st: [st_planner, supervisor_st]
   rl: [ddpg_policy, supervisor_rl]
   gap_seeking: [gap_seeking]
+  combined_gap: [gap_planner, ddpg_policy, supervisor]   # Algorithm 1 with gap_planner in place of st_planner
 default_agent: combined
 # the nodes `run_graph.py --record` adds (each one subscribes the world state; the bridge waits for them too)
 recording: [recorder, scene_markers]

@@ -37,9 +37,11 @@ def parse_args() -> argparse.Namespace:
     ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="extra parameter override for one node, e.g. sumo_bridge:fallback:=hold")
     ap.add_argument("--timeout", type=float, default=0.0, help="give up after this many wall seconds (0: none)")
-    ap.add_argument("--record", nargs="?", const="", default=None, metavar="PATH",  # recording (merge_recorder)
-                    help="record every topic into PATH (default runs/recordings/<timestamp>.mcap) with the "
-                         "`recording` nodes of config/graph.yaml")
+    rec = ap.add_mutually_exclusive_group()
+    rec.add_argument("--record", nargs="?", const="", default="", metavar="PATH",  # recording (merge_recorder)
+                     help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
+                          "with the `recording` nodes of config/graph.yaml; on by default")
+    rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
     args = ap.parse_args()
     args.graph = graph
     return args
@@ -63,9 +65,10 @@ def recording_nodes(args) -> list[str]:
     return list(args.graph.get("recording", ["recorder"])) if args.record is not None else []
 
 
-def start_recording(args, node, log_dir: Path, extra: dict) -> dict:
-    """Start the recording nodes before the graph, and wait until the recorder subscribes the world state (so the
-    bridge, which waits for min_subscribers including them, cannot start the first episode before)."""
+def start_recording(args, n_agents: int, log_dir: Path, extra: dict) -> dict:
+    """Start the recording nodes before the graph. The bridge waits for min_subscribers, which counts them; the
+    recorder subscribes the world state only once it sees the agents and the other recording nodes
+    (wait_for_graph), so it has discovered every publisher of the graph before tick 0."""
     names = recording_nodes(args)
     if not names:
         return {}
@@ -74,15 +77,12 @@ def start_recording(args, node, log_dir: Path, extra: dict) -> dict:
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
     run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
-                f"episodes:={args.episodes}", f"agent:={args.agent}"]
+                f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     procs = {}
     for name in names:
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
-    end = time.monotonic() + 15.0
-    while node.count_subscribers("/merge/world_state") < 1 and time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
     print(f"recording to {path} ({', '.join(names)})", flush=True)
     return procs
 
@@ -127,19 +127,21 @@ def main() -> int:
              "outcome": OUTCOME.get(msg.outcome, "unknown"), "ticks": msg.ticks, "time_to_merge": msg.time_to_merge,
              "mean_abs_jerk": msg.mean_abs_jerk, "min_gap": msg.min_gap, "max_highway_brake": msg.max_highway_brake,
              "initial_speed": msg.initial_speed, "fallback_commands": msg.fallback_commands,
-             "rejected_commands": msg.rejected_commands}
+             "rejected_commands": msg.rejected_commands, "degraded_commands": msg.degraded_commands,
+             "degraded": msg.degraded}
         results.append(r)
         ttm = f"{r['time_to_merge']:6.1f}s" if r["outcome"] == "merged" else "     - "
         print(f"episode {len(results):3d}  seed {r['seed']:6d}  {r['outcome']:9s}  time to merge {ttm}  "
               f"mean|jerk| {r['mean_abs_jerk']:.3f}  closest gap {r['min_gap']:6.2f} m  "
-              f"fallbacks {r['fallback_commands']}", flush=True)
+              f"fallbacks {r['fallback_commands']}" + (f"  DEGRADED ({r['degraded_commands']} planner-fallback commands)"
+                                                       if r["degraded"] else ""), flush=True)
 
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
     interrupted = False
     t0 = time.monotonic()
     rec_procs: dict[str, subprocess.Popen] = {}
     try:
-        rec_procs = start_recording(args, node, log_dir, extra)
+        rec_procs = start_recording(args, len(names) - 1, log_dir, extra)
         for name in names:
             cmd = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else []) + extra.get(name, []))
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)

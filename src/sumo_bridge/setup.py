@@ -14,5 +14,6 @@ setup(
     zip_safe=True,
     description="SUMO (libsumo) simulation of the on-ramp merge, its gymnasium environment and the bridge node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ['sumo_bridge_node = sumo_bridge.node:main', 'gap_seeking_node = sumo_bridge.gap_seeking_node:main']},
+    entry_points={"console_scripts": ['sumo_bridge_node = sumo_bridge.node:main', 'gap_seeking_node = sumo_bridge.gap_seeking_node:main',
+                                      'fault_relay_node = sumo_bridge.fault_relay:main']},
 )

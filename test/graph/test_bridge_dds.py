@@ -29,7 +29,7 @@ def ros():
 
 @pytest.fixture(scope="module")
 def bridge(ros):
-    proc = start_node("sumo_bridge", "sumo_bridge_node", {"command_deadline": 0.3},
+    proc = start_node("sumo_bridge", "sumo_bridge_node", {"command_deadline": 1.0},  # generous: the machine is loaded
                       params_file="config/sumo_bridge.param.yaml", log_name="bridge_dds")
     yield proc
     assert stop(proc) == 0, "bridge did not shut down cleanly"

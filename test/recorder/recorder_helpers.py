@@ -19,11 +19,14 @@ def run_script(script: str, *args, timeout: float = 60.0) -> subprocess.Complete
 
 
 def start_recorder(node, out: Path, log_name: str = "recorder", **params) -> subprocess.Popen:
-    """Start the recorder and wait until it subscribes the world state (so it sees tick 0 of what follows)."""
+    """Start the recorder. Ungated: wait until it subscribes the world state (so it sees tick 0 of what follows).
+    Gated (wait_for_graph > 0): it subscribes the world state only once the graph is up, and the bridge (with
+    min_subscribers counting it) waits for that."""
     n0 = node.count_subscribers(WORLD)
     proc = start_node("merge_recorder", "recorder_node", {"output": str(out), **params}, log_name=log_name)
-    ok = spin_until(node, lambda: node.count_subscribers(WORLD) > n0 or proc.poll() is not None, 20.0)
-    assert ok and proc.poll() is None, f"recorder did not come up (see log/test/{log_name}.log)"
+    if not params.get("wait_for_graph"):
+        ok = spin_until(node, lambda: node.count_subscribers(WORLD) > n0 or proc.poll() is not None, 20.0)
+        assert ok and proc.poll() is None, f"recorder did not come up (see log/test/{log_name}.log)"
     return proc
 
 

@@ -25,7 +25,7 @@ QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BOGUS = "/recorder_test/bogus:no_such_pkg/msg/Nope"   # a topic of an unknown type: skipped and listed
 TOPICS = ["/merge/world_state:merge_interfaces/msg/WorldState", "/merge/jerk_command:merge_interfaces/msg/JerkCommand",
           "/merge/episode_result:merge_interfaces/msg/EpisodeResult", "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
-          "/clock:rosgraph_msgs/msg/Clock", BOGUS]
+          "/merge/markers:visualization_msgs/msg/MarkerArray", "/clock:rosgraph_msgs/msg/Clock", BOGUS]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,7 @@ def recording(ros, tmp_path_factory):
     markers, recorded from the start; the recorder stopped with SIGINT afterwards."""
     out = tmp_path_factory.mktemp("rec") / "episode.mcap"
     t0 = time.monotonic()
-    rec = start_recorder(ros, out, topics=json.dumps(TOPICS), log_name="rec_graph")
+    rec = start_recorder(ros, out, topics=json.dumps(TOPICS), wait_for_graph=2, log_name="rec_graph")
     markers = start_node("merge_recorder", "scene_markers_node", log_name="rec_markers")
     st = start_node("st_planner", "st_planner_node", {"publish_command": True},
                     params_file="config/st_planner.param.yaml", log_name="rec_st")
@@ -131,7 +131,9 @@ def test_check_mode_reports_a_changed_parameter(recording):
 
 def test_replay_at_rate_republishes_every_world_state(ros, recording):
     got: list[WorldState] = []
-    sub = ros.create_subscription(WorldState, "/merge/world_state", got.append, QOS)
+    # deep queue: at --rate 10 the 110 states come faster than a Python test node takes them
+    sub = ros.create_subscription(WorldState, "/merge/world_state", got.append,
+                                  QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE))
     try:
         proc = subprocess.Popen([sys.executable, "scripts/replay.py", str(recording["path"]),
                                  "--rate", "10", "--topics", "/merge/world_state", "/clock"],

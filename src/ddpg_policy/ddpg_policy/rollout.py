@@ -1,7 +1,7 @@
 """The planned RL trajectory: the policy rolled out n ticks through f-hat (the first lines of Algorithm 1)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -20,6 +20,7 @@ class RLTrajectory:
     feasible: bool = True
     reason: str = ""
     cost: float = float("nan")
+    states: list = field(default_factory=list)  # x_0..x_n, the predicted worlds (WorldSnapshot)
 
 
 def rl_rollout(x0: WorldSnapshot, policy, n: int) -> RLTrajectory:
@@ -33,4 +34,4 @@ def rl_rollout(x0: WorldSnapshot, policy, n: int) -> RLTrajectory:
     j = np.concatenate([[0.0], np.diff(a) / x0.dt])
     return RLTrajectory(t=np.arange(n + 1) * x0.dt, s=np.array([x.ego.s for x in states]),
                         v=np.array([x.ego.speed for x in states]), a=a, j=j, commands=commands,
-                        jerk_command=commands[0])
+                        jerk_command=commands[0], states=states)

@@ -15,3 +15,5 @@ float64 max_highway_brake    # m/s^2, strongest deceleration of any highway car 
 float64 initial_speed        # m/s, the ego's start speed
 uint32 fallback_commands     # ticks on which the bridge applied its fallback (no valid command in time)
 uint32 rejected_commands     # commands rejected (NaN, wrong tick, ...)
+uint32 degraded_commands     # commands whose source was "fallback" (a planner missing)
+bool degraded                # any bridge fallback or degraded command in the episode

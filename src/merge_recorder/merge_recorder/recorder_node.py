@@ -12,6 +12,12 @@ Metadata records: "run" (scenario, traffic model, seeds, agent, code revision, s
 (the contents of config/*.yaml), "models" (sha256 of models/**/actor.pt), "bridge_parameters" (read from the
 running /sumo_bridge node's parameter service), and at close "recorder" (message counts, skipped topics, stop time).
 
+Start-up gate (``wait_for_graph`` > 0, set by run_graph.py --record): the bridge starts its first episode once
+``min_subscribers`` nodes subscribe the world state, but each process discovers the others at its own pace, so a
+recorder could still be blind to a planner's publishers when tick 0 goes out. With the gate, the recorder subscribes
+the world state (and so counts for the bridge) only once it sees ``wait_for_graph`` other world-state subscribers
+and a command publisher, i.e. once it has discovered, and therefore matched, the whole graph.
+
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
 complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the pending callbacks are drained, the
@@ -51,6 +57,7 @@ DEFAULT_TOPICS = [
     "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
     "/merge/rl_plan:merge_interfaces/msg/SpeedProfile",
     "/merge/decision:merge_interfaces/msg/MergeDecision",
+    "/merge/markers:visualization_msgs/msg/MarkerArray",
     "/clock:rosgraph_msgs/msg/Clock",
 ]
 
@@ -71,7 +78,7 @@ class RecorderParams:
     output: str = ""                 # MCAP path; default runs/recordings/<timestamp>.mcap under $MERGE_ROOT
     topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
-    discovery_period: float = 0.5    # s (wall) between topic discoveries
+    discovery_period: float = 0.25   # s (wall) between topic discoveries
     depth: int = 100                 # subscription queue depth (keep last)
     chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
     flush_period: float = 1.0        # s (wall): a chunk is written at least this often (bounds kill -9 loss)
@@ -85,6 +92,12 @@ class RecorderParams:
     config_dir: str = ""             # default $MERGE_ROOT/config
     models_dir: str = ""             # default $MERGE_ROOT/models
     bridge_node: str = "/sumo_bridge"
+    # start-up gate: > 0 holds the world-state subscription back until this many other nodes subscribe the world
+    # state and a command publisher exists (see the module doc); 0 subscribes at once
+    wait_for_graph: int = 0
+    wait_for_graph_timeout: float = 30.0   # s (wall), then subscribe anyway
+    world_topic: str = "/merge/world_state"
+    command_topic: str = "/merge/jerk_command"
 
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
@@ -135,10 +148,15 @@ class Recorder(Node):
         self.bridge_params_state = "pending"
         self._param_futures = None
         self.write_start_metadata()
+        self.gated: str | None = None      # the world-state type while its subscription is held back
+        self.gate_since = time.monotonic()
         for spec in self.p.topics:
             topic, _, type_name = str(spec).partition(":")
-            if topic and type_name:
-                self.subscribe(topic.strip(), type_name.strip())
+            topic, type_name = topic.strip(), type_name.strip()
+            if topic == self.p.world_topic and self.p.wait_for_graph > 0:
+                self.gated = type_name
+            elif topic and type_name:
+                self.subscribe(topic, type_name)
         self.create_timer(self.p.discovery_period, self.safe(self.discover))
         self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
         self.discover()
@@ -200,8 +218,18 @@ class Recorder(Node):
                                                     raw=True)
 
     def discover(self) -> None:
+        if self.gated is not None:
+            others = self.count_subscribers(self.p.world_topic)
+            if (others >= self.p.wait_for_graph and self.count_publishers(self.p.command_topic) > 0) or \
+                    time.monotonic() - self.gate_since > self.p.wait_for_graph_timeout:
+                world_type, self.gated = self.gated, None
+                self.discover()                              # every publisher seen so far is subscribed (matched)
+                self.subscribe(self.p.world_topic, world_type)
+                self.get_logger().info(f"graph up ({others} world-state subscribers): recording "
+                                       f"{self.p.world_topic}")
+                return
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.subs or self.excluded(topic):
+            if topic in self.subs or self.excluded(topic) or (self.gated is not None and topic == self.p.world_topic):
                 continue
             if len(types) != 1:
                 self.skip(topic, ",".join(types), "more than one type on the topic")

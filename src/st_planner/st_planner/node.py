@@ -29,26 +29,31 @@ PLAN_SERVICE = "/merge/st_plan_from_state"
 @dataclass(frozen=True)
 class STNodeParams:
     plan_topic: str = PLAN_TOPIC
+    plan_service: str = PLAN_SERVICE   # PlanFromState: plan from a given (predicted) state
     publish_command: bool = False   # true: also command the ego (the ST agent alone, no supervisor)
     command_topic: str = COMMAND_TOPIC
 
 
-class STPlannerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("st_planner", automatically_declare_parameters_from_overrides=True)
+class PlannerNode(Node):
+    """The planner side of the interface contract (docs/interface.md), for any planner with a ``plan(snapshot)``
+    that returns t, s, v, a, j arrays, feasible, reason, cost and jerk_command: st_planner and gap_planner use it.
+    Node parameters are the fields of STNodeParams; every other parameter goes to ``make_planner``."""
+
+    def __init__(self, node_name: str, planner_name: str, make_planner) -> None:
+        super().__init__(node_name, automatically_declare_parameters_from_overrides=True)
         given = all_params(self)
         node_keys = {f.name for f in fields(STNodeParams)}
-        self.p = from_dict(STNodeParams, {k: v for k, v in given.items() if k in node_keys}, "st_planner")
+        self.p = from_dict(STNodeParams, {k: v for k, v in given.items() if k in node_keys}, node_name)
         try:
-            cfg = STPlannerConfig.from_dict({k: v for k, v in given.items() if k not in node_keys})
+            self.planner = make_planner({k: v for k, v in given.items() if k not in node_keys})
         except ValueError as exc:
-            raise ConfigError(f"st_planner: {exc}") from exc
-        self.planner = STPlanner(cfg)
+            raise ConfigError(f"{node_name}: {exc}") from exc
+        self.planner_name = planner_name
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
         self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
-        self.create_service(PlanFromState, PLAN_SERVICE, self.on_plan_request)
+        self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
         self.last = (-1, -1)  # (episode, tick) last planned
         self.rejected = 0
 
@@ -61,8 +66,8 @@ class STPlannerNode(Node):
             self.get_logger().error(f"cannot plan episode {msg.episode_id} tick {msg.tick}: {exc}",
                                     throttle_duration_sec=1.0)
             return None
-        out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, "st", plan)
-        out.reason = plan.reason or plan.source
+        out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
+        out.reason = plan.reason or getattr(plan, "source", "")
         return out
 
     def on_world(self, msg: WorldState) -> None:
@@ -78,8 +83,8 @@ class STPlannerNode(Node):
         self.last = key
         self.plan_pub.publish(out)
         if self.cmd_pub is not None:
-            cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=out.jerk_command, source="st",
-                              reason=out.reason)
+            cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=out.jerk_command,
+                              source=self.planner_name, reason=out.reason)
             cmd.header = msg.header
             self.cmd_pub.publish(cmd)
 
@@ -88,10 +93,15 @@ class STPlannerNode(Node):
         if out is None:
             response.plan.feasible = False
             response.plan.reason = "invalid world state (see the node's log)"
-            response.plan.planner = "st"
+            response.plan.planner = self.planner_name
         else:
             response.plan = out
         return response
+
+
+class STPlannerNode(PlannerNode):
+    def __init__(self) -> None:
+        super().__init__("st_planner", "st", lambda cfg: STPlanner(STPlannerConfig.from_dict(cfg)))
 
 
 def main(args=None) -> int:

@@ -8,7 +8,9 @@ Lockstep (default): tick k is stepped as soon as a valid command for tick k arri
 tick / real_time_factor wall seconds with the newest valid command for the current tick, else the fallback.
 Fallback command ("brake", the default): the jerk that moves the acceleration towards -fallback_decel within the
 jerk limits; ("hold"): zero jerk. A command with NaN/inf jerk, another tick or another episode is rejected, counted
-and logged; the bridge keeps running.
+and logged; the bridge keeps running. An applied command whose source is "fallback" (the sender's own fallback, e.g.
+the supervisor braking because a planner is missing) is counted as degraded; an episode with any bridge fallback or
+degraded command is reported with degraded = true.
 """
 from __future__ import annotations
 
@@ -82,6 +84,7 @@ class SumoBridge(Node):
         self.running = False
         self.waiting_since = 0.0
         self.pending_jerk: float | None = None
+        self.pending_source = ""
         self.started_at = time.monotonic()
         self.ready_since: float | None = None
         self.tick_overheads: list[float] = []
@@ -105,15 +108,18 @@ class SumoBridge(Node):
         self.clock_pub.publish(Clock(clock=to_time(stamp)))
         self.world_pub.publish(snapshot_to_msg(snap, stamp))
         self.pending_jerk = None
+        self.pending_source = ""
         self.waiting_since = time.monotonic()
 
-    def advance(self, jerk: float | None) -> None:
-        """Step one tick with ``jerk``, or the fallback when None."""
+    def advance(self, jerk: float | None, source: str = "") -> None:
+        """Step one tick with ``jerk`` (from a command of ``source``), or the fallback when None."""
         if jerk is None:
             snap = self.sim.snapshot
             jerk = 0.0 if self.p.fallback == "hold" else braking_jerk(snap.ego.accel, self.p.fallback_decel,
                                                                        snap.dt, self.sim.limits)
             self.sim.metrics.fallback_commands += 1
+        elif source == "fallback":
+            self.sim.metrics.degraded_commands += 1
         res = self.sim.step(jerk)
         if res.done:
             self.finish_episode()
@@ -127,7 +133,8 @@ class SumoBridge(Node):
                             outcome=int(m.outcome), ticks=m.ticks, time_to_merge=float(m.time_to_merge),
                             mean_abs_jerk=float(m.mean_abs_jerk), min_gap=float(m.min_gap),
                             max_highway_brake=float(m.max_highway_brake), initial_speed=float(m.initial_speed),
-                            fallback_commands=m.fallback_commands, rejected_commands=m.rejected_commands)
+                            fallback_commands=m.fallback_commands, rejected_commands=m.rejected_commands,
+                            degraded_commands=m.degraded_commands, degraded=bool(m.degraded))
         msg.header.stamp = to_time(self.clock_offset + snap.time)
         self.result_pub.publish(msg)
         self.clock_offset += snap.time + snap.dt
@@ -136,7 +143,7 @@ class SumoBridge(Node):
         self.get_logger().info(
             f"episode {m.episode_id} seed {m.seed} {m.traffic_model}: {m.outcome.name.lower()} "
             f"t={m.ticks * snap.dt:.1f}s mean|jerk|={m.mean_abs_jerk:.3f} fallbacks={m.fallback_commands} "
-            f"rejected={m.rejected_commands}")
+            f"rejected={m.rejected_commands} degraded={m.degraded_commands}")
         if self.p.episodes and self.episodes_done >= self.p.episodes:
             self.get_logger().info("all episodes done; shutting down")
             self.timer.cancel()
@@ -164,9 +171,10 @@ class SumoBridge(Node):
             return
         if self.p.mode == "lockstep":
             self.tick_overheads.append(time.monotonic() - self.waiting_since)
-            self.advance(msg.jerk)
+            self.advance(msg.jerk, msg.source)
         else:
             self.pending_jerk = msg.jerk
+            self.pending_source = msg.source
 
     def on_lockstep_timer(self) -> None:
         if not self.running:
@@ -191,7 +199,7 @@ class SumoBridge(Node):
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 self.start_episode(self.traffic, self.p.seed)
             return
-        self.advance(self.pending_jerk)
+        self.advance(self.pending_jerk, self.pending_source)
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
         traffic = request.traffic_model or self.traffic

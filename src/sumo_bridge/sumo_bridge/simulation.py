@@ -46,17 +46,24 @@ class EpisodeMetrics:
     max_highway_brake: float = 0.0     # m/s^2, strongest highway-car deceleration (positive number)
     fallback_commands: int = 0
     rejected_commands: int = 0
+    degraded_commands: int = 0         # applied commands whose source was "fallback" (a planner missing)
 
     @property
     def mean_abs_jerk(self) -> float:
         return self.sum_abs_jerk / self.ticks if self.ticks else 0.0
+
+    @property
+    def degraded(self) -> bool:
+        """Any bridge fallback or degraded (planner-missing) command in the episode."""
+        return self.fallback_commands > 0 or self.degraded_commands > 0
 
     def as_dict(self) -> dict:
         return {"episode_id": self.episode_id, "traffic_model": self.traffic_model, "seed": self.seed,
                 "outcome": self.outcome.name.lower(), "ticks": self.ticks, "time_to_merge": self.time_to_merge,
                 "mean_abs_jerk": self.mean_abs_jerk, "min_gap": self.min_gap,
                 "max_highway_brake": self.max_highway_brake, "initial_speed": self.initial_speed,
-                "fallback_commands": self.fallback_commands, "rejected_commands": self.rejected_commands}
+                "fallback_commands": self.fallback_commands, "rejected_commands": self.rejected_commands,
+                "degraded_commands": self.degraded_commands, "degraded": self.degraded}
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,1 @@
+"""An IDM-style gap-following speed planner: a drop-in replacement for st_planner (docs/interface.md)."""

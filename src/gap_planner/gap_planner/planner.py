@@ -1,0 +1,57 @@
+"""The gap follower as a planner: the IDM-style gap-seeking controller (sumo_bridge.controllers) rolled out over a
+horizon through the prediction model f-hat, so it yields a whole speed profile like the ST planner's.
+
+The plan is feasible when no predicted state along it comes closer than d_min (centre distance, Algorithm 1's
+IsUnsafe) to a car on the ego's route. It is a deliberately different planner, not a good one: it does not search,
+it follows the first car ahead in path coordinate (the built-in controller crashes in 5-40% of episodes alone).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ddpg_policy.rollout import rl_rollout as policy_rollout
+from merge_supervisor.algorithm1 import min_centre_clearance
+from sumo_bridge.config import check
+from sumo_bridge.controllers import GapSeekingParams, gap_seeking_jerk
+from sumo_bridge.world import WorldSnapshot
+
+
+@dataclass(frozen=True)
+class GapPlannerConfig:
+    horizon_ticks: int = 25      # profile length (25 ticks = 5 s, the ST planner's horizon)
+    d_min: float = 5.1           # m, centre distance below which a predicted state makes the plan infeasible
+    desired_speed: float = 25.0  # m/s, IDM v0
+    time_gap: float = 0.8        # s, IDM T
+
+    def __post_init__(self) -> None:
+        check(self.horizon_ticks >= 1, "horizon_ticks must be >= 1")
+        check(self.d_min >= 0, "d_min must be >= 0")
+        check(self.desired_speed > 0 and self.time_gap > 0, "desired_speed and time_gap must be > 0")
+
+
+@dataclass
+class GapPlan:
+    t: object
+    s: object
+    v: object
+    a: object
+    j: object
+    feasible: bool
+    reason: str
+    cost: float
+    jerk_command: float
+
+
+class GapPlanner:
+    def __init__(self, config: GapPlannerConfig = GapPlannerConfig()) -> None:
+        self.config = config
+        self.ctrl = GapSeekingParams(desired_speed=config.desired_speed, time_gap=config.time_gap)
+
+    def plan(self, snap: WorldSnapshot) -> GapPlan:
+        roll = policy_rollout(snap, lambda x: gap_seeking_jerk(x, self.ctrl), self.config.horizon_ticks)
+        clearance = min(min_centre_clearance(x) for x in roll.states[1:])
+        feasible = clearance >= self.config.d_min
+        return GapPlan(t=roll.t, s=roll.s, v=roll.v, a=roll.a, j=roll.j, feasible=feasible,
+                       reason="" if feasible else f"predicted centre distance {clearance:.2f} m < d_min",
+                       cost=float("nan"), jerk_command=roll.jerk_command)
+

@@ -1,0 +1,48 @@
+"""The second planner: its profiles obey the contract a supervisor relies on, as plain Python (no graph)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gap_planner.planner import GapPlanner, GapPlannerConfig
+from sumo_bridge.config import ConfigError, from_dict
+from sumo_bridge.simulation import MergeSimulation
+
+
+@pytest.fixture(scope="module")
+def snapshots():
+    sim = MergeSimulation()
+    snaps = []
+    for traffic, seed in (("heavy", 1), ("fast", 2)):
+        snap = sim.reset(traffic, seed)
+        for _ in range(40):            # hold the start speed: in view of the highway, short of a crash
+            snaps.append(snap)
+            res = sim.step(0.0)
+            if res.done:
+                break
+            snap = res.snapshot
+    sim.close()
+    return snaps
+
+
+def test_profile_on_the_tick_grid_with_the_first_jerk_as_command(snapshots):
+    planner = GapPlanner(GapPlannerConfig(horizon_ticks=10))
+    for snap in snapshots[::7]:
+        p = planner.plan(snap)
+        assert len(p.t) == len(p.s) == len(p.v) == len(p.a) == len(p.j) == 11
+        np.testing.assert_allclose(np.diff(p.t), snap.dt)
+        assert p.s[0] == pytest.approx(snap.ego.s) and p.v[0] == pytest.approx(snap.ego.speed)
+        assert p.j[1] == pytest.approx(float(np.clip(p.jerk_command, -5, 5)))
+        assert np.all(np.abs(p.j) <= 5 + 1e-9) and np.all(p.v >= -1e-9) and np.all(np.diff(p.s) >= -1e-9)
+
+
+def test_infeasible_when_the_rollout_comes_closer_than_d_min(snapshots):
+    snap = snapshots[-1]
+    assert GapPlanner(GapPlannerConfig(d_min=0.0)).plan(snap).feasible
+    far = GapPlanner(GapPlannerConfig(d_min=1e6)).plan(snap)
+    assert not far.feasible and "d_min" in far.reason
+
+
+def test_unknown_config_key_is_named():
+    with pytest.raises(ConfigError, match="horizon"):
+        from_dict(GapPlannerConfig, {"horizon": 3}, "gap_planner")
