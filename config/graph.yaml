@@ -18,6 +18,8 @@ nodes:
   # recording (merge_recorder): started by `run_graph.py --record [PATH]` before the rest of the graph
   recorder:       {package: merge_recorder, executable: recorder_node}   # parameters: see recorder_node.py
   scene_markers:  {package: merge_recorder, executable: scene_markers_node}
+  # fault injection (run_graph.py --relay): drops / delays one topic between two nodes
+  fault_relay:    {package: sumo_bridge, executable: fault_relay_node}
 agents:
   combined: [st_planner, ddpg_policy, supervisor]
   st: [st_planner, supervisor_st]

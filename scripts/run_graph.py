@@ -3,6 +3,13 @@
 
 Used by scripts/run.sh (which sets up the environment first). Ctrl-C stops every node cleanly and still prints
 the summary of the episodes finished so far.
+
+Fault injection (scripts/faults.py runs the standard cases; ticks count /clock messages over the whole run):
+    --fault kill:ddpg_policy@20        SIGKILL the node at run tick 20 (stop: SIGINT; restart: start it again)
+    --fault restart:ddpg_policy@60
+    --relay ddpg_policy:out:/merge/rl_plan:drop=0.3,delay=0.02,jitter=0.01,seed=1
+        the node's topic goes through a fault_relay node that drops / delays messages ("out": what the node
+        publishes; "in": what it receives). The relay's type is looked up from the topic's known types.
 """
 from __future__ import annotations
 
@@ -17,15 +24,22 @@ from pathlib import Path
 
 import rclpy
 import yaml
-from merge_interfaces.msg import EpisodeResult
+from merge_interfaces.msg import EpisodeResult, MergeDecision
+from rosgraph_msgs.msg import Clock
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTCOME = {1: "merged", 2: "crashed", 3: "timed_out"}
+TOPIC_TYPES = {"/merge/world_state": "merge_interfaces/msg/WorldState",
+               "/merge/st_plan": "merge_interfaces/msg/SpeedProfile",
+               "/merge/rl_plan": "merge_interfaces/msg/SpeedProfile",
+               "/merge/jerk_command": "merge_interfaces/msg/JerkCommand",
+               "/merge/decision": "merge_interfaces/msg/MergeDecision"}
+FAULT_ACTIONS = ("kill", "stop", "restart")
 
 
-def parse_args() -> argparse.Namespace:
+def parse_args(argv=None) -> argparse.Namespace:
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--traffic", default="heavy", help="traffic model (config/traffic_models.yaml)")
@@ -42,12 +56,40 @@ def parse_args() -> argparse.Namespace:
                      help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
                           "with the `recording` nodes of config/graph.yaml; on by default")
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
-    args = ap.parse_args()
+    ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
+                    help="kill|stop|restart a node of the graph at a run tick (repeatable)")
+    ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
+                    help="route a node's topic through a lossy/delaying fault_relay (drop, delay, jitter, seed)")
+    args = ap.parse_args(argv)
     args.graph = graph
+    args.faults = [parse_fault(f, ap) for f in args.fault]
+    args.relays = [parse_relay(r, ap) for r in args.relay]
     return args
 
 
-def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
+def parse_fault(spec: str, ap) -> dict:
+    action, _, rest = spec.partition(":")
+    node, _, tick = rest.partition("@")
+    if action not in FAULT_ACTIONS or not node or not tick.isdigit():
+        ap.error(f"--fault {spec!r}: expected ACTION:NODE@TICK with ACTION one of {', '.join(FAULT_ACTIONS)}")
+    return {"action": action, "node": node, "tick": int(tick), "done_at": None}
+
+
+def parse_relay(spec: str, ap) -> dict:
+    parts = spec.split(":", 3)
+    if len(parts) < 3 or parts[1] not in ("in", "out") or parts[2] not in TOPIC_TYPES:
+        ap.error(f"--relay {spec!r}: expected NODE:in|out:TOPIC[:k=v,...] with TOPIC one of {', '.join(TOPIC_TYPES)}")
+    keys = {"drop": "drop_fraction", "delay": "delay", "jitter": "delay_jitter", "seed": "seed"}
+    params = {}
+    for kv in (parts[3].split(",") if len(parts) > 3 and parts[3] else []):
+        k, _, v = kv.partition("=")
+        if k not in keys:
+            ap.error(f"--relay {spec!r}: unknown key {k!r} (known: {', '.join(keys)})")
+        params[keys[k]] = v
+    return {"node": parts[0], "direction": parts[1], "topic": parts[2], "params": params}
+
+
+def node_command(graph: dict, name: str, overrides: list[str], remaps: list[str] = ()) -> list[str]:
     spec = graph["nodes"][name]
     exe = ROOT / "install" / spec["package"] / "lib" / spec["package"] / spec["executable"]
     if not exe.exists():
@@ -57,7 +99,23 @@ def node_command(graph: dict, name: str, overrides: list[str]) -> list[str]:
         cmd += ["--params-file", str(ROOT / spec["params"])]
     for o in list(spec.get("overrides", [])) + overrides:
         cmd += ["-p", o]
+    for r in remaps:
+        cmd += ["-r", r]
     return cmd
+
+
+def relay_commands(args) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """(remaps per graph node, command per relay process) for the --relay options."""
+    remaps: dict[str, list[str]] = {}
+    relays: dict[str, list[str]] = {}
+    for i, r in enumerate(args.relays):
+        side = r["topic"] + ("/raw" if r["direction"] == "out" else "/faulty")
+        remaps.setdefault(r["node"], []).append(f"{r['topic']}:={side}")
+        src, dst = (side, r["topic"]) if r["direction"] == "out" else (r["topic"], side)
+        params = [f"input_topic:={src}", f"output_topic:={dst}", f"type:={TOPIC_TYPES[r['topic']]}"] + \
+            [f"{k}:={v}" for k, v in r["params"].items()]
+        relays[f"relay_{i}"] = node_command(args.graph, "fault_relay", params, [f"__node:=fault_relay_{i}"])
+    return remaps, relays
 
 
 # ------------------------------------------------------------------ recording (merge_recorder; --record)
@@ -101,8 +159,28 @@ def stop_recording(procs: dict) -> None:
 # ------------------------------------------------------------------ end of recording
 
 
-def main() -> int:
-    args = parse_args()
+def apply_fault(f: dict, procs: dict, rec_procs: dict, commands: dict, down: set, log_dir: Path) -> None:
+    table = rec_procs if f["node"] in rec_procs else procs
+    proc = table.get(f["node"])
+    if proc is None:
+        raise SystemExit(f"--fault {f['action']}:{f['node']}: no such node in this graph ({', '.join(procs)})")
+    if f["action"] in ("kill", "stop"):
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGKILL if f["action"] == "kill" else signal.SIGINT)
+            proc.wait(timeout=10)
+        down.add(f["node"])
+    else:  # restart: a fresh process with the node's original command
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=10)
+        cmd = commands.get(f["node"]) or proc.args
+        table[f["node"]] = subprocess.Popen(cmd, stdout=open(log_dir / f"{f['node']}.restart.log", "w"),
+                                            stderr=subprocess.STDOUT)
+        down.discard(f["node"])
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
     os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
@@ -129,6 +207,7 @@ def main() -> int:
              "initial_speed": msg.initial_speed, "fallback_commands": msg.fallback_commands,
              "rejected_commands": msg.rejected_commands, "degraded_commands": msg.degraded_commands,
              "degraded": msg.degraded}
+        r["rules"] = rules.get(msg.episode_id, {})
         results.append(r)
         ttm = f"{r['time_to_merge']:6.1f}s" if r["outcome"] == "merged" else "     - "
         print(f"episode {len(results):3d}  seed {r['seed']:6d}  {r['outcome']:9s}  time to merge {ttm}  "
@@ -137,14 +216,30 @@ def main() -> int:
                                                        if r["degraded"] else ""), flush=True)
 
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
+    # run ticks (/clock) for the fault schedule; rule counts per episode from the supervisor's decisions
+    ticks = [0]
+    rules: dict[int, dict[str, int]] = {}
+    node.create_subscription(Clock, "/clock", lambda _m: ticks.__setitem__(0, ticks[0] + 1), qos)
+
+    def on_decision(m: MergeDecision) -> None:
+        per = rules.setdefault(m.episode_id, {})
+        per[m.rule] = per.get(m.rule, 0) + 1
+    node.create_subscription(MergeDecision, "/merge/decision", on_decision, qos)
+    remaps, relay_cmds = relay_commands(args)
+    commands: dict[str, list[str]] = {}
+    down: set[str] = set()          # nodes a fault stopped (and not restarted)
     interrupted = False
     t0 = time.monotonic()
     rec_procs: dict[str, subprocess.Popen] = {}
     try:
         rec_procs = start_recording(args, len(names) - 1, log_dir, extra)
-        for name in names:
-            cmd = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else []) + extra.get(name, []))
+        for name, cmd in relay_cmds.items():
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+        for name in names:
+            commands[name] = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else [])
+                                          + extra.get(name, []), remaps.get(name, []))
+            procs[name] = subprocess.Popen(commands[name], stdout=open(log_dir / f"{name}.log", "w"),
+                                           stderr=subprocess.STDOUT)
         print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",
               flush=True)
         while len(results) < args.episodes:
@@ -158,7 +253,12 @@ def main() -> int:
                     print(f"sumo_bridge exited with {bridge.returncode}; see {log_dir / 'sumo_bridge.log'}",
                           file=sys.stderr)
                 break
-            dead = [n for n, p in procs.items() if n != "sumo_bridge" and p.poll() is not None]
+            for f in args.faults:
+                if f["done_at"] is None and ticks[0] >= f["tick"]:
+                    apply_fault(f, procs, rec_procs, commands, down, log_dir)
+                    f["done_at"] = ticks[0]
+                    print(f"fault: {f['action']} {f['node']} at run tick {ticks[0]}", flush=True)
+            dead = [n for n, p in procs.items() if n != "sumo_bridge" and n not in down and p.poll() is not None]
             if dead:
                 print(f"node(s) exited early: {', '.join(dead)}; see {log_dir}", file=sys.stderr)
                 break
@@ -189,7 +289,8 @@ def main() -> int:
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"agent": args.agent, "traffic": args.traffic, "seed": args.seed,
-                                         "episodes": results, "summary": summary}, indent=2))
+                                         "episodes": results, "summary": summary, "faults": args.faults,
+                                         "relays": args.relays, "run_ticks": ticks[0]}, indent=2))
     if interrupted:
         return 130
     return 0 if len(results) == args.episodes else 1

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 from merge_interfaces.msg import EpisodeResult, JerkCommand, WorldState
 from merge_interfaces.srv import ResetEpisode
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -147,6 +148,9 @@ class SumoBridge(Node):
         if self.p.episodes and self.episodes_done >= self.p.episodes:
             self.get_logger().info("all episodes done; shutting down")
             self.timer.cancel()
+            # a reliable result must reach its readers before the writer goes away with the process
+            if not self.result_pub.wait_for_all_acked(Duration(seconds=2.0)):
+                self.get_logger().warning("the last episode result was not acknowledged by every subscriber")
             raise SystemExit(0)
         if self.p.episodes:
             self.start_episode(self.traffic, self.p.seed + self.episodes_done)

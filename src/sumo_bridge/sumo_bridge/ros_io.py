@@ -90,7 +90,10 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
     finally:
         if node is not None:
             code = getattr(node, "exit_code", code) or code
-            node.destroy_node()
+            try:
+                node.destroy_node()
+            except KeyboardInterrupt:   # a second Ctrl-C while tearing down: the process exits anyway
+                pass
         rclpy.try_shutdown()
     return code
 
