@@ -2,7 +2,8 @@
 """One benchmark for the whole stack, printed in one run:
 
   ST plan time (median, p99), Algorithm 1 decision time (median, p99), episodes/s per agent in-process, the graph's
-  lockstep tick latency with the combined agent (median, p99), training steps/s, peak memory; with --compare OLD.json
+  lockstep tick latency with the combined agent (median, p99) without and with the recorder (its overhead as the
+  ratio of the medians), training steps/s, peak memory; with --compare OLD.json
   the ratio of each figure to an earlier run.
 
     source scripts/env.sh && python scripts/bench.py --json runs/bench.json [--compare runs/bench-old.json]
@@ -18,6 +19,7 @@ import os
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -70,22 +72,23 @@ def bench_episodes(model_dir, episodes: int) -> dict:
     return out
 
 
-def bench_graph(model_dir, episodes: int) -> dict:
-    """Observe the world-state inter-arrival time of a running combined graph: one full tick round trip
-    (bridge -> st_planner + ddpg_policy -> supervisor (+ PlanFromState) -> bridge -> sim step)."""
+def graph_tick_periods(model_dir, episodes: int, record: Path | None) -> tuple[list[float], str]:
+    """Run the combined graph and time consecutive /clock messages: one full tick round trip each
+    (bridge -> st_planner + ddpg_policy -> supervisor (+ PlanFromState) -> bridge -> sim step). /clock, not the
+    world state, so the observer does not count among the subscribers the bridge waits for."""
     import rclpy
-    from merge_interfaces.msg import WorldState
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
     env = dict(os.environ, ROS_DOMAIN_ID=str(180 + os.getpid() % 40))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     rclpy.init(args=[])
     node = rclpy.create_node("bench_observer")
-    arrivals: list[tuple[int, int, float]] = []
-    node.create_subscription(WorldState, "/merge/world_state",
-                             lambda m: arrivals.append((m.episode_id, m.tick, time.perf_counter())),
+    arrivals: list[float] = []
+    node.create_subscription(Clock, "/clock", lambda m: arrivals.append(time.perf_counter()),
                              QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    rec = ["--record", str(record)] if record else ["--no-record"]
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
-                             "--episodes", str(episodes), "--seed", "0", "--traffic", "heavy",
+                             "--episodes", str(episodes), "--seed", "0", "--traffic", "heavy", *rec,
                              "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     while proc.poll() is None:
@@ -93,9 +96,23 @@ def bench_graph(model_dir, episodes: int) -> dict:
     out = proc.stdout.read()
     node.destroy_node()
     rclpy.try_shutdown()
-    periods = [b[2] - a[2] for a, b in zip(arrivals, arrivals[1:]) if a[0] == b[0] and b[1] == a[1] + 1]
-    fallbacks = [ln for ln in out.splitlines() if "fallback / rejected" in ln]
-    return {"tick_round_trip": pct(periods), "graph_summary": fallbacks[-1].strip() if fallbacks else out[-500:]}
+    summary = [ln for ln in out.splitlines() if "fallback / rejected" in ln]
+    return [b - a for a, b in zip(arrivals, arrivals[1:])], summary[-1].strip() if summary else out[-500:]
+
+
+def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
+    """Tick round trip without and with the recorder, alternating ``rounds`` times (the machine is noisy: the
+    overhead is the ratio of the pooled medians)."""
+    plain, recorded, summary = [], [], ""
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(rounds):
+            periods, summary = graph_tick_periods(model_dir, episodes, None)
+            plain += periods
+            periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}.mcap")
+            recorded += periods
+    p, q = pct(plain), pct(recorded)
+    return {"tick_round_trip": p, "tick_round_trip_recording": q,
+            "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary}
 
 
 def bench_training(steps: int) -> dict:
@@ -124,7 +141,8 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--instances", type=int, default=500, help="planning instances for the ST / Algorithm 1 timings")
     ap.add_argument("--episodes", type=int, default=10, help="episodes per agent for episodes/s")
-    ap.add_argument("--graph-episodes", type=int, default=2)
+    ap.add_argument("--graph-episodes", type=int, default=2, help="episodes per graph run")
+    ap.add_argument("--graph-rounds", type=int, default=2, help="alternating runs without / with the recorder")
     ap.add_argument("--train-steps", type=int, default=1000)
     ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
     ap.add_argument("--json", type=Path)
@@ -146,10 +164,12 @@ def main() -> int:
     res["episodes"] = bench_episodes(a.model, a.episodes)
     print("episodes/s in-process (heavy): " + ", ".join(f"{k} {v['episodes_per_s']:.2f}"
                                                          for k, v in res["episodes"].items()))
-    res["graph"] = bench_graph(a.model, a.graph_episodes)
-    g = res["graph"]["tick_round_trip"]
+    res["graph"] = bench_graph(a.model, a.graph_episodes, a.graph_rounds)
+    g, gr = res["graph"]["tick_round_trip"], res["graph"]["tick_round_trip_recording"]
     print(f"graph tick (combined) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
           f"{res['graph']['graph_summary']}")
+    print(f"  with the recorder   median {gr['median_ms']:.2f} ms  p99 {gr['p99_ms']:.2f} ms over {gr['n']} ticks: "
+          f"recording adds {100 * res['graph']['recording_overhead_median']:+.1f}% to the median tick")
     res["training"] = bench_training(a.train_steps)
     print(f"training            {res['training']['ddpg_steps_per_s']:.0f} DDPG steps/s (SB3, one thread)")
     res["peak_rss_mb"] = {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

@@ -41,6 +41,13 @@ TABLES = [
      [("heavy", "medium"), ("low", "medium"), ("slow", "moderate"), ("fast", "moderate")]),
 ]
 AGENTS = ("rl", "st", "combined")
+SAME_AS = {"slow": "heavy"}   # config/traffic_models.yaml: "slow" is an alias of "heavy": evaluated once
+
+
+def model_hash(trained_on: str) -> str:
+    """First 12 hex digits of the sha256 of the shipped actor for a traffic model."""
+    import hashlib
+    return hashlib.sha256((ROOT / "models" / trained_on / "actor.pt").read_bytes()).hexdigest()[:12]
 
 
 def main() -> int:
@@ -53,6 +60,8 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "paper_tables.md")
     ap.add_argument("--cache", type=Path, default=ROOT / "runs" / "paper")
+    ap.add_argument("--agents", nargs="+", choices=AGENTS, default=list(AGENTS),
+                    help="evaluate only these (e.g. st while the RL weights train); the report needs all three")
     a = ap.parse_args()
     a.cache.mkdir(parents=True, exist_ok=True)
     summaries: dict = {}
@@ -61,22 +70,28 @@ def main() -> int:
         for traffic, trained_on in cells:
             for agent in AGENTS:
                 # the ST solver has no training distribution: one evaluation per traffic model serves every table
-                key = (traffic, "-" if agent == "st" else trained_on, agent)
-                if key in summaries:
+                key = (SAME_AS.get(traffic, traffic), "-" if agent == "st" else trained_on, agent)
+                if key in summaries or agent not in a.agents:
                     continue
-                f = a.cache / f"{agent}-{traffic}-on-{key[1]}-n{a.episodes}-s{a.seed}.json"
+                # cached per weights: a re-trained model is evaluated afresh
+                weights = "" if agent == "st" else "-w" + model_hash(trained_on)
+                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}-n{a.episodes}-s{a.seed}.json"
                 if f.is_file():
                     summaries[key] = json.loads(f.read_text())
                     continue
                 t0 = time.perf_counter()
-                res = evaluate(agent, traffic, a.episodes, a.seed, a.workers, {"trained_on": trained_on})
+                res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on})
                 s = summarize(res)
-                s.update(wall_s=time.perf_counter() - t0, agent=agent, traffic=traffic, trained_on=key[1])
+                s.update(wall_s=time.perf_counter() - t0, agent=agent, traffic=key[0], trained_on=key[1],
+                         weights_sha256=weights[2:] or None)
                 f.write_text(json.dumps(s, indent=1))
                 summaries[key] = s
-                print(f"{agent:8s} {traffic:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
+                print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
                       f"jerk {s['mean_abs_jerk']:.3f}  ttm {s['time_to_merge']:.2f}  ({s['wall_s']:.0f} s)",
                       flush=True)
+    if set(a.agents) != set(AGENTS):
+        print("partial run (--agents): no report written")
+        return 0
     lines = ["# The paper's tables, reproduced", "",
              f"{a.episodes} episodes per cell, scenario seeds {a.seed}..{a.seed + a.episodes - 1} (the same episodes "
              f"for the three agents), code revision `{code_revision()}`, "
@@ -89,8 +104,9 @@ def main() -> int:
     for title, cells in TABLES:
         lines += [f"## {title}", "", "| traffic | metric | RL | ST | Combined |", "|---|---|---|---|---|"]
         for traffic, trained_on in cells:
-            label = traffic if traffic == trained_on else f"{traffic} (RL trained on {trained_on})"
-            ss = {ag: summaries[(traffic, "-" if ag == "st" else trained_on, ag)] for ag in AGENTS}
+            label = traffic if traffic == trained_on else f"{traffic} (= {trained_on})" \
+                if SAME_AS.get(traffic) == trained_on else f"{traffic} (RL trained on {trained_on})"
+            ss = {ag: summaries[(SAME_AS.get(traffic, traffic), "-" if ag == "st" else trained_on, ag)] for ag in AGENTS}
             paper = PAPER[(traffic, trained_on)]
             crash = []
             for ag in AGENTS:
