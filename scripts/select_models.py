@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy
-from sumo_bridge.config import repo_root
+from sumo_bridge.config import repo_relative, repo_root
 
 TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
 RUN_FILES = ("config.yaml", "train_episodes.csv", "eval.csv", "final_eval.json", "final_eval_episodes.csv",
@@ -54,7 +54,7 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str) -> list[dict]:
         meta = json.loads((run / "artefact" / META_FILE).read_text())
         crash, timeout = _num(final.get("crash_rate")), _num(final.get("timeout_rate"), 0.0)
         out.append({
-            "run": run.name, "path": str(run), "seed": int(meta.get("seed", -1)), "steps": summary.get("steps"),
+            "run": run.name, "path": repo_relative(run), "seed": int(meta.get("seed", -1)), "steps": summary.get("steps"),
             "train_steps_per_s": summary.get("train_steps_per_s"), "eval_episodes": final.get("episodes"),
             "merge_rate": final.get("merge_rate"), "crash_rate": final.get("crash_rate"),
             "timeout_rate": final.get("timeout_rate"), "time_to_merge": final.get("time_to_merge"),
@@ -67,7 +67,7 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str) -> list[dict]:
 
 
 def ship(best: dict, ranked: list[dict], dest: Path) -> None:
-    run = Path(best["path"])
+    run = repo_root() / best["path"]
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
@@ -76,6 +76,9 @@ def ship(best: dict, ranked: list[dict], dest: Path) -> None:
     for name in RUN_FILES:
         if (run / name).exists():
             shutil.copy2(run / name, tmp / name)
+    summary = json.loads((tmp / "run_summary.json").read_text())
+    summary["artefact"] = repo_relative(summary.get("artefact", run / "artefact"))
+    (tmp / "run_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     selection = {"rule": "min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on "
                          "final_eval.json (held-out seeds eval_seed_base + k)",
                  "chosen": best["run"], "candidates": ranked}
@@ -120,7 +123,7 @@ Gaussian exploration noise of std 0.5 m/s^3 on the jerk, actor and critic 400-30
 0.2 s tick, observation = the paper's 20 scaled components (`PAPER_SPEC`), reward = the paper's
 (+-10 merge/crash, -0.02 per tick, -0.02 jerk^2).
 
-Differences from the authors' run (see /work/shared/notes/paper-vs-original-code.md), all deliberate or forced:
+Differences from the authors' run (see ../shared/notes/paper-vs-original-code.md), all deliberate or forced:
 - **Far fewer steps.** The authors trained 1e6 steps and then 1e6 more at lr 2e-5; here a run has the budget in
   the table below, chosen so that one run takes about 12 minutes on the shared 2-core CPU machine (about 100-140
   training steps/s single-threaded). Expect higher crash rates than the paper's 0.2-3 %.

@@ -40,7 +40,7 @@ from ddpg_policy.train_config import (add_override_arguments, load_train_config,
                                       save_train_config)
 from ddpg_policy.training import (ALGORITHM_CLASSES, TrainingMonitor, build_model, evaluate_model,  # noqa: E402
                                   make_env, plot_learning_curve, truncate_csv)
-from sumo_bridge.config import ConfigError, repo_root  # noqa: E402
+from sumo_bridge.config import ConfigError, repo_relative, repo_root  # noqa: E402
 from sumo_bridge.scenario import traffic_model  # noqa: E402
 
 
@@ -151,7 +151,7 @@ def main(argv=None) -> int:
     summary = {"run": cfg.run_name(), "steps": model.num_timesteps, "steps_this_session": steps_done,
                "train_wall_s": round(train_wall, 1),
                "train_steps_per_s": round(steps_done / train_wall, 1) if train_wall > 0 else None,
-               "final_eval": final, "artefact": str(run_dir / "artefact")}
+               "final_eval": final, "artefact": repo_relative(run_dir / "artefact")}
     (run_dir / "run_summary.json").write_text(json.dumps(jsonable(summary), indent=2) + "\n")
     print(f"done: {json.dumps(jsonable(summary))}", flush=True)
     env.close()

@@ -114,6 +114,15 @@ def repo_root() -> Path:
     raise ConfigError("cannot locate the merge-stack checkout: set MERGE_ROOT")
 
 
+def repo_relative(path) -> str:
+    """``path`` relative to the repository root when it lies inside it (no machine paths in committed files)."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(repo_root()))
+    except ValueError:
+        return str(path)
+
+
 def config_path(name: str) -> Path:
     """Path of a file in the checkout's config/ folder."""
     return repo_root() / "config" / name
