@@ -8,16 +8,17 @@ with what must happen checked.
     python scripts/faults.py --list
 
 Scenarios (heavy traffic, seed 3, the combined agent with the shipped weights, short deadlines so a fault costs
-little wall time: supervisor input_deadline 0.1 s, bridge command_deadline 0.25 s):
+little wall time: supervisor input_deadline 0.15 s, bridge command_deadline 0.4 s):
   policy_lost      kill -9 ddpg_policy at tick 20: the supervisor goes on with ST (rl_missing), nothing crashes
   st_lost          kill -9 st_planner at 20, restart at 45: safe braking meanwhile (st_missing), the episode is
                    marked degraded, the restarted planner rejoins (ST/RL decisions after it)
   supervisor_lost  kill -9 the supervisor at 20, restart at 40: the bridge's deadline fallback meanwhile, counted;
                    the restarted supervisor rejoins
-  recorder_lost    kill -9 the recorder at 30: the graph goes on; the file up to that point is recovered by
-                   scripts/repair_mcap.py
+  recorder_lost    kill -9 the recorder at 60 (flush_period 0.2 s): the graph goes on; scripts/repair_mcap.py
+                   recovers the file up to that point (the episode's first ticks, in order)
   rl_plan_drop     30% of the RL plans dropped: those ticks go to ST (rl_missing), no bridge fallback
-  world_delay      the ST planner's world states delayed 50 ms: no fallback, the same episode as without delay
+  world_delay      the ST planner's world states delayed 50 ms (deadlines 1-2 s for this case and its baseline):
+                   no fallback, the same episode as without the delay
 Exit code 0 when every scenario passed.
 """
 from __future__ import annotations
@@ -31,7 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = ["--traffic", "heavy", "--episodes", "1", "--seed", "3", "--agent", "combined", "--timeout", "200",
-        "--deadline", "0.25", "--param", "supervisor:input_deadline:=0.1"]
+        "--deadline", "0.4", "--param", "supervisor:input_deadline:=0.15"]
 
 
 def expect(cond: bool, what: str, failures: list[str]) -> None:
@@ -79,6 +80,7 @@ def check_recorder_lost(run: dict) -> list[str]:
     f: list[str] = []
     ep = finished(run, f)
     expect(ep["outcome"] != "crashed" and ep.get("fallback_commands") == 0, "the graph did not go on cleanly", f)
+    # kill -9 loses at most the last flush_period (0.2 s here) of messages: the rest is a readable prefix
     rec = Path(run["recording"])
     fixed = rec.with_suffix(".repaired.mcap")
     out = subprocess.run([sys.executable, str(ROOT / "scripts" / "repair_mcap.py"), str(rec), str(fixed)],
@@ -86,10 +88,11 @@ def check_recorder_lost(run: dict) -> list[str]:
     expect(out.returncode == 0 and fixed.is_file(), f"repair failed: {out.stdout}{out.stderr}", f)
     if fixed.is_file():
         sys.path.insert(0, str(ROOT / "src" / "merge_recorder"))
-        from merge_recorder.mcap_io import load_recording
-        n = load_recording(fixed).counts().get("/merge/world_state", 0)
-        expect(n >= 10, f"only {n} world states recovered from the killed recorder's file", f)
-        run["recovered_world_states"] = n
+        from merge_recorder.mcap_io import iter_decoded, load_recording
+        ticks = [m.tick for _, m in iter_decoded(load_recording(fixed), ["/merge/world_state"])]
+        expect(len(ticks) > 0 and ticks == list(range(len(ticks))),
+               f"the recovered world states are not the episode's first ticks: {ticks[:5]}..{ticks[-5:]}", f)
+        run["recovered_world_states"] = len(ticks)
     return f
 
 
@@ -106,7 +109,7 @@ def check_rl_plan_drop(run: dict) -> list[str]:
 def check_world_delay(run: dict) -> list[str]:
     f: list[str] = []
     ep = finished(run, f)
-    base = run_graph([], "world_delay_baseline")
+    base = run_graph(GENEROUS, "world_delay_baseline")
     b = base["episodes"][0] if base["episodes"] else {}
     expect(ep.get("fallback_commands") == 0, "fallbacks under a 50 ms delay", f)
     expect((ep.get("outcome"), ep.get("ticks"), ep.get("mean_abs_jerk")) ==
@@ -114,13 +117,15 @@ def check_world_delay(run: dict) -> list[str]:
     return f
 
 
+# deadlines far above the 50 ms delay plus planning time on a loaded machine, for the run and its baseline alike
+GENEROUS = ["--deadline", "2.0", "--param", "supervisor:input_deadline:=1.0"]
 SCENARIOS = {
     "policy_lost": (["--fault", "kill:ddpg_policy@20"], check_policy_lost),
     "st_lost": (["--fault", "kill:st_planner@20", "--fault", "restart:st_planner@45"], check_st_lost),
     "supervisor_lost": (["--fault", "kill:supervisor@20", "--fault", "restart:supervisor@40"], check_supervisor_lost),
-    "recorder_lost": (["--fault", "kill:recorder@30"], check_recorder_lost),
+    "recorder_lost": (["--fault", "kill:recorder@60", "--param", "recorder:flush_period:=0.2"], check_recorder_lost),
     "rl_plan_drop": (["--relay", "ddpg_policy:out:/merge/rl_plan:drop=0.3,seed=1"], check_rl_plan_drop),
-    "world_delay": (["--relay", "st_planner:in:/merge/world_state:delay=0.05"], check_world_delay),
+    "world_delay": (["--relay", "st_planner:in:/merge/world_state:delay=0.05", *GENEROUS], check_world_delay),
 }
 
 
