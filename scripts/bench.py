@@ -3,7 +3,7 @@
 
   ST plan time (median, p99), Algorithm 1 decision time (median, p99), episodes/s per agent in-process, the graph's
   lockstep tick latency with the combined agent (median, p99) without and with the recorder (its overhead as the
-  ratio of the medians), training steps/s, peak memory; with --compare OLD.json
+  ratio of the medians), evaluation scaling from 1 to 2 workers, training steps/s, peak memory; with --compare OLD.json
   the ratio of each figure to an earlier run.
 
     source scripts/env.sh && python scripts/bench.py --json runs/bench.json [--compare runs/bench-old.json]
@@ -115,6 +115,19 @@ def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
             "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary}
 
 
+def bench_scaling(episodes: int) -> dict:
+    """Evaluation throughput of the ST agent with 1 and 2 worker processes (pool start-up included, as a user sees
+    it); efficiency = t1 / (2 t2). Meaningful only on an otherwise idle machine."""
+    from merge_supervisor.evaluation import evaluate
+    walls = {}
+    for workers in (1, 2):
+        t = time.perf_counter()
+        evaluate("st", "heavy", episodes, 0, workers)
+        walls[workers] = time.perf_counter() - t
+    return {"episodes": episodes, "wall_1_worker_s": walls[1], "wall_2_workers_s": walls[2],
+            "efficiency_1_to_2": walls[1] / (2 * walls[2])}
+
+
 def bench_training(steps: int) -> dict:
     from ddpg_policy.train_config import load_train_config
     from ddpg_policy.training import build_model, make_env
@@ -144,6 +157,7 @@ def main() -> int:
     ap.add_argument("--graph-episodes", type=int, default=2, help="episodes per graph run")
     ap.add_argument("--graph-rounds", type=int, default=2, help="alternating runs without / with the recorder")
     ap.add_argument("--train-steps", type=int, default=1000)
+    ap.add_argument("--scaling-episodes", type=int, default=60, help="ST episodes for the 1 vs 2 worker scaling")
     ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--compare", type=Path, help="an earlier --json output: print each figure's ratio to it")
@@ -170,6 +184,10 @@ def main() -> int:
           f"{res['graph']['graph_summary']}")
     print(f"  with the recorder   median {gr['median_ms']:.2f} ms  p99 {gr['p99_ms']:.2f} ms over {gr['n']} ticks: "
           f"recording adds {100 * res['graph']['recording_overhead_median']:+.1f}% to the median tick")
+    res["scaling"] = bench_scaling(a.scaling_episodes)
+    sc = res["scaling"]
+    print(f"evaluation scaling  {sc['episodes']} ST episodes: 1 worker {sc['wall_1_worker_s']:.1f} s, 2 workers "
+          f"{sc['wall_2_workers_s']:.1f} s: efficiency {100 * sc['efficiency_1_to_2']:.0f}%")
     res["training"] = bench_training(a.train_steps)
     print(f"training            {res['training']['ddpg_steps_per_s']:.0f} DDPG steps/s (SB3, one thread)")
     res["peak_rss_mb"] = {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
