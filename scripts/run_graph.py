@@ -123,26 +123,24 @@ def recording_nodes(args) -> list[str]:
     return list(args.graph.get("recording", ["recorder"])) if args.record is not None else []
 
 
-def start_recording(args, n_agents: int, log_dir: Path, extra: dict) -> dict:
+def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict) -> None:
     """Start the recording nodes before the graph. The bridge waits for min_subscribers, which counts them; the
     recorder subscribes the world state only once it sees the agents and the other recording nodes
     (wait_for_graph), so it has discovered every publisher of the graph before tick 0."""
     names = recording_nodes(args)
     if not names:
-        return {}
+        return
     import datetime
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
     run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
-    procs = {}
-    for name in names:
+    for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
     print(f"recording to {path} ({', '.join(names)})", flush=True)
-    return procs
 
 
 def stop_recording(procs: dict) -> None:
@@ -179,8 +177,13 @@ def apply_fault(f: dict, procs: dict, rec_procs: dict, commands: dict, down: set
         down.discard(f["node"])
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM: the same clean shutdown as Ctrl-C (no node is left behind)
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
@@ -232,7 +235,7 @@ def main(argv=None) -> int:
     t0 = time.monotonic()
     rec_procs: dict[str, subprocess.Popen] = {}
     try:
-        rec_procs = start_recording(args, len(names) - 1, log_dir, extra)
+        start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
         for name, cmd in relay_cmds.items():
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         for name in names:
