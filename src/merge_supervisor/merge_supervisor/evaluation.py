@@ -9,16 +9,29 @@ import multiprocessing as mp
 import os
 
 
-def _worker(job: tuple[str, str, list[int], dict]) -> list[dict]:
-    agent_name, traffic, seeds, options = job
+_POOL_SIM = None   # a pool worker's simulation, started once per process (libsumo: one per process)
+
+
+def _init_pool_worker() -> None:
+    global _POOL_SIM
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from sumo_bridge.simulation import MergeSimulation
+    _POOL_SIM = MergeSimulation()
+
+
+def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
+    agent_name, traffic, seeds, options, first_seed = job
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from merge_supervisor.agents import make_agent
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
-    sim = MergeSimulation()
+    sim = _POOL_SIM or MergeSimulation()
     agent = make_agent(agent_name, **options)
-    out = [run_episode(sim, agent, traffic, s) for s in seeds]
-    sim.close()
+    # episode ids by position in the evaluation (1 for the first seed), as the bridge numbers a run's episodes:
+    # independent of which worker ran what before
+    out = [run_episode(sim, agent, traffic, s, episode_id=s - first_seed + 1) for s in seeds]
+    if sim is not _POOL_SIM:
+        sim.close()
     return out
 
 
@@ -27,7 +40,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count."""
     seeds = list(range(seed, seed + episodes))
     chunks = max(1, min(len(seeds), workers * 8))
-    jobs = [(agent, traffic, seeds[i::chunks], options or {}) for i in range(chunks)]
+    jobs = [(agent, traffic, seeds[i::chunks], options or {}, seed) for i in range(chunks)]
     if backend == "ray":
         results = _run_on_ray(jobs, workers, address)
     elif backend != "local":
@@ -35,7 +48,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     elif workers <= 1:
         results = [r for j in jobs for r in _worker(j)]
     else:
-        with mp.get_context("spawn").Pool(workers) as pool:
+        with mp.get_context("spawn").Pool(workers, initializer=_init_pool_worker) as pool:
             results = [r for part in pool.imap_unordered(_worker, jobs) for r in part]
     return sorted(results, key=lambda r: r["seed"])
 

@@ -19,10 +19,11 @@ class Agent(Protocol):
 
 
 def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, trace: list | None = None,
-                reward_weights: RewardWeights | None = None) -> dict:
+                reward_weights: RewardWeights | None = None, episode_id: int | None = None) -> dict:
     """One episode; returns EpisodeMetrics.as_dict() plus the agent name, and with ``reward_weights`` the paper's RL
-    return (undiscounted sum of rewards of the clipped commands). ``trace`` collects (tick, jerk) if given."""
-    snap = sim.reset(traffic, seed)
+    return (undiscounted sum of rewards of the clipped commands). ``trace`` collects (tick, jerk) if given.
+    ``episode_id``: None continues the simulation's own count."""
+    snap = sim.reset(traffic, seed, episode_id=episode_id)
     agent.reset()
     ret = 0.0
     while True:
