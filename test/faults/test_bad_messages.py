@@ -9,7 +9,6 @@ import math
 import time
 
 import pytest
-import rclpy
 from merge_interfaces.msg import JerkCommand, SpeedProfile, VehicleState, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
@@ -22,14 +21,6 @@ pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 EPISODE = 7
 
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    node = rclpy.create_node("bad_messages_test")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 def world_states() -> list[tuple[str, WorldState]]:

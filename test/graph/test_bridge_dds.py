@@ -4,7 +4,6 @@ from __future__ import annotations
 import math
 
 import pytest
-import rclpy
 from merge_interfaces.msg import EpisodeResult, JerkCommand, WorldState
 from merge_interfaces.srv import ResetEpisode
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -17,14 +16,6 @@ from sumo_bridge.simulation import MergeSimulation
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    node = rclpy.create_node("bridge_test")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
 from merge_interfaces.msg import SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -18,14 +17,6 @@ from sumo_bridge.ros_io import snapshot_to_msg
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    node = rclpy.create_node("st_node_test")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 def test_plans_for_the_same_tick_over_dds(ros):

@@ -10,7 +10,6 @@ import sys
 import time
 
 import pytest
-import rclpy
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
@@ -27,14 +26,6 @@ TOPICS = ["/merge/world_state:merge_interfaces/msg/WorldState", "/merge/jerk_com
           "/merge/episode_result:merge_interfaces/msg/EpisodeResult", "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
           "/merge/markers:visualization_msgs/msg/MarkerArray", "/clock:rosgraph_msgs/msg/Clock", BOGUS]
 
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    node = rclpy.create_node("recorder_test")
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown()
 
 
 @pytest.fixture(scope="module")
