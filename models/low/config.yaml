@@ -1,0 +1,25 @@
+algorithm: ddpg
+traffic: low
+total_steps: 75000
+seed: 0
+discount: 0.98
+learning_rate: 0.0002
+lr_schedule: cosine
+batch_size: 100
+polyak_tau: 0.005
+replay_size: 1000000
+learning_starts: 5000
+exploration_sigma: 0.5
+hidden_sizes:
+- 400
+- 300
+train_freq: 1
+gradient_steps: 1
+eval_every: 10000
+eval_episodes: 30
+final_eval_episodes: 200
+eval_seed_base: 10000000
+checkpoint_every: 25000
+save_replay_buffer: false
+output_dir: ''
+torch_threads: 1
