@@ -62,6 +62,8 @@ def main() -> int:
     ap.add_argument("--cache", type=Path, default=ROOT / "runs" / "paper")
     ap.add_argument("--agents", nargs="+", choices=AGENTS, default=list(AGENTS),
                     help="evaluate only these (e.g. st while the RL weights train); the report needs all three")
+    ap.add_argument("--trained-on", nargs="+", default=None, metavar="TRAFFIC",
+                    help="evaluate only the cells whose RL was trained on these models (the others stay cached)")
     a = ap.parse_args()
     a.cache.mkdir(parents=True, exist_ok=True)
     summaries: dict = {}
@@ -71,7 +73,8 @@ def main() -> int:
             for agent in AGENTS:
                 # the ST solver has no training distribution: one evaluation per traffic model serves every table
                 key = (SAME_AS.get(traffic, traffic), "-" if agent == "st" else trained_on, agent)
-                if key in summaries or agent not in a.agents:
+                if key in summaries or agent not in a.agents or \
+                        (a.trained_on and agent != "st" and trained_on not in a.trained_on):
                     continue
                 # cached per weights: a re-trained model is evaluated afresh
                 weights = "" if agent == "st" else "-w" + model_hash(trained_on)
@@ -89,7 +92,7 @@ def main() -> int:
                 print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
                       f"jerk {s['mean_abs_jerk']:.3f}  ttm {s['time_to_merge']:.2f}  ({s['wall_s']:.0f} s)",
                       flush=True)
-    if set(a.agents) != set(AGENTS):
+    if set(a.agents) != set(AGENTS) or a.trained_on:
         print("partial run (--agents): no report written")
         return 0
     lines = ["# The paper's tables, reproduced", "",
