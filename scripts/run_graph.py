@@ -25,17 +25,15 @@ from pathlib import Path
 import rclpy
 import yaml
 from merge_interfaces.msg import EpisodeResult, MergeDecision
+from merge_recorder.recorder_node import DEFAULT_TOPICS
 from rosgraph_msgs.msg import Clock
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 ROOT = Path(__file__).resolve().parent.parent
 OUTCOME = {1: "merged", 2: "crashed", 3: "timed_out"}
-TOPIC_TYPES = {"/merge/world_state": "merge_interfaces/msg/WorldState",
-               "/merge/st_plan": "merge_interfaces/msg/SpeedProfile",
-               "/merge/rl_plan": "merge_interfaces/msg/SpeedProfile",
-               "/merge/jerk_command": "merge_interfaces/msg/JerkCommand",
-               "/merge/decision": "merge_interfaces/msg/MergeDecision"}
+# the graph's topics and their types: the recorder's list (merge_recorder.recorder_node.DEFAULT_TOPICS)
+TOPIC_TYPES = dict(spec.split(":", 1) for spec in DEFAULT_TOPICS)
 FAULT_ACTIONS = ("kill", "stop", "restart")
 
 

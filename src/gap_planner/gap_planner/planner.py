@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ddpg_policy.rollout import rl_rollout as policy_rollout
+from ddpg_policy.rollout import RLTrajectory, rl_rollout as policy_rollout
 from merge_supervisor.algorithm1 import min_centre_clearance
 from sumo_bridge.config import check
 from sumo_bridge.controllers import GapSeekingParams, gap_seeking_jerk
@@ -29,29 +29,16 @@ class GapPlannerConfig:
         check(self.desired_speed > 0 and self.time_gap > 0, "desired_speed and time_gap must be > 0")
 
 
-@dataclass
-class GapPlan:
-    t: object
-    s: object
-    v: object
-    a: object
-    j: object
-    feasible: bool
-    reason: str
-    cost: float
-    jerk_command: float
-
-
 class GapPlanner:
     def __init__(self, config: GapPlannerConfig = GapPlannerConfig()) -> None:
         self.config = config
         self.ctrl = GapSeekingParams(desired_speed=config.desired_speed, time_gap=config.time_gap)
 
-    def plan(self, snap: WorldSnapshot) -> GapPlan:
+    def plan(self, snap: WorldSnapshot) -> RLTrajectory:
+        """The controller's rollout (t, s, v, a, j, jerk_command), flagged infeasible when it comes too close."""
         roll = policy_rollout(snap, lambda x: gap_seeking_jerk(x, self.ctrl), self.config.horizon_ticks)
         clearance = min(min_centre_clearance(x) for x in roll.states[1:])
-        feasible = clearance >= self.config.d_min
-        return GapPlan(t=roll.t, s=roll.s, v=roll.v, a=roll.a, j=roll.j, feasible=feasible,
-                       reason="" if feasible else f"predicted centre distance {clearance:.2f} m < d_min",
-                       cost=float("nan"), jerk_command=roll.jerk_command)
+        roll.feasible = clearance >= self.config.d_min
+        roll.reason = "" if roll.feasible else f"predicted centre distance {clearance:.2f} m < d_min"
+        return roll
 
