@@ -46,6 +46,8 @@ class PlannerNode(Node):
         self.p = from_dict(STNodeParams, {k: v for k, v in given.items() if k in node_keys}, node_name)
         try:
             self.planner = make_planner({k: v for k, v in given.items() if k not in node_keys})
+        except ConfigError:
+            raise                  # already names the node and the key
         except ValueError as exc:
             raise ConfigError(f"{node_name}: {exc}") from exc
         self.planner_name = planner_name
