@@ -112,8 +112,10 @@ def check_world_delay(run: dict) -> list[str]:
     base = run_graph(GENEROUS, "world_delay_baseline")
     b = base["episodes"][0] if base["episodes"] else {}
     expect(ep.get("fallback_commands") == 0, "fallbacks under a 50 ms delay", f)
-    expect((ep.get("outcome"), ep.get("ticks"), ep.get("mean_abs_jerk")) ==
-           (b.get("outcome"), b.get("ticks"), b.get("mean_abs_jerk")), "a different episode than without the delay", f)
+    same = ("outcome", "ticks", "mean_abs_jerk", "rules")
+    expect(all(ep.get(k) == b.get(k) for k in same),
+           "a different episode than without the delay: "
+           f"delayed {[ep.get(k) for k in same]} vs baseline {[b.get(k) for k in same]}\nbaseline log: {base['log']}", f)
     return f
 
 

@@ -19,8 +19,8 @@ def node_exe(package: str, executable: str) -> str:
 
 
 def start_node(package: str, executable: str, params: dict | None = None, params_file: str | None = None,
-               log_name: str | None = None) -> subprocess.Popen:
-    cmd = [node_exe(package, executable), "--ros-args"]
+               log_name: str | None = None, ros_args: list[str] | None = None) -> subprocess.Popen:
+    cmd = [node_exe(package, executable), "--ros-args", *(ros_args or [])]
     if params_file:
         cmd += ["--params-file", str(ROOT / params_file)]
     for k, v in (params or {}).items():

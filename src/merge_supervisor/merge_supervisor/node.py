@@ -75,6 +75,7 @@ class TickInputs:
     rl: SpeedProfile | None = None
     st: SpeedProfile | None = None
     waiting_terminal: bool = False
+    terminal_request: object = None   # built but not sent yet: the service is not discovered yet
     done: bool = False
     counts: dict = field(default_factory=dict)
 
@@ -154,12 +155,20 @@ class MergeSupervisor(Node):
         if unsafe is not None:
             self.publish(c.st.jerk_command, "st", "rl_rollout_unsafe", t0)
             return
-        if not self.terminal_client.service_is_ready():
-            self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered", t0)
-            return
         c.waiting_terminal = True
+        c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
+        self.send_terminal_request()
+
+    def send_terminal_request(self) -> None:
+        # Service discovery can finish after topic discovery (first ticks, a restarted planner): the request waits
+        # for the server until the input deadline instead of being declared unanswered at once, so the decision does
+        # not depend on discovery timing.
+        c = self.cur
+        if c is None or c.done or c.terminal_request is None or not self.terminal_client.service_is_ready():
+            return
         key = (c.world.episode_id, c.world.tick)
-        fut = self.terminal_client.call_async(PlanFromState.Request(state=snapshot_to_msg(states[-1])))
+        fut = self.terminal_client.call_async(c.terminal_request)
+        c.terminal_request = None
         fut.add_done_callback(lambda f, key=key: self.on_terminal(f, key))
 
     def on_terminal(self, future, key) -> None:
@@ -179,6 +188,7 @@ class MergeSupervisor(Node):
             self.publish(c.st.jerk_command, "st", rule, t0)
 
     def on_timer(self) -> None:
+        self.send_terminal_request()
         c = self.cur
         if c is None or c.done or time.monotonic() - c.received < self.p.input_deadline:
             return

@@ -1,0 +1,58 @@
+"""The supervisor's terminal-state request waits for the planner's PlanFromState service until the input deadline
+when the service is discovered after the plans arrive (first ticks, a restarted planner): the decision then does not
+depend on discovery timing."""
+from __future__ import annotations
+
+import pytest
+from merge_interfaces.msg import MergeDecision, SpeedProfile, WorldState
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from graph_helpers import ROOT, spin_until, start_node, stop
+from sumo_bridge.ros_io import snapshot_to_msg
+from sumo_bridge.simulation import MergeSimulation
+
+pytestmark = pytest.mark.graph
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def test_terminal_request_waits_for_a_late_service(ros):
+    sim = MergeSimulation()
+    snap = sim.reset("heavy", 3)
+    sim.close()
+    world = snapshot_to_msg(snap)
+    world.episode_id, world.tick = 11, 0
+    procs = {
+        # the plan topic, but its service under another name: the supervisor's service has no server yet
+        "st": start_node("st_planner", "st_planner_node", {"plan_service": "/merge/unused_plan_from_state"},
+                         params_file="config/st_planner.param.yaml", log_name="late_st"),
+        "rl": start_node("ddpg_policy", "ddpg_policy_node", {"model_dir": str(ROOT / "models" / "heavy")},
+                         params_file="config/ddpg_policy.param.yaml", log_name="late_rl"),
+        "supervisor": start_node("merge_supervisor", "merge_supervisor_node", {"input_deadline": 30.0},
+                                 params_file="config/merge_supervisor.param.yaml", log_name="late_sup"),
+    }
+    plans: list[int] = []
+    decisions: list[MergeDecision] = []
+    ros.create_subscription(SpeedProfile, "/merge/st_plan", lambda m: plans.append(m.tick), QOS)
+    ros.create_subscription(SpeedProfile, "/merge/rl_plan", lambda m: plans.append(m.tick), QOS)
+    ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
+    pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    try:
+        assert spin_until(ros, lambda: pub.get_subscription_count() >= 3, 60), "nodes did not subscribe"
+        assert spin_until(ros, lambda: ros.count_publishers("/merge/rl_plan") > 0, 30)
+        spin_until(ros, lambda: False, 1.0)
+        pub.publish(world)
+        assert spin_until(ros, lambda: len(plans) == 2, 20), "the planners did not answer tick 0"
+        spin_until(ros, lambda: decisions, 1.0)
+        assert not decisions, f"decided before the service existed: {decisions[0].rule}"
+        # the service appears (a second planner process serving it, its plan topic out of the way)
+        procs["late"] = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml",
+                                   log_name="late_server",
+                                   ros_args=["-r", "__node:=st_planner_late", "-r", "/merge/st_plan:=/merge/unused",
+                                             "-r", "/merge/world_state:=/merge/unused_world"])
+        assert spin_until(ros, lambda: decisions, 40), "no decision after the service appeared"
+        assert decisions[0].tick == 0 and decisions[0].rule != "rl_terminal_unanswered", decisions[0].rule
+        for name, p in procs.items():
+            assert p.poll() is None, f"{name} exited (log/test/late_*.log)"
+    finally:
+        for p in procs.values():
+            stop(p, timeout=15)
