@@ -6,7 +6,9 @@
     python scripts/select_models.py --traffic heavy     # just one
     python scripts/select_models.py --dry-run           # print the ranking, copy nothing
 
-Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json).
+Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json),
+and the model shipped now in models/<traffic>/ (its run folder may be gone: runs/ is not kept in git), scored by the
+numbers in its selection.json; earlier candidates whose runs are gone stay in the record, marked unavailable.
 Score: the final deterministic evaluation of the exported actor (final_eval.json: the same held-out scenario
 seeds eval_seed_base + k for every run), ranked by
     1. failure rate = crash rate + timeout rate (= 1 - merge rate; the paper's runs never time out, so this is
@@ -43,7 +45,7 @@ def _num(x, default=math.inf) -> float:
     return default if math.isnan(v) else v
 
 
-def candidates(runs_dir: Path, traffic: str, algorithm: str) -> list[dict]:
+def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path) -> list[dict]:
     out = []
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
@@ -62,7 +64,28 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str) -> list[dict]:
             "score": [crash + timeout, crash, _num(final.get("time_to_merge")), _num(final.get("mean_abs_jerk")),
                       int(meta.get("seed", 0))],
         })
-    out.sort(key=lambda c: c["score"])
+    out += earlier_candidates(models_dir / traffic, {c["run"] for c in out})
+    out.sort(key=lambda c: (not c.get("available", True), c["score"]))
+    return out
+
+
+def earlier_candidates(shipped: Path, present: set[str]) -> list[dict]:
+    """The candidates of the previous selection whose runs are not under runs/ any more (runs/ is not kept in git):
+    the shipped one competes again from its models/ folder; the others stay in the record, not shippable."""
+    sel = shipped / "selection.json"
+    if not sel.is_file():
+        return []
+    prev = json.loads(sel.read_text())
+    out = []
+    for c in prev.get("candidates", []):
+        if c["run"] in present:
+            continue
+        c = dict(c)
+        if c["run"] == prev.get("chosen") and (shipped / META_FILE).is_file():
+            c.update(path=repo_relative(shipped), available=True)
+        else:
+            c["available"] = False
+        out.append(c)
     return out
 
 
@@ -71,8 +94,9 @@ def ship(best: dict, ranked: list[dict], dest: Path) -> None:
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
+    artefact = run / "artefact" if (run / "artefact").is_dir() else run   # a run folder, or the shipped folder
     for name in (ACTOR_FILE, META_FILE):
-        shutil.copy2(run / "artefact" / name, tmp / name)
+        shutil.copy2(artefact / name, tmp / name)
     for name in RUN_FILES:
         if (run / name).exists():
             shutil.copy2(run / name, tmp / name)
@@ -181,7 +205,7 @@ def main(argv=None) -> int:
     traffics = args.traffic or [t for t in TRAFFIC_ORDER]
     args.models.mkdir(parents=True, exist_ok=True)
     for traffic in traffics:
-        ranked = candidates(args.runs, traffic, args.algorithm)
+        ranked = candidates(args.runs, traffic, args.algorithm, args.models)
         if not ranked:
             print(f"{traffic}: no finished {args.algorithm} runs under {args.runs}")
             continue
@@ -190,6 +214,9 @@ def main(argv=None) -> int:
                   f"timeout {_f(c['timeout_rate'], '.1%')} ttm {_f(c['time_to_merge'], '.1f')} "
                   f"|jerk| {_f(c['mean_abs_jerk'], '.3f')}")
         best = ranked[0]
+        if not best.get("available", True):
+            print(f"{traffic}: no shippable candidate")
+            continue
         print(f"{traffic}: -> {best['run']}")
         if not args.dry_run:
             ship(best, ranked, args.models / traffic)

@@ -1,0 +1,51 @@
+"""scripts/select_models.py: the best seed by the held-out final evaluation is shipped; the shipped model competes
+with new runs even when its own run folder is gone (runs/ is not kept in git)."""
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+spec = importlib.util.spec_from_file_location("select_models", ROOT / "scripts" / "select_models.py")
+select_models = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(select_models)
+
+
+def fake_run(runs: Path, seed: int, crash: float, ttm: float) -> None:
+    """A finished run folder whose artefact is the shipped heavy actor, with the given final evaluation."""
+    run = runs / f"heavy-ddpg-s{seed}"
+    shutil.copytree(ROOT / "models" / "heavy", run / "artefact")
+    meta = json.loads((run / "artefact" / "metadata.json").read_text())
+    meta["seed"] = seed   # not covered by the weights hash
+    (run / "artefact" / "metadata.json").write_text(json.dumps(meta))
+    final = {"episodes": 200, "merge_rate": 1 - crash, "crash_rate": crash, "timeout_rate": 0.0,
+             "time_to_merge": ttm, "mean_abs_jerk": 0.5}
+    (run / "final_eval.json").write_text(json.dumps(final))
+    (run / "run_summary.json").write_text(json.dumps({"run": run.name, "steps": 100, "final_eval": final}))
+
+
+def chosen(models: Path) -> tuple[str, dict]:
+    sel = json.loads((models / "heavy" / "selection.json").read_text())
+    return sel["chosen"], {c["run"]: c.get("available", True) for c in sel["candidates"]}
+
+
+def test_shipped_model_competes_with_new_runs(tmp_path):
+    runs, models = tmp_path / "runs", tmp_path / "models"
+    shutil.copytree(ROOT / "models" / "heavy", models / "heavy")
+    shipped = chosen(models)[0]
+    fake_run(runs, 7, crash=0.30, ttm=20.0)   # worse than the shipped model (0 crashes in its record)
+    assert select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy"]) == 0
+    name, avail = chosen(models)
+    assert name == shipped and avail[shipped] and avail["heavy-ddpg-s7"]
+    fake_run(runs, 8, crash=0.0, ttm=10.0)     # better: shipped; the earlier model has no files left to ship
+    select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy"])
+    name, _ = chosen(models)
+    assert name == "heavy-ddpg-s8"
+    assert json.loads((models / "heavy" / "metadata.json").read_text())["seed"] == 8
+    shutil.rmtree(runs / "heavy-ddpg-s8")
+    select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy"])
+    name, avail = chosen(models)
+    assert name == "heavy-ddpg-s8" and avail[shipped] is False and avail["heavy-ddpg-s8"]
+    assert "heavy" in (models / "README.md").read_text()
