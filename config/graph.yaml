@@ -1,7 +1,8 @@
 # The node graph scripts/run.sh starts. A node is a console script of a colcon package plus its parameter file and
 # overrides; an agent is the list of nodes that, with the bridge, close the loop. Put another planner in place of
 # ours by adding a node here and naming it in an agent: the bridge and the supervisor need no change (the supervisor
-# reads its plan topics and service names from its parameters).
+# reads its plan topics and service names from its parameters; the supervisor of an agent with another planner must
+# take the terminal-state plan from that planner's service: supervisor_via_service).
 nodes:
   sumo_bridge:    {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
   gap_seeking:    {package: sumo_bridge, executable: gap_seeking_node}
@@ -11,6 +12,9 @@ nodes:
   ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: config/ddpg_policy.param.yaml}
   supervisor:     {package: merge_supervisor, executable: merge_supervisor_node,
                    params: config/merge_supervisor.param.yaml}
+  # Algorithm 1 over whatever planner serves st_plan_service (the terminal-state plan by DDS, not in-process)
+  supervisor_via_service: {package: merge_supervisor, executable: merge_supervisor_node,
+                           params: config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"]}
   supervisor_st:  {package: merge_supervisor, executable: merge_supervisor_node,
                    params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"]}
   supervisor_rl:  {package: merge_supervisor, executable: merge_supervisor_node,
@@ -25,7 +29,7 @@ agents:
   st: [st_planner, supervisor_st]
   rl: [ddpg_policy, supervisor_rl]
   gap_seeking: [gap_seeking]
-  combined_gap: [gap_planner, ddpg_policy, supervisor]   # Algorithm 1 with gap_planner in place of st_planner
+  combined_gap: [gap_planner, ddpg_policy, supervisor_via_service]   # Algorithm 1 with gap_planner in place of st_planner
 default_agent: combined
 # the nodes `run_graph.py --record` adds (each one subscribes the world state; the bridge waits for them too)
 recording: [recorder, scene_markers]

@@ -21,7 +21,7 @@ def test_gap_planner_in_place_of_st(artefact, tmp_path):  # noqa: F811
     cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined_gap", "--traffic", "heavy",
            "--episodes", "1", "--seed", "5", "--json", str(out), "--timeout", "240", "--record", str(rec),
            "--param", f"ddpg_policy:model_dir:={artefact}", "--deadline", "5.0",
-           "--param", "supervisor:input_deadline:=3.0"]
+           "--param", "supervisor_via_service:input_deadline:=3.0"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     episodes = json.loads(out.read_text())["episodes"]
@@ -33,5 +33,6 @@ def test_gap_planner_in_place_of_st(artefact, tmp_path):  # noqa: F811
     assert plans and {p.planner for p in plans} == {"gap_seeking"}
     assert len(decisions) == episodes[0]["ticks"]
     # Algorithm 1 ran over the swapped planner's plans: no tick fell back for a missing "ST" plan
-    assert not [d for d in decisions if d.rule == "st_missing"]
+    # (and the terminal-state plans came from its service: none unanswered)
+    assert not [d for d in decisions if d.rule in ("st_missing", "rl_terminal_unanswered")]
     assert {d.controller for d in decisions} <= {"rl", "st"}

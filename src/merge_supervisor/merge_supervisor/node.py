@@ -1,10 +1,13 @@
 """merge_supervisor node: Algorithm 1 over the graph, one command per world-state tick.
 
 In: /merge/world_state, /merge/rl_plan (the policy's rollout, SpeedProfile), /merge/st_plan (the ST plan from the
-current state); the ST plan from the rollout's terminal state comes from the planner's PlanFromState service.
+current state); the ST plan from the rollout's terminal state comes from the planner's PlanFromState service
+(terminal_plan: service), or from the st_planner library in this process (terminal_plan: local, configured from
+the st_planner node's parameter file: the same plan without a DDS round trip per tick).
 Out: /merge/jerk_command and /merge/decision (MergeDecision: controller and rule).
 
-Only plans that answer the current (episode, tick) are used. Fallbacks, each counted and reported in the decision's
+Only plans that answer the current (episode, tick) are used; a plan that overtakes its world state is kept for it
+(the planners can get the state first). Fallbacks, each counted and reported in the decision's
 rule: no RL plan by ``input_deadline`` -> the ST plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
 -fallback_decel ("st_missing"); the terminal-state service unanswered by the deadline -> treated as unsafe -> ST
 ("rl_terminal_unanswered"); an infeasible ST plan is still the ST plan (it is the planner's safe braking profile).
@@ -13,7 +16,8 @@ mode "st" / "rl" passes one planner's command through the same checks of tick an
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 
 import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
@@ -21,7 +25,7 @@ from merge_interfaces.srv import PlanFromState
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from sumo_bridge.config import check, from_dict
+from sumo_bridge.config import ConfigError, check, from_dict, repo_root
 from sumo_bridge.geometry import route_geometry
 from sumo_bridge.kinematics import braking_jerk
 from sumo_bridge.network import build_network
@@ -32,6 +36,7 @@ from sumo_bridge.scenario import load_scenario
 from .algorithm1 import SupervisorConfig, compare, rollout_check, terminal_check
 
 DECISION_TOPIC = "/merge/decision"
+EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
 
 
 @dataclass(frozen=True)
@@ -44,6 +49,11 @@ class SupervisorNodeParams:
     fallback_decel: float = 2.0      # m/s^2
     st_plan_topic: str = "/merge/st_plan"
     st_plan_service: str = "/merge/st_plan_from_state"
+    # where the ST plan from the rollout's terminal state comes from: "service" (st_plan_service: any planner behind
+    # the contract, one DDS round trip per tick) or "local" (the st_planner library in this process, configured from
+    # st_planner_params: the same plan as the st_planner node's, without the round trip)
+    terminal_plan: str = "local"
+    st_planner_params: str = "config/st_planner.param.yaml"   # repo-relative or absolute; its st_planner section
     rl_plan_topic: str = "/merge/rl_plan"
     command_topic: str = COMMAND_TOPIC
     decision_topic: str = DECISION_TOPIC
@@ -51,6 +61,8 @@ class SupervisorNodeParams:
     def __post_init__(self) -> None:
         check(self.mode in ("combined", "st", "rl"), f"mode must be combined, st or rl, got {self.mode!r}")
         check(self.input_deadline > 0, "input_deadline must be > 0")
+        check(self.terminal_plan in ("service", "local"), f"terminal_plan must be service or local, got "
+                                                          f"{self.terminal_plan!r}")
 
 
 @dataclass
@@ -80,6 +92,25 @@ class TickInputs:
     counts: dict = field(default_factory=dict)
 
 
+def local_st_planner(param_file: str):
+    """The st_planner library configured from the st_planner node's parameter file (its planner keys)."""
+    import yaml
+    from st_planner.config import STPlannerConfig
+    from st_planner.node import STNodeParams
+    from st_planner.planner import STPlanner
+    path = Path(param_file) if Path(param_file).is_absolute() else repo_root() / param_file
+    try:
+        params = yaml.safe_load(path.read_text())["st_planner"]["ros__parameters"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
+        raise ConfigError(f"merge_supervisor.st_planner_params: cannot read the st_planner parameters from "
+                          f"{path} ({exc!r})") from exc
+    node_keys = {f.name for f in fields(STNodeParams)}
+    try:
+        return STPlanner(STPlannerConfig.from_dict({k: v for k, v in params.items() if k not in node_keys}))
+    except ValueError as exc:
+        raise ConfigError(f"merge_supervisor.st_planner_params ({path}): {exc}") from exc
+
+
 class MergeSupervisor(Node):
     def __init__(self) -> None:
         super().__init__("merge_supervisor", automatically_declare_parameters_from_overrides=True)
@@ -87,6 +118,7 @@ class MergeSupervisor(Node):
         self.cfg = from_dict(SupervisorConfig, {"rollout_ticks": self.p.rollout_ticks, "d_min": self.p.d_min,
                                                 "strictly_better": self.p.strictly_better}, "merge_supervisor")
         self.path = route_geometry(build_network(), load_scenario()).path
+        self.local_planner = local_st_planner(self.p.st_planner_params) if self.p.terminal_plan == "local" else None
         self.warm_up()  # before subscribing: the bridge starts once every node listens, so no tick waits on a JIT
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
@@ -98,6 +130,7 @@ class MergeSupervisor(Node):
             self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
+        self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
         self.rule_counts: dict[str, int] = {}
         self.create_timer(0.005, self.on_timer)
 
@@ -108,6 +141,8 @@ class MergeSupervisor(Node):
         states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks)
         plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]))
         snapshot_to_msg(states[-1])
+        if self.local_planner is not None:
+            self.local_planner.plan(states[-1])
 
     # ------------------------------------------------------------------ inputs
     def matches(self, m) -> bool:
@@ -121,17 +156,26 @@ class MergeSupervisor(Node):
             self.get_logger().error(f"ignoring world state: {exc}", throttle_duration_sec=1.0)
             return
         self.cur = TickInputs(msg, time.monotonic(), snap)
+        early = self.early.pop((msg.episode_id, msg.tick), {})
+        self.cur.st, self.cur.rl = early.get("st"), early.get("rl")
         self.try_decide()
 
     def on_st(self, msg: SpeedProfile) -> None:
-        if self.matches(msg):
-            self.cur.st = msg
-            self.try_decide()
+        self.on_plan(msg, "st")
 
     def on_rl(self, msg: SpeedProfile) -> None:
+        self.on_plan(msg, "rl")
+
+    def on_plan(self, msg: SpeedProfile, which: str) -> None:
         if self.matches(msg):
-            self.cur.rl = msg
+            setattr(self.cur, which, msg)
             self.try_decide()
+        elif self.cur is None or (msg.episode_id, msg.tick) != (self.cur.world.episode_id, self.cur.world.tick):
+            # A plan can overtake the world state it answers (the planners got it first): kept for that tick.
+            # Plans of ticks that never come (stale, or another episode's) leave with the oldest entries.
+            self.early.setdefault((msg.episode_id, msg.tick), {})[which] = msg
+            while len(self.early) > EARLY_PLANS_KEPT:
+                self.early.pop(next(iter(self.early)))
 
     # ------------------------------------------------------------------ decision
     def try_decide(self) -> None:
@@ -155,6 +199,14 @@ class MergeSupervisor(Node):
         if unsafe is not None:
             self.publish(c.st.jerk_command, "st", "rl_rollout_unsafe", t0)
             return
+        if self.local_planner is not None:
+            try:
+                plan = self.local_planner.plan(states[-1])
+            except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
+                self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
+                plan = None
+            self.decide_with_terminal_plan(plan)
+            return
         c.waiting_terminal = True
         c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
         self.send_terminal_request()
@@ -176,7 +228,10 @@ class MergeSupervisor(Node):
         if c is None or c.done or (c.world.episode_id, c.world.tick) != key:
             return  # answered too late: the tick was already decided
         c.waiting_terminal = False
-        plan = Profile.from_msg(future.result().plan)
+        self.decide_with_terminal_plan(Profile.from_msg(future.result().plan))
+
+    def decide_with_terminal_plan(self, plan) -> None:
+        c = self.cur
         states, applied, t0 = c.counts["states"], c.counts["applied"], c.counts["t0"]
         if not terminal_check(states[-1], plan, self.cfg):
             self.publish(c.st.jerk_command, "st", "rl_terminal_unsafe", t0)

@@ -80,6 +80,7 @@ class SumoBridge(Node):
         self.create_subscription(JerkCommand, COMMAND_TOPIC, self.on_command, qos)
         self.create_service(ResetEpisode, RESET_SERVICE, self.on_reset)
         self.exit_code = 0
+        self.finished = False        # set when the episodes are done: run_node then ends the process
         self.episodes_done = 0
         self.clock_offset = 0.0      # sim seconds of earlier episodes, so /clock never runs backwards
         self.running = False
@@ -151,7 +152,8 @@ class SumoBridge(Node):
             # a reliable result must reach its readers before the writer goes away with the process
             if not self.result_pub.wait_for_all_acked(Duration(seconds=2.0)):
                 self.get_logger().warning("the last episode result was not acknowledged by every subscriber")
-            raise SystemExit(0)
+            self.finished = True
+            return
         if self.p.episodes:
             self.start_episode(self.traffic, self.p.seed + self.episodes_done)
 
@@ -225,10 +227,7 @@ class SumoBridge(Node):
 
 
 def main(args=None) -> int:
-    try:
-        return run_node(SumoBridge, args)
-    except SystemExit as exc:
-        return int(exc.code or 0)
+    return run_node(SumoBridge, args)
 
 
 if __name__ == "__main__":

@@ -5,10 +5,12 @@ Only nodes import this module; the cores stay ROS-free.
 from __future__ import annotations
 
 import math
+import os
 import sys
 from typing import Callable, TypeVar
 
 import rclpy
+import rclpy.executors
 from builtin_interfaces.msg import Time
 from merge_interfaces.msg import VehicleState as VehicleStateMsg
 from merge_interfaces.msg import WorldState
@@ -74,14 +76,37 @@ def load_params(node: Node, cls: type[T]) -> T:
     return from_dict(cls, all_params(node), node.get_name())
 
 
+EXECUTOR_ENV = "MERGE_ROS_EXECUTOR"
+
+
+def make_executor():
+    """The executor every node of the graph spins in: rclpy's SingleThreadedExecutor ("single"), or
+    rclpy.experimental's EventsExecutor ("events": callbacks dispatched from C++, a fraction of the Python executor's
+    per-callback overhead; the default: about a fifth off the graph's tick, scripts/bench.py). Chosen by the
+    MERGE_ROS_EXECUTOR environment variable."""
+    kind = os.environ.get(EXECUTOR_ENV, "events")
+    if kind == "single":
+        return rclpy.executors.SingleThreadedExecutor()
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    raise ConfigError(f"{EXECUTOR_ENV} must be 'single' or 'events', got {kind!r}")
+
+
 def run_node(factory: Callable[[], Node], args=None) -> int:
-    """ros2/examples-style main: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown."""
+    """ros2/examples-style main: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown, or when the node
+    sets ``finished`` (then its ``exit_code``, if it has one, is the process's)."""
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = factory()
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        # a loop of spin_once, not spin(): the EventsExecutor's spin() does not dispatch timers in this rclpy, and
+        # a node ends its process by setting ``finished`` (no exception thrown through the executor)
+        while rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ConfigError as exc:

@@ -1,4 +1,6 @@
-"""The supervisor's terminal-state request waits for the planner's PlanFromState service until the input deadline
+"""Decisions do not depend on the order in which the supervisor's inputs arrive.
+
+A plan that arrives before the world state it answers is used when the state comes. The terminal-state request waits for the planner's PlanFromState service until the input deadline
 when the service is discovered after the plans arrive (first ticks, a restarted planner): the decision then does not
 depend on discovery timing."""
 from __future__ import annotations
@@ -27,7 +29,7 @@ def test_terminal_request_waits_for_a_late_service(ros):
                          params_file="config/st_planner.param.yaml", log_name="late_st"),
         "rl": start_node("ddpg_policy", "ddpg_policy_node", {"model_dir": str(ROOT / "models" / "heavy")},
                          params_file="config/ddpg_policy.param.yaml", log_name="late_rl"),
-        "supervisor": start_node("merge_supervisor", "merge_supervisor_node", {"input_deadline": 30.0},
+        "supervisor": start_node("merge_supervisor", "merge_supervisor_node", {"input_deadline": 30.0, "terminal_plan": "service"},
                                  params_file="config/merge_supervisor.param.yaml", log_name="late_sup"),
     }
     plans: list[int] = []
@@ -56,3 +58,33 @@ def test_terminal_request_waits_for_a_late_service(ros):
     finally:
         for p in procs.values():
             stop(p, timeout=15)
+
+
+def test_a_plan_that_overtakes_its_world_state_is_used(ros):
+    sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st", "input_deadline": 30.0},
+                     params_file="config/merge_supervisor.param.yaml", log_name="early_sup")
+    decisions: list[MergeDecision] = []
+    ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
+    world_pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
+    sim = MergeSimulation()
+    snap = sim.reset("heavy", 3)
+    sim.close()
+    try:
+        assert spin_until(ros, lambda: world_pub.get_subscription_count() >= 1
+                          and plan_pub.get_subscription_count() >= 1, 60), "the supervisor did not subscribe"
+        spin_until(ros, lambda: False, 1.0)
+        for tick in (0, 1):
+            world = snapshot_to_msg(snap)
+            world.episode_id, world.tick = 12, tick
+            plan = SpeedProfile(episode_id=12, tick=tick, planner="st", feasible=True, jerk_command=0.25 * (tick + 1),
+                                t=[0.0, 0.2], s=[0.0, 1.0], v=[5.0, 5.0], a=[0.0, 0.0], j=[0.0, 0.0])
+            plan_pub.publish(plan)            # the plan first ...
+            spin_until(ros, lambda: False, 0.3)
+            world_pub.publish(world)          # ... then its world state
+            assert spin_until(ros, lambda: len(decisions) == tick + 1, 10), f"no decision for tick {tick}"
+            d = decisions[-1]
+            assert (d.tick, d.rule, d.jerk) == (tick, "st_only", 0.25 * (tick + 1))
+        assert sup.poll() is None
+    finally:
+        stop(sup, timeout=15)
