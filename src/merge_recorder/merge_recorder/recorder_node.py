@@ -389,7 +389,7 @@ def main(args=None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     node = None
     code = 0
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor()   # not the EventsExecutor: it fails here (SystemError in spin_once)
     try:
         node = Recorder()
         executor.add_node(node)
