@@ -54,6 +54,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                      help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
                           "with the `recording` nodes of config/graph.yaml; on by default")
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
+    ap.add_argument("--record-nice", type=int, default=10, metavar="N",
+                    help="niceness of the recording nodes (default 10): they take the CPU the lockstep chain leaves "
+                         "idle instead of competing with it (0: same priority as the graph)")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
@@ -137,8 +140,9 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
-                                       stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
-    print(f"recording to {path} ({', '.join(names)})", flush=True)
+                                       stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
+                                       preexec_fn=(lambda: os.nice(args.record_nice)) if args.record_nice else None)
+    print(f"recording to {path} ({', '.join(names)}, nice {args.record_nice})", flush=True)
 
 
 def stop_recording(procs: dict) -> None:

@@ -34,5 +34,6 @@ def test_gap_planner_in_place_of_st(artefact, tmp_path):  # noqa: F811
     assert len(decisions) == episodes[0]["ticks"]
     # Algorithm 1 ran over the swapped planner's plans: no tick fell back for a missing "ST" plan
     # (and the terminal-state plans came from its service: none unanswered)
-    assert not [d for d in decisions if d.rule in ("st_missing", "rl_terminal_unanswered")]
+    missing = [(d.tick, d.rule) for d in decisions if d.rule in ("st_missing", "rl_terminal_unanswered")]
+    assert not missing, f"ticks without the swapped planner's answer: {missing}\n{proc.stdout[-2000:]}"
     assert {d.controller for d in decisions} <= {"rl", "st"}
