@@ -74,6 +74,8 @@ def main() -> int:
     ap.add_argument("--out-dir", type=Path, help="keep the recording and results here (default: a temp folder)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
+    if not 0.0 <= a.warmup < 1.0:
+        ap.error(f"--warmup is a share of the episodes, in [0, 1): got {a.warmup}")
     out_dir = a.out_dir or Path(tempfile.mkdtemp(prefix="soak-"))
     out_dir.mkdir(parents=True, exist_ok=True)
     rec, results = out_dir / "soak.mcap", out_dir / "soak_results.json"
