@@ -175,8 +175,9 @@ def replay(a, rec) -> int:
             subs.append(node.create_subscription(cls, t, lambda m, t=t: seen[t].add(key_of(m)), make_qos()))
     if WORLD in pubs:
         spin_until(node, lambda: pubs[WORLD][0].get_subscription_count() > 0, a.wait_subscribers)
-    else:
-        spin_for(node, 0.5)
+    # the writer can see a reader before the reader has matched the writer (discovery is not symmetric in time):
+    # the first messages would be lost to it, so let discovery settle
+    spin_for(node, 0.5)
     counts: dict[str, int] = {}
     unanswered = 0
     t_start = time.monotonic()
