@@ -8,7 +8,7 @@ from merge_interfaces.msg import EpisodeResult, JerkCommand, WorldState
 from merge_interfaces.srv import ResetEpisode
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from graph_helpers import call_service, spin_until, start_node, stop
+from graph_helpers import ROOT, call_service, spin_until, start_node, stop
 from sumo_bridge.controllers import gap_seeking_jerk
 from sumo_bridge.ros_io import msg_to_snapshot
 from sumo_bridge.simulation import MergeSimulation
@@ -119,3 +119,28 @@ def test_unknown_traffic_model_parameter_is_named(ros):
     assert proc.wait(timeout=30) == 2
     log = open(__import__("graph_helpers").ROOT / "log" / "test" / "bridge_badtm.log").read()
     assert "rush_hour" in log
+
+
+@pytest.mark.parametrize("executor", ["single", "events"])
+def test_both_executors_run_an_episode_and_exit(ros, monkeypatch, executor):
+    """MERGE_ROS_EXECUTOR picks the executor: each one closes the loop and ends the process when the episodes are
+    done (exit code 0); an unknown name stops start-up naming it."""
+    monkeypatch.setenv("MERGE_ROS_EXECUTOR", executor)
+    proc = start_node("sumo_bridge", "sumo_bridge_node", {"traffic_model": "heavy", "seed": 2, "episodes": 1,
+                                                          "min_subscribers": 0}, log_name=f"bridge_{executor}")
+    ctl = start_node("sumo_bridge", "gap_seeking_node", log_name=f"gap_{executor}")
+    try:
+        assert proc.wait(timeout=90) == 0
+    finally:
+        stop(ctl)
+        stop(proc)
+    assert "all episodes done" in (ROOT / "log" / "test" / f"bridge_{executor}.log").read_text()
+
+
+def test_unknown_executor_is_named(ros, monkeypatch):
+    monkeypatch.setenv("MERGE_ROS_EXECUTOR", "multi")
+    proc = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml",
+                      log_name="st_bad_executor")
+    assert proc.wait(timeout=60) == 2
+    assert "MERGE_ROS_EXECUTOR must be 'single' or 'events', got 'multi'" in \
+        (ROOT / "log" / "test" / "st_bad_executor.log").read_text()
