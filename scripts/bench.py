@@ -112,7 +112,8 @@ def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
             recorded += periods
     p, q = pct(plain), pct(recorded)
     return {"tick_round_trip": p, "tick_round_trip_recording": q,
-            "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary}
+            "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary,
+            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events"), "recording_nice": 10}
 
 
 def bench_scaling(episodes: int) -> dict:
@@ -180,7 +181,7 @@ def main() -> int:
                                                          for k, v in res["episodes"].items()))
     res["graph"] = bench_graph(a.model, a.graph_episodes, a.graph_rounds)
     g, gr = res["graph"]["tick_round_trip"], res["graph"]["tick_round_trip_recording"]
-    print(f"graph tick (combined) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
+    print(f"graph tick (combined, {res['graph']['executor']} executor) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
           f"{res['graph']['graph_summary']}")
     print(f"  with the recorder   median {gr['median_ms']:.2f} ms  p99 {gr['p99_ms']:.2f} ms over {gr['n']} ticks: "
           f"recording adds {100 * res['graph']['recording_overhead_median']:+.1f}% to the median tick")
