@@ -3,7 +3,7 @@
 
   ST plan time (median, p99), Algorithm 1 decision time (median, p99), episodes/s per agent in-process, the graph's
   lockstep tick latency with the combined agent (median, p99) without and with the recorder (its overhead as the
-  ratio of the medians), evaluation scaling from 1 to 2 workers, training steps/s, peak memory; with --compare OLD.json
+  ratio of the medians) and before / after the latency work (GRAPH_VARIANTS: executor, terminal-state plan), evaluation scaling from 1 to 2 workers, training steps/s, peak memory; with --compare OLD.json
   the ratio of each figure to an earlier run.
 
     source scripts/env.sh && python scripts/bench.py --json runs/bench.json [--compare runs/bench-old.json]
@@ -72,14 +72,15 @@ def bench_episodes(model_dir, episodes: int) -> dict:
     return out
 
 
-def graph_tick_periods(model_dir, episodes: int, record: Path | None) -> tuple[list[float], str]:
+def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: list[str] = (),
+                       env_extra: dict | None = None) -> tuple[list[float], str]:
     """Run the combined graph and time consecutive /clock messages: one full tick round trip each
     (bridge -> st_planner + ddpg_policy -> supervisor (+ PlanFromState) -> bridge -> sim step). /clock, not the
     world state, so the observer does not count among the subscribers the bridge waits for."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    env = dict(os.environ, ROS_DOMAIN_ID=str(180 + os.getpid() % 40))
+    env = dict(os.environ, ROS_DOMAIN_ID=str(180 + os.getpid() % 40), **(env_extra or {}))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     rclpy.init(args=[])
     node = rclpy.create_node("bench_observer")
@@ -89,7 +90,7 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None) -> tuple[l
     rec = ["--record", str(record)] if record else ["--no-record"]
     proc = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
                              "--episodes", str(episodes), "--seed", "0", "--traffic", "heavy", *rec,
-                             "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
+                             "--param", f"ddpg_policy:model_dir:={model_dir}", *extra], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     while proc.poll() is None:
         rclpy.spin_once(node, timeout_sec=0.05)
@@ -114,6 +115,26 @@ def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
     return {"tick_round_trip": p, "tick_round_trip_recording": q,
             "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary,
             "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events"), "recording_nice": 10}
+
+
+# the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over
+# PlanFromState, against the defaults (EventsExecutor, terminal plan in the supervisor)
+GRAPH_VARIANTS = {
+    "single+service": (["--param", "supervisor:terminal_plan:=service"], {"MERGE_ROS_EXECUTOR": "single"}),
+    "events+local": ([], {"MERGE_ROS_EXECUTOR": "events"}),
+}
+
+
+def bench_graph_variants(model_dir, episodes: int, rounds: int) -> dict:
+    """Tick round trip of each GRAPH_VARIANTS entry, alternating ``rounds`` times (pooled medians, one run)."""
+    ticks: dict[str, list[float]] = {k: [] for k in GRAPH_VARIANTS}
+    for _ in range(rounds):
+        for name, (extra, env) in GRAPH_VARIANTS.items():
+            ticks[name] += graph_tick_periods(model_dir, episodes, None, extra, env)[0]
+    out = {name: pct(t) for name, t in ticks.items()}
+    first, last = (out[k]["median_ms"] for k in GRAPH_VARIANTS)
+    out["median_ratio_new_to_old"] = last / first
+    return out
 
 
 def bench_scaling(episodes: int) -> dict:
@@ -185,6 +206,10 @@ def main() -> int:
           f"{res['graph']['graph_summary']}")
     print(f"  with the recorder   median {gr['median_ms']:.2f} ms  p99 {gr['p99_ms']:.2f} ms over {gr['n']} ticks: "
           f"recording adds {100 * res['graph']['recording_overhead_median']:+.1f}% to the median tick")
+    res["graph_variants"] = gv = bench_graph_variants(a.model, a.graph_episodes, a.graph_rounds)
+    print("graph tick by variant: " + ", ".join(f"{k} median {gv[k]['median_ms']:.2f} ms p99 {gv[k]['p99_ms']:.2f} ms"
+                                                 for k in GRAPH_VARIANTS)
+          + f": new / old median {gv['median_ratio_new_to_old']:.2f}")
     res["scaling"] = bench_scaling(a.scaling_episodes)
     sc = res["scaling"]
     print(f"evaluation scaling  {sc['episodes']} ST episodes: 1 worker {sc['wall_1_worker_s']:.1f} s, 2 workers "
