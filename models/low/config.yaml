@@ -1,7 +1,7 @@
 algorithm: ddpg
 traffic: low
 total_steps: 75000
-seed: 0
+seed: 2
 discount: 0.98
 learning_rate: 0.0002
 lr_schedule: cosine
