@@ -17,7 +17,7 @@ little wall time: supervisor input_deadline 0.15 s, bridge command_deadline 0.4 
   recorder_lost    kill -9 the recorder at 60 (flush_period 0.2 s): the graph goes on; scripts/repair_mcap.py
                    recovers the file up to that point (the episode's first ticks, in order)
   rl_plan_drop     30% of the RL plans dropped: those ticks go to ST (rl_missing), no bridge fallback
-  world_delay      the ST planner's world states delayed 50 ms (deadlines 1-2 s for this case and its baseline):
+  world_delay      the ST planner's world states delayed 50 ms (deadlines 3-5 s for this case and its baseline):
                    no fallback, the same episode as without the delay
 Exit code 0 when every scenario passed.
 """
@@ -120,7 +120,8 @@ def check_world_delay(run: dict) -> list[str]:
 
 
 # deadlines far above the 50 ms delay plus planning time on a loaded machine, for the run and its baseline alike
-GENEROUS = ["--deadline", "2.0", "--param", "supervisor:input_deadline:=1.0"]
+# (3 s: a one-off stall of a process on a loaded 2-core machine, seen at 1 s in CI, must not fail the comparison)
+GENEROUS = ["--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0"]
 SCENARIOS = {
     "policy_lost": (["--fault", "kill:ddpg_policy@20"], check_policy_lost),
     "st_lost": (["--fault", "kill:st_planner@20", "--fault", "restart:st_planner@45"], check_st_lost),
