@@ -16,7 +16,7 @@ mode "st" / "rl" passes one planner's command through the same checks of tick an
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -96,7 +96,7 @@ def local_st_planner(param_file: str):
     """The st_planner library configured from the st_planner node's parameter file (its planner keys)."""
     import yaml
     from st_planner.config import STPlannerConfig
-    from st_planner.node import STNodeParams
+    from st_planner.node import split_params
     from st_planner.planner import STPlanner
     path = Path(param_file) if Path(param_file).is_absolute() else repo_root() / param_file
     try:
@@ -104,9 +104,8 @@ def local_st_planner(param_file: str):
     except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
         raise ConfigError(f"merge_supervisor.st_planner_params: cannot read the st_planner parameters from "
                           f"{path} ({exc!r})") from exc
-    node_keys = {f.name for f in fields(STNodeParams)}
     try:
-        return STPlanner(STPlannerConfig.from_dict({k: v for k, v in params.items() if k not in node_keys}))
+        return STPlanner(STPlannerConfig.from_dict(split_params(params)[1]))
     except ValueError as exc:
         raise ConfigError(f"merge_supervisor.st_planner_params ({path}): {exc}") from exc
 

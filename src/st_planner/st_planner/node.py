@@ -34,6 +34,14 @@ class STNodeParams:
     command_topic: str = COMMAND_TOPIC
 
 
+NODE_KEYS = frozenset(f.name for f in fields(STNodeParams))
+
+
+def split_params(params: dict) -> tuple[dict, dict]:
+    """A planner node's parameters as (node keys: STNodeParams fields, the rest: the planner's config)."""
+    return ({k: v for k, v in params.items() if k in NODE_KEYS}, {k: v for k, v in params.items() if k not in NODE_KEYS})
+
+
 class PlannerNode(Node):
     """The planner side of the interface contract (docs/interface.md), for any planner with a ``plan(snapshot)``
     that returns t, s, v, a, j arrays, feasible, reason, cost and jerk_command: st_planner and gap_planner use it.
@@ -41,11 +49,10 @@ class PlannerNode(Node):
 
     def __init__(self, node_name: str, planner_name: str, make_planner) -> None:
         super().__init__(node_name, automatically_declare_parameters_from_overrides=True)
-        given = all_params(self)
-        node_keys = {f.name for f in fields(STNodeParams)}
-        self.p = from_dict(STNodeParams, {k: v for k, v in given.items() if k in node_keys}, node_name)
+        node_params, planner_params = split_params(all_params(self))
+        self.p = from_dict(STNodeParams, node_params, node_name)
         try:
-            self.planner = make_planner({k: v for k, v in given.items() if k not in node_keys})
+            self.planner = make_planner(planner_params)
         except ConfigError:
             raise                  # already names the node and the key
         except ValueError as exc:
