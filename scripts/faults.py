@@ -43,7 +43,12 @@ def expect(cond: bool, what: str, failures: list[str]) -> None:
 def finished(run: dict, failures: list[str]) -> dict:
     expect(run["rc"] == 0 and len(run["episodes"]) == 1, f"run did not finish one episode (rc {run['rc']})",
            failures)
-    return run["episodes"][0] if run["episodes"] else {"rules": {}, "outcome": "none"}
+    ep = run["episodes"][0] if run["episodes"] else {"rules": {}, "outcome": "none"}
+    # every tick is accounted for: a command applied for its rule, or the bridge's fallback
+    counted = sum(ep["rules"].values()) + ep.get("fallback_commands", 0)
+    expect(not run["episodes"] or counted == ep["ticks"],
+           f"{counted} ticks accounted for (rules + bridge fallbacks) of {ep.get('ticks')}", failures)
+    return ep
 
 
 def check_policy_lost(run: dict) -> list[str]:

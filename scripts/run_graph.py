@@ -24,7 +24,7 @@ from pathlib import Path
 
 import rclpy
 import yaml
-from merge_interfaces.msg import EpisodeResult, MergeDecision
+from merge_interfaces.msg import EpisodeResult
 from merge_recorder.recorder_node import DEFAULT_TOPICS
 from rosgraph_msgs.msg import Clock
 from rclpy.executors import ExternalShutdownException
@@ -212,7 +212,9 @@ def main(argv=None) -> int:
              "initial_speed": msg.initial_speed, "fallback_commands": msg.fallback_commands,
              "rejected_commands": msg.rejected_commands, "degraded_commands": msg.degraded_commands,
              "degraded": msg.degraded}
-        r["rules"] = rules.get(msg.episode_id, {})
+        # what drove the ticks, as the bridge applied them (no separate monitor of the decisions that could miss
+        # some): the supervisor's rule per commanded tick, the bridge's fallbacks counted in fallback_commands
+        r["rules"] = {k: n for k, n in zip(msg.command_reasons, msg.command_reason_counts) if k != "bridge_fallback"}
         results.append(r)
         ttm = f"{r['time_to_merge']:6.1f}s" if r["outcome"] == "merged" else "     - "
         print(f"episode {len(results):3d}  seed {r['seed']:6d}  {r['outcome']:9s}  time to merge {ttm}  "
@@ -221,15 +223,10 @@ def main(argv=None) -> int:
                                                        if r["degraded"] else ""), flush=True)
 
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
-    # run ticks (/clock) for the fault schedule; rule counts per episode from the supervisor's decisions
+    # run ticks (/clock) for the fault schedule
     ticks = [0]
-    rules: dict[int, dict[str, int]] = {}
     node.create_subscription(Clock, "/clock", lambda _m: ticks.__setitem__(0, ticks[0] + 1), qos)
 
-    def on_decision(m: MergeDecision) -> None:
-        per = rules.setdefault(m.episode_id, {})
-        per[m.rule] = per.get(m.rule, 0) + 1
-    node.create_subscription(MergeDecision, "/merge/decision", on_decision, qos)
     remaps, relay_cmds = relay_commands(args)
     commands: dict[str, list[str]] = {}
     down: set[str] = set()          # nodes a fault stopped (and not restarted)
@@ -274,6 +271,11 @@ def main(argv=None) -> int:
         interrupted = True
         print("\ninterrupted: stopping the graph", file=sys.stderr)
     finally:
+        if len(results) == args.episodes and "sumo_bridge" in procs:
+            try:   # the bridge ends itself once its last result is acknowledged: not interrupted in that wait
+                procs["sumo_bridge"].wait(timeout=4.0)
+            except subprocess.TimeoutExpired:
+                pass
         for p in procs.values():
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)

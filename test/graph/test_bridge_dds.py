@@ -104,6 +104,8 @@ def test_bad_commands_are_rejected_and_the_bridge_keeps_running(ros, bridge):
     res = client.results[0]
     assert res.rejected_commands == 2
     assert res.fallback_commands == 3
+    # every tick by what drove it: the client's commands (no reason given: their source) and the 3 fallbacks
+    assert dict(zip(res.command_reasons, res.command_reason_counts)) == {"test": res.ticks - 3, "bridge_fallback": 3}
     assert bridge.poll() is None
 
 

@@ -6,7 +6,7 @@ depend on discovery timing."""
 from __future__ import annotations
 
 import pytest
-from merge_interfaces.msg import MergeDecision, SpeedProfile, WorldState
+from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, spin_until, start_node, stop
@@ -37,6 +37,7 @@ def test_terminal_request_waits_for_a_late_service(ros):
     ros.create_subscription(SpeedProfile, "/merge/st_plan", lambda m: plans.append(m.tick), QOS)
     ros.create_subscription(SpeedProfile, "/merge/rl_plan", lambda m: plans.append(m.tick), QOS)
     ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
+    ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
     pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 3, 60), "nodes did not subscribe"
@@ -65,6 +66,7 @@ def test_a_plan_that_overtakes_its_world_state_is_used(ros):
                      params_file="config/merge_supervisor.param.yaml", log_name="early_sup")
     decisions: list[MergeDecision] = []
     ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
+    ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
     world_pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
     plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
     sim = MergeSimulation()

@@ -16,7 +16,7 @@ from sumo_bridge.config import ConfigError, check, repo_root
 from sumo_bridge.geometry import route_geometry
 from sumo_bridge.network import build_network
 from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, speed_profile_msg
+from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, speed_profile_msg, subscribe_when_connected
 from sumo_bridge.scenario import load_scenario
 
 from .artefact import ArtefactError, load_policy
@@ -52,7 +52,9 @@ class PolicyNode(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
+        subscribe_when_connected(self, lambda: any(p.get_subscription_count() > 0 for p in outputs),
+                                 "a reader of the plan or the command", WorldState, WORLD_TOPIC, self.on_world, qos)
         self.get_logger().info(f"policy from {model_dir}")
 
     def on_world(self, msg: WorldState) -> None:

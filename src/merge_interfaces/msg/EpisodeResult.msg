@@ -17,3 +17,7 @@ uint32 fallback_commands     # ticks on which the bridge applied its fallback (n
 uint32 rejected_commands     # commands rejected (NaN, wrong tick, ...)
 uint32 degraded_commands     # commands whose source was "fallback" (a planner missing)
 bool degraded                # any bridge fallback or degraded command in the episode
+# the ticks by what drove them: the reason (JerkCommand.reason, e.g. the supervisor's rule) of each applied command,
+# "bridge_fallback" for the bridge's own fallback; parallel arrays, counts sum to ticks
+string[] command_reasons
+uint32[] command_reason_counts

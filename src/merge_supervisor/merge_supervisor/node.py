@@ -30,7 +30,7 @@ from sumo_bridge.geometry import route_geometry
 from sumo_bridge.kinematics import braking_jerk
 from sumo_bridge.network import build_network
 from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, snapshot_to_msg
+from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, snapshot_to_msg, subscribe_when_connected
 from sumo_bridge.scenario import load_scenario
 
 from .algorithm1 import SupervisorConfig, compare, rollout_check, terminal_check
@@ -122,15 +122,20 @@ class MergeSupervisor(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, qos)
-        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        plan_subs = []
         if self.p.mode in ("combined", "st"):
-            self.create_subscription(SpeedProfile, self.p.st_plan_topic, self.on_st, qos)
+            plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic, self.on_st, qos))
         if self.p.mode in ("combined", "rl"):
-            self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos)
+            plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos))
+        subscribe_when_connected(self, lambda: self.cmd_pub.get_subscription_count() > 0
+                                 and all(s.get_publisher_count() > 0 for s in plan_subs),
+                                 "a reader of the command and a writer of each plan", WorldState, WORLD_TOPIC,
+                                 self.on_world, qos)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
         self.rule_counts: dict[str, int] = {}
+        self.last_plan_tick: dict[str, int] = {}   # the newest plan's tick per input, for the fallback warnings
         self.create_timer(0.005, self.on_timer)
 
     def warm_up(self) -> None:
@@ -166,6 +171,7 @@ class MergeSupervisor(Node):
         self.on_plan(msg, "rl")
 
     def on_plan(self, msg: SpeedProfile, which: str) -> None:
+        self.last_plan_tick[which] = msg.tick
         if self.matches(msg):
             setattr(self.cur, which, msg)
             self.try_decide()
@@ -246,6 +252,11 @@ class MergeSupervisor(Node):
         c = self.cur
         if c is None or c.done or time.monotonic() - c.received < self.p.input_deadline:
             return
+        missing = [w for w in ("rl", "st") if getattr(c, w) is None and (self.p.mode == "combined" or self.p.mode == w)]
+        self.get_logger().warning(
+            f"episode {c.world.episode_id} tick {c.world.tick}: deadline {self.p.input_deadline} s passed without "
+            f"{' and '.join(missing) + ' plan' if missing else 'the terminal-state plan'} (newest plan ticks "
+            f"{self.last_plan_tick}, early plans held for {sorted(self.early)})", throttle_duration_sec=1.0)
         if c.st is not None:
             self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered" if c.waiting_terminal else "rl_missing")
         else:  # nothing safe to follow (and RL never runs unsupervised in combined mode): brake within the limits

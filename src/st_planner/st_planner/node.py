@@ -17,7 +17,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from sumo_bridge.config import ConfigError, from_dict
 from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import all_params, msg_to_snapshot, run_node, speed_profile_msg
+from sumo_bridge.ros_io import (all_params, msg_to_snapshot, run_node, speed_profile_msg,
+                                 subscribe_when_connected)
 
 from .config import STPlannerConfig
 from .planner import STPlanner
@@ -61,7 +62,9 @@ class PlannerNode(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
+        subscribe_when_connected(self, lambda: any(p.get_subscription_count() > 0 for p in outputs),
+                                 "a reader of the plan or the command", WorldState, WORLD_TOPIC, self.on_world, qos)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
         self.last = (-1, -1)  # (episode, tick) last planned
         self.rejected = 0

@@ -11,6 +11,10 @@ merge_interfaces/msg/WorldState). Each message is dropped with probability ``dro
 so a run's drop pattern repeats); a kept one is published after ``delay`` + uniform(0, ``delay_jitter``) wall seconds
 (0: at once). With jitter, later messages can overtake earlier ones (as on a real lossy link). The counts are logged
 every ``report_period`` s and at shutdown.
+
+The relay subscribes to its input only once its output has ``min_output_readers`` readers: a message relayed before
+its consumer is matched would be lost, and an upstream that waits for its readers before publishing (the bridge's
+min_subscribers) so waits for the relay's consumer too.
 """
 from __future__ import annotations
 
@@ -24,7 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .config import ConfigError, check
-from .ros_io import load_params, run_node
+from .ros_io import load_params, run_node, subscribe_when_connected
 
 
 @dataclass(frozen=True)
@@ -38,12 +42,14 @@ class RelayParams:
     seed: int = 0                # of the drop / jitter random stream
     depth: int = 10              # QoS depth (reliable, keep last), as the graph's topics
     report_period: float = 5.0   # s (wall) between count reports in the log (0: only at shutdown)
+    min_output_readers: int = 1  # readers matched on output_topic before the relay subscribes to input_topic
 
     def __post_init__(self) -> None:
         check(0.0 <= self.drop_fraction <= 1.0, f"drop_fraction must be in [0, 1], got {self.drop_fraction!r}")
         check(self.delay >= 0 and self.delay_jitter >= 0, "delay and delay_jitter must be >= 0")
         check(self.input_topic != self.output_topic, "input_topic and output_topic must differ")
         check(self.depth >= 1, "depth must be >= 1")
+        check(self.min_output_readers >= 0, "min_output_readers must be >= 0")
         check(self.type.count("/") == 2, f"type must be pkg/msg/Type, got {self.type!r}")
 
 
@@ -65,7 +71,9 @@ class FaultRelay(Node):
         self.queue: list[tuple[float, int, bytes]] = []   # (due, seq, data)
         qos = QoSProfile(depth=self.p.depth, reliability=ReliabilityPolicy.RELIABLE)
         self.pub = self.create_publisher(msg_type, self.p.output_topic, qos)
-        self.create_subscription(msg_type, self.p.input_topic, self.on_msg, qos, raw=True)
+        subscribe_when_connected(self, lambda: self.pub.get_subscription_count() >= self.p.min_output_readers,
+                                 f"{self.p.min_output_readers} reader(s) of {self.p.output_topic}", msg_type,
+                                 self.p.input_topic, self.on_msg, qos, raw=True)
         if self.p.delay > 0 or self.p.delay_jitter > 0:
             self.create_timer(0.002, self.on_timer)
         if self.p.report_period > 0:

@@ -87,6 +87,8 @@ class SumoBridge(Node):
         self.waiting_since = 0.0
         self.pending_jerk: float | None = None
         self.pending_source = ""
+        self.pending_reason = ""
+        self.reason_counts: dict[str, int] = {}   # applied commands by reason, this episode
         self.started_at = time.monotonic()
         self.ready_since: float | None = None
         self.tick_overheads: list[float] = []
@@ -100,6 +102,7 @@ class SumoBridge(Node):
     # ------------------------------------------------------------------ episodes
     def start_episode(self, traffic: str, seed: int) -> None:
         self.sim.reset(traffic, seed)
+        self.reason_counts = {}
         self.traffic = traffic
         self.running = True
         self.publish_state()
@@ -111,10 +114,13 @@ class SumoBridge(Node):
         self.world_pub.publish(snapshot_to_msg(snap, stamp))
         self.pending_jerk = None
         self.pending_source = ""
+        self.pending_reason = ""
         self.waiting_since = time.monotonic()
 
-    def advance(self, jerk: float | None, source: str = "") -> None:
-        """Step one tick with ``jerk`` (from a command of ``source``), or the fallback when None."""
+    def advance(self, jerk: float | None, source: str = "", reason: str = "") -> None:
+        """Step one tick with ``jerk`` (from a command of ``source`` for ``reason``), or the fallback when None."""
+        reason = "bridge_fallback" if jerk is None else (reason or source or "unspecified")
+        self.reason_counts[reason] = self.reason_counts.get(reason, 0) + 1
         if jerk is None:
             snap = self.sim.snapshot
             jerk = 0.0 if self.p.fallback == "hold" else braking_jerk(snap.ego.accel, self.p.fallback_decel,
@@ -136,7 +142,9 @@ class SumoBridge(Node):
                             mean_abs_jerk=float(m.mean_abs_jerk), min_gap=float(m.min_gap),
                             max_highway_brake=float(m.max_highway_brake), initial_speed=float(m.initial_speed),
                             fallback_commands=m.fallback_commands, rejected_commands=m.rejected_commands,
-                            degraded_commands=m.degraded_commands, degraded=bool(m.degraded))
+                            degraded_commands=m.degraded_commands, degraded=bool(m.degraded),
+                            command_reasons=list(self.reason_counts),
+                            command_reason_counts=list(self.reason_counts.values()))
         msg.header.stamp = to_time(self.clock_offset + snap.time)
         self.result_pub.publish(msg)
         self.clock_offset += snap.time + snap.dt
@@ -177,10 +185,11 @@ class SumoBridge(Node):
             return
         if self.p.mode == "lockstep":
             self.tick_overheads.append(time.monotonic() - self.waiting_since)
-            self.advance(msg.jerk, msg.source)
+            self.advance(msg.jerk, msg.source, msg.reason)
         else:
             self.pending_jerk = msg.jerk
             self.pending_source = msg.source
+            self.pending_reason = msg.reason
 
     def on_lockstep_timer(self) -> None:
         if not self.running:
@@ -205,7 +214,7 @@ class SumoBridge(Node):
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 self.start_episode(self.traffic, self.p.seed)
             return
-        self.advance(self.pending_jerk, self.pending_source)
+        self.advance(self.pending_jerk, self.pending_source, self.pending_reason)
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
         traffic = request.traffic_model or self.traffic

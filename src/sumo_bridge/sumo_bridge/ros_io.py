@@ -76,6 +76,29 @@ def load_params(node: Node, cls: type[T]) -> T:
     return from_dict(cls, all_params(node), node.get_name())
 
 
+def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
+                             qos, **kwargs) -> None:
+    """Create the subscription that drives ``node`` (its trigger input) once ``connected()`` holds: the node's outputs
+    have readers and its other inputs writers, matched at the DDS level (publisher.get_subscription_count(),
+    subscription.get_publisher_count()). A message sent on a link whose two ends have not matched yet is lost, so an
+    upstream that waits for the readers of its topic before it publishes (the bridge's min_subscribers, the fault
+    relay) so waits for the whole chain behind each of them. ``what`` names the wait in the log."""
+    started = node.get_clock().now()
+    timer = None
+
+    def poll() -> None:
+        if not connected():
+            waited = (node.get_clock().now() - started).nanoseconds * 1e-9
+            node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
+                                   throttle_duration_sec=5.0, skip_first=True)
+            return
+        timer.cancel()
+        node.destroy_timer(timer)
+        node.create_subscription(msg_type, topic, callback, qos, **kwargs)
+
+    timer = node.create_timer(0.02, poll)
+
+
 EXECUTOR_ENV = "MERGE_ROS_EXECUTOR"
 
 

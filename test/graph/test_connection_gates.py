@@ -1,0 +1,79 @@
+"""Nothing is lost to discovery at start-up: each node subscribes to the input that drives it only once its outputs
+have readers (and, for the supervisor, its plan inputs writers), so the first message an upstream publishes after
+seeing the node's subscription reaches the end of the chain behind it."""
+from __future__ import annotations
+
+import pytest
+from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Int32
+
+from graph_helpers import spin_until, start_node, stop
+from sumo_bridge.ros_io import snapshot_to_msg
+from sumo_bridge.simulation import MergeSimulation
+
+pytestmark = pytest.mark.graph
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def world_state(tick: int = 0) -> WorldState:
+    sim = MergeSimulation()
+    msg = snapshot_to_msg(sim.reset("heavy", 3))
+    sim.close()
+    msg.episode_id, msg.tick = 21, tick
+    return msg
+
+
+def check_gate(ros, proc, pub, node_up, connect, first, arrived) -> None:
+    """``pub`` (the node's trigger input) has no reader until ``connect()`` gives the node what it waits for; then
+    ``first`` published at once must reach the far end (``arrived()``)."""
+    try:
+        assert spin_until(ros, node_up, 60), "the node did not start"
+        spin_until(ros, lambda: False, 1.0)
+        assert pub.get_subscription_count() == 0, "subscribed to its input before its outputs were connected"
+        connect()
+        assert spin_until(ros, lambda: pub.get_subscription_count() == 1, 30), "did not subscribe once connected"
+        pub.publish(first)   # at once: both ends of the node's own links are matched already
+        assert spin_until(ros, arrived, 20), "the first message after the node subscribed was lost"
+        assert proc.poll() is None
+    finally:
+        stop(proc, timeout=15)
+
+
+def test_relay_waits_for_its_reader(ros):
+    relay = start_node("sumo_bridge", "fault_relay_node", {
+        "input_topic": "/gate_test/in", "output_topic": "/gate_test/out", "type": "std_msgs/msg/Int32",
+        "delay": 0.05}, log_name="gate_relay")
+    got: list[int] = []
+    check_gate(ros, relay, ros.create_publisher(Int32, "/gate_test/in", QOS),
+               lambda: ros.count_publishers("/gate_test/out") > 0,
+               lambda: ros.create_subscription(Int32, "/gate_test/out", lambda m: got.append(m.data), QOS),
+               Int32(data=7), lambda: got == [7])
+
+
+def test_planner_waits_for_a_reader_of_its_plan(ros):
+    st = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="gate_st")
+    plans: list[int] = []
+    check_gate(ros, st, ros.create_publisher(WorldState, "/merge/world_state", QOS),
+               lambda: ros.count_publishers("/merge/st_plan") > 0,
+               lambda: ros.create_subscription(SpeedProfile, "/merge/st_plan", lambda m: plans.append(m.tick), QOS),
+               world_state(0), lambda: plans == [0])
+
+
+def test_supervisor_waits_for_the_command_reader(ros):
+    sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st", "input_deadline": 30.0},
+                     params_file="config/merge_supervisor.param.yaml", log_name="gate_sup")
+    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
+    commands: list[JerkCommand] = []
+    plan = SpeedProfile(episode_id=21, tick=0, planner="st", feasible=True, jerk_command=0.5,
+                        t=[0.0, 0.2], s=[0.0, 1.0], v=[5.0, 5.0], a=[0.0, 0.0], j=[0.0, 0.0])
+
+    def arrived() -> bool:
+        if not commands:
+            plan_pub.publish(plan)   # the ST plan of tick 0 after its world state
+            spin_until(ros, lambda: commands, 5)
+        return [(c.tick, c.jerk) for c in commands] == [(0, 0.5)]
+    check_gate(ros, sup, ros.create_publisher(WorldState, "/merge/world_state", QOS),
+               lambda: ros.count_publishers("/merge/jerk_command") > 0 and plan_pub.get_subscription_count() > 0,
+               lambda: ros.create_subscription(JerkCommand, "/merge/jerk_command", commands.append, QOS),
+               world_state(0), arrived)
