@@ -114,7 +114,7 @@ def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
     p, q = pct(plain), pct(recorded)
     return {"tick_round_trip": p, "tick_round_trip_recording": q,
             "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary,
-            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events"), "recording_nice": 10}
+            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events"), "recording_priority": "idle"}
 
 
 # the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over

@@ -54,9 +54,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                      help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
                           "with the `recording` nodes of config/graph.yaml; on by default")
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
-    ap.add_argument("--record-nice", type=int, default=10, metavar="N",
-                    help="niceness of the recording nodes (default 10): they take the CPU the lockstep chain leaves "
-                         "idle instead of competing with it (0: same priority as the graph)")
+    ap.add_argument("--record-priority", default="idle", metavar="idle|nice:N|normal", type=record_priority,
+                    help="CPU priority of the recording nodes: idle (default, SCHED_IDLE: they run only on CPU time "
+                         "the graph leaves idle, and catch up when it stops), nice:N, or normal (as the graph)")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
@@ -120,6 +120,21 @@ def relay_commands(args) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
 
 
 # ------------------------------------------------------------------ recording (merge_recorder; --record)
+def record_priority(text: str) -> str:
+    if text in ("idle", "normal") or (text.startswith("nice:") and text[5:].lstrip("-").isdigit()):
+        return text
+    raise argparse.ArgumentTypeError(f"expected idle, nice:N or normal, got {text!r}")
+
+
+def lower_priority(priority: str):
+    """A preexec_fn for the recording processes (None for normal)."""
+    if priority == "idle":
+        return lambda: os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    if priority.startswith("nice:"):
+        return lambda: os.nice(int(priority[5:]))
+    return None
+
+
 def recording_nodes(args) -> list[str]:
     return list(args.graph.get("recording", ["recorder"])) if args.record is not None else []
 
@@ -141,8 +156,8 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
-                                       preexec_fn=(lambda: os.nice(args.record_nice)) if args.record_nice else None)
-    print(f"recording to {path} ({', '.join(names)}, nice {args.record_nice})", flush=True)
+                                       preexec_fn=lower_priority(args.record_priority))
+    print(f"recording to {path} ({', '.join(names)}, priority {args.record_priority})", flush=True)
 
 
 def stop_recording(procs: dict) -> None:

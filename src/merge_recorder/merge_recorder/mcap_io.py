@@ -130,7 +130,7 @@ class RecordedMessage:
     topic: str
     schema_name: str      # pkg/msg/Name
     log_time: int         # ns (recorder receive time, wall clock)
-    publish_time: int     # ns (publisher's source timestamp where DDS gave one)
+    publish_time: int     # ns (our recorder: the receive time, as log_time)
     data: bytes           # raw CDR
     sequence: int = 0
 

@@ -20,8 +20,9 @@ and a command publisher, i.e. once it has discovered, and therefore matched, the
 
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
-complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the pending callbacks are drained, the
-"recorder" metadata and the summary/footer are written, exit 0.
+complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none came
+for ``drain_quiet`` s (run_graph.py runs the recorder at idle priority, so it may be behind), then the "recorder"
+metadata and the summary/footer are written, exit 0.
 """
 from __future__ import annotations
 
@@ -39,13 +40,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from sumo_bridge.config import ConfigError, from_dict, repo_root
-from sumo_bridge.ros_io import all_params
+from sumo_bridge.ros_io import all_params, make_executor
 
 from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
     message_definition
@@ -79,7 +79,10 @@ class RecorderParams:
     topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
-    depth: int = 100                 # subscription queue depth (keep last)
+    depth: int = 1000                # subscription queue depth (keep last): ~10 s of a lockstep graph, for a
+                                     # recorder that runs at idle priority and falls behind while the graph is busy
+    drain_quiet: float = 0.3         # s (wall): at SIGINT/SIGTERM, take messages until none came for this long
+    drain_timeout: float = 20.0      # s (wall): ... or this long at most
     chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
     flush_period: float = 1.0        # s (wall): a chunk is written at least this often (bounds kill -9 loss)
     compression: str = "zstd"        # zstd | lz4 | none
@@ -102,8 +105,10 @@ class RecorderParams:
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
             raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
-        if self.chunk_size <= 0 or self.flush_period <= 0 or self.discovery_period <= 0 or self.depth <= 0:
-            raise ConfigError("recorder: chunk_size, flush_period, discovery_period and depth must be > 0")
+        if min(self.chunk_size, self.flush_period, self.discovery_period, self.depth, self.drain_quiet,
+               self.drain_timeout) <= 0:
+            raise ConfigError("recorder: chunk_size, flush_period, discovery_period, depth, drain_quiet and "
+                              "drain_timeout must be > 0")
 
 
 def sha256_file(path: Path) -> str:
@@ -136,6 +141,7 @@ class Recorder(Node):
         self.writer.start(profile="ros2", library="merge_recorder")
         self.started_ns = time.time_ns()
         self.closed = False
+        self.last_message = time.monotonic()   # of the newest message taken (the drain at close waits for quiet)
         self.schemas: dict[str, int] = {}        # type -> schema id
         self.channels: dict[str, int] = {}       # topic -> channel id (registered at the first message)
         self.subs: dict[str, object] = {}        # topic -> subscription
@@ -238,7 +244,9 @@ class Recorder(Node):
         self.maybe_fetch_bridge_params()
 
     def make_callback(self, topic: str):
-        def on_message(data: bytes, info) -> None:
+        # no MessageInfo argument: rclpy's EventsExecutor cannot call such callbacks (SystemError in spin_once), so
+        # a message's log and publish time are its receive time here, not the writer's source timestamp
+        def on_message(data: bytes) -> None:
             try:
                 now = time.time_ns()
                 cid = self.channels.get(topic)
@@ -246,11 +254,9 @@ class Recorder(Node):
                     cid = self.writer.register_channel(topic, MESSAGE_ENCODING, self.schemas[self.types[topic]],
                                                        {"type": self.types[topic]})
                     self.channels[topic] = cid
-                log_time = info.get("received_timestamp") or now if isinstance(info, dict) else now
-                pub_time = info.get("source_timestamp") or log_time if isinstance(info, dict) else log_time
                 n = self.counts.get(topic, 0)
-                self.writer.add_message(cid, log_time=int(log_time), data=bytes(data), publish_time=int(pub_time),
-                                        sequence=n)
+                self.writer.add_message(cid, log_time=now, data=bytes(data), publish_time=now, sequence=n)
+                self.last_message = time.monotonic()
                 self.counts[topic] = n + 1
                 self.unflushed += 1
             except Exception as exc:  # noqa: BLE001
@@ -389,14 +395,17 @@ def main(args=None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     node = None
     code = 0
-    executor = SingleThreadedExecutor()   # not the EventsExecutor: it fails here (SystemError in spin_once)
+    executor = None
     try:
+        executor = make_executor()   # the graph's (MERGE_ROS_EXECUTOR): the EventsExecutor by default
         node = Recorder()
         executor.add_node(node)
         while not stop["flag"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        end = time.monotonic() + 0.3   # drain what has already arrived
-        while time.monotonic() < end and rclpy.ok():
+        # drain what is queued: a recorder at idle priority can be behind the graph by thousands of messages
+        end = time.monotonic() + node.p.drain_timeout
+        while (time.monotonic() < end and rclpy.ok()
+               and time.monotonic() - node.last_message < node.p.drain_quiet):
             executor.spin_once(timeout_sec=0.02)
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
@@ -410,7 +419,8 @@ def main(args=None) -> int:
             except Exception as exc:  # noqa: BLE001
                 print(f"recorder: closing the file failed: {exc}", file=sys.stderr)
                 code = code or 1
-            executor.remove_node(node)
+            if executor is not None:
+                executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
