@@ -101,20 +101,32 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
     return [b - a for a, b in zip(arrivals, arrivals[1:])], summary[-1].strip() if summary else out[-500:]
 
 
+RECORD_PRIORITIES = ("nice:10", "idle")   # run_graph.py --record-priority; the first is run_graph's default
+
+
 def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
-    """Tick round trip without and with the recorder, alternating ``rounds`` times (the machine is noisy: the
-    overhead is the ratio of the pooled medians)."""
-    plain, recorded, summary = [], [], ""
+    """Tick round trip without the recorder and with it at each of RECORD_PRIORITIES, alternating ``rounds`` times
+    (the machine is noisy: each overhead is a ratio of pooled medians of the same run)."""
+    plain: list[float] = []
+    recorded: dict[str, list[float]] = {p: [] for p in RECORD_PRIORITIES}
+    summary = ""
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(rounds):
             periods, summary = graph_tick_periods(model_dir, episodes, None)
             plain += periods
-            periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}.mcap")
-            recorded += periods
-    p, q = pct(plain), pct(recorded)
-    return {"tick_round_trip": p, "tick_round_trip_recording": q,
-            "recording_overhead_median": q["median_ms"] / p["median_ms"] - 1.0, "graph_summary": summary,
-            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events"), "recording_priority": "idle"}
+            for prio in RECORD_PRIORITIES:
+                periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}.mcap",
+                                                ["--record-priority", prio])
+                recorded[prio] += periods
+    p = pct(plain)
+    by_prio = {prio: {**pct(t), "overhead_median": pct(t)["median_ms"] / p["median_ms"] - 1.0}
+               for prio, t in recorded.items()}
+    default = by_prio[RECORD_PRIORITIES[0]]
+    return {"tick_round_trip": p, "tick_round_trip_recording": {k: v for k, v in default.items()
+                                                                if k != "overhead_median"},
+            "recording_overhead_median": default["overhead_median"], "recording_by_priority": by_prio,
+            "recording_priority": RECORD_PRIORITIES[0], "graph_summary": summary,
+            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
 
 
 # the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over
@@ -201,11 +213,12 @@ def main() -> int:
     print("episodes/s in-process (heavy): " + ", ".join(f"{k} {v['episodes_per_s']:.2f}"
                                                          for k, v in res["episodes"].items()))
     res["graph"] = bench_graph(a.model, a.graph_episodes, a.graph_rounds)
-    g, gr = res["graph"]["tick_round_trip"], res["graph"]["tick_round_trip_recording"]
+    g = res["graph"]["tick_round_trip"]
     print(f"graph tick (combined, {res['graph']['executor']} executor) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
           f"{res['graph']['graph_summary']}")
-    print(f"  with the recorder   median {gr['median_ms']:.2f} ms  p99 {gr['p99_ms']:.2f} ms over {gr['n']} ticks: "
-          f"recording adds {100 * res['graph']['recording_overhead_median']:+.1f}% to the median tick")
+    for prio, rp in res["graph"]["recording_by_priority"].items():
+        print(f"  recording ({prio:7s}) median {rp['median_ms']:.2f} ms  p99 {rp['p99_ms']:.2f} ms over {rp['n']} "
+              f"ticks: adds {100 * rp['overhead_median']:+.1f}% to the median tick")
     res["graph_variants"] = gv = bench_graph_variants(a.model, a.graph_episodes, a.graph_rounds)
     print("graph tick by variant: " + ", ".join(f"{k} median {gv[k]['median_ms']:.2f} ms p99 {gv[k]['p99_ms']:.2f} ms"
                                                  for k in GRAPH_VARIANTS)

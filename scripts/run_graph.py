@@ -54,9 +54,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                      help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
                           "with the `recording` nodes of config/graph.yaml; on by default")
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
-    ap.add_argument("--record-priority", default="idle", metavar="idle|nice:N|normal", type=record_priority,
-                    help="CPU priority of the recording nodes: idle (default, SCHED_IDLE: they run only on CPU time "
-                         "the graph leaves idle, and catch up when it stops), nice:N, or normal (as the graph)")
+    ap.add_argument("--record-priority", default="nice:10", metavar="idle|nice:N|normal", type=record_priority,
+                    help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
+                         "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
+                         "the recorder and loses the recording), or normal (as the graph)")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",

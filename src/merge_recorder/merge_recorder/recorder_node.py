@@ -20,9 +20,9 @@ and a command publisher, i.e. once it has discovered, and therefore matched, the
 
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
-complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none came
-for ``drain_quiet`` s (run_graph.py runs the recorder at idle priority, so it may be behind), then the "recorder"
-metadata and the summary/footer are written, exit 0.
+complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
+came for ``drain_quiet`` s (run_graph.py runs the recorder at a lower priority than the graph, so it may be behind),
+then the "recorder" metadata and the summary/footer are written, exit 0.
 """
 from __future__ import annotations
 
@@ -80,7 +80,7 @@ class RecorderParams:
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
     depth: int = 1000                # subscription queue depth (keep last): ~10 s of a lockstep graph, for a
-                                     # recorder that runs at idle priority and falls behind while the graph is busy
+                                     # recorder at a lower priority than the graph, behind while the graph is busy
     drain_quiet: float = 0.3         # s (wall): at SIGINT/SIGTERM, take messages until none came for this long
     drain_timeout: float = 20.0      # s (wall): ... or this long at most
     chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
@@ -402,7 +402,7 @@ def main(args=None) -> int:
         executor.add_node(node)
         while not stop["flag"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        # drain what is queued: a recorder at idle priority can be behind the graph by thousands of messages
+        # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages
         end = time.monotonic() + node.p.drain_timeout
         while (time.monotonic() < end and rclpy.ok()
                and time.monotonic() - node.last_message < node.p.drain_quiet):
