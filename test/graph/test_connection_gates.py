@@ -77,3 +77,22 @@ def test_supervisor_waits_for_the_command_reader(ros):
                lambda: ros.count_publishers("/merge/jerk_command") > 0 and plan_pub.get_subscription_count() > 0,
                lambda: ros.create_subscription(JerkCommand, "/merge/jerk_command", commands.append, QOS),
                world_state(0), arrived)
+
+
+def test_planner_node_plans_once_before_it_subscribes(ros):
+    """A planner's first call (lazy imports, JIT: 0.7 s for gap_planner) happens at start-up, not on tick 0."""
+    from st_planner.node import PlannerNode
+
+    class CountingPlanner:
+        calls = 0
+
+        def plan(self, snap):
+            CountingPlanner.calls += 1
+            from gap_planner.planner import GapPlanner, GapPlannerConfig
+            return GapPlanner(GapPlannerConfig()).plan(snap)
+
+    node = PlannerNode("gate_warmup", "counting", lambda cfg: CountingPlanner())
+    try:
+        assert CountingPlanner.calls == 1
+    finally:
+        node.destroy_node()

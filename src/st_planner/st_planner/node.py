@@ -54,6 +54,10 @@ class PlannerNode(Node):
         self.p = from_dict(STNodeParams, node_params, node_name)
         try:
             self.planner = make_planner(planner_params)
+            # one plan of a constructed scene before subscribing: the lazy imports and compiles of a planner's
+            # first call (0.7 s for gap_planner) must not make tick 0 miss the supervisor's input deadline
+            from .scenes import make_snapshot
+            self.planner.plan(make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)]))
         except ConfigError:
             raise                  # already names the node and the key
         except ValueError as exc:
