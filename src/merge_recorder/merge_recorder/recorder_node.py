@@ -31,7 +31,6 @@ import fnmatch
 import hashlib
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -45,7 +44,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from sumo_bridge.config import ConfigError, from_dict, repo_root
-from sumo_bridge.ros_io import all_params, make_executor
+from sumo_bridge.ros_io import all_params, make_executor, stop_on_signals
 
 from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
     message_definition
@@ -387,12 +386,7 @@ def param_value(v):
 def main(args=None) -> int:
     """Own signal handling: SIGINT/SIGTERM end the spin loop, pending callbacks are drained, the file is closed."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):
-        stop["flag"] = True
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    signals = stop_on_signals()
     node = None
     code = 0
     executor = None
@@ -400,7 +394,7 @@ def main(args=None) -> int:
         executor = make_executor()   # the graph's (MERGE_ROS_EXECUTOR): the EventsExecutor by default
         node = Recorder()
         executor.add_node(node)
-        while not stop["flag"] and rclpy.ok():
+        while not signals["stop"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages
         end = time.monotonic() + node.p.drain_timeout

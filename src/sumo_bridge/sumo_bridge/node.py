@@ -157,9 +157,10 @@ class SumoBridge(Node):
         if self.p.episodes and self.episodes_done >= self.p.episodes:
             self.get_logger().info("all episodes done; shutting down")
             self.timer.cancel()
-            # a reliable result must reach its readers before the writer goes away with the process
-            if not self.result_pub.wait_for_all_acked(Duration(seconds=2.0)):
-                self.get_logger().warning("the last episode result was not acknowledged by every subscriber")
+            # a bounded linger so a lost result can still be resent before the writer goes away with the process
+            # (not a confirmation: FastDDS acknowledges on its next heartbeat, seconds later, so this mostly times
+            # out although the readers have the result)
+            self.result_pub.wait_for_all_acked(Duration(seconds=0.5))
             self.finished = True
             return
         if self.p.episodes:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
 from typing import Callable, TypeVar
 
@@ -16,6 +17,7 @@ from merge_interfaces.msg import VehicleState as VehicleStateMsg
 from merge_interfaces.msg import WorldState
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .config import ConfigError, from_dict
 from .world import EgoPath, VehicleState, WorldSnapshot, validate_snapshot
@@ -116,10 +118,24 @@ def make_executor():
     raise ConfigError(f"{EXECUTOR_ENV} must be 'single' or 'events', got {kind!r}")
 
 
+def stop_on_signals() -> dict:
+    """SIGINT/SIGTERM set the returned dict's "stop" instead of raising KeyboardInterrupt inside whatever callback
+    runs (the EventsExecutor logs that as FATAL): the spin loop ends between callbacks and the node shuts down
+    cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO)."""
+    flag = {"stop": False}
+
+    def on_signal(signum, frame) -> None:
+        flag["stop"] = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return flag
+
+
 def run_node(factory: Callable[[], Node], args=None) -> int:
     """ros2/examples-style main: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown, or when the node
     sets ``finished`` (then its ``exit_code``, if it has one, is the process's)."""
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signals = stop_on_signals()
     node = None
     code = 0
     try:
@@ -128,7 +144,7 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
         executor.add_node(node)
         # a loop of spin_once, not spin(): the EventsExecutor's spin() does not dispatch timers in this rclpy, and
         # a node ends its process by setting ``finished`` (no exception thrown through the executor)
-        while rclpy.ok() and not getattr(node, "finished", False):
+        while rclpy.ok() and not signals["stop"] and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -138,10 +154,7 @@ def run_node(factory: Callable[[], Node], args=None) -> int:
     finally:
         if node is not None:
             code = getattr(node, "exit_code", code) or code
-            try:
-                node.destroy_node()
-            except KeyboardInterrupt:   # a second Ctrl-C while tearing down: the process exits anyway
-                pass
+            node.destroy_node()
         rclpy.try_shutdown()
     return code
 
