@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 
 
 _POOL_SIM = None   # a pool worker's simulation, started once per process (libsumo: one per process)
@@ -48,8 +50,14 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     elif workers <= 1:
         results = [r for j in jobs for r in _worker(j)]
     else:
-        with mp.get_context("spawn").Pool(workers, initializer=_init_pool_worker) as pool:
-            results = [r for part in pool.imap_unordered(_worker, jobs) for r in part]
+        # concurrent.futures, not multiprocessing.Pool: a worker that cannot start (or dies) raises
+        # BrokenProcessPool here instead of being respawned forever
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_pool_worker) as pool:
+            try:
+                results = [r for part in pool.map(_worker, jobs) for r in part]
+            except BrokenProcessPool as exc:
+                raise RuntimeError(f"evaluation worker processes died or could not start ({exc}); run with "
+                                   f"--workers 1 to see the error in this process") from exc
     return sorted(results, key=lambda r: r["seed"])
 
 
