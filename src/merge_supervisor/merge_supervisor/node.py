@@ -252,7 +252,7 @@ class MergeSupervisor(Node):
         c = self.cur
         if c is None or c.done or time.monotonic() - c.received < self.p.input_deadline:
             return
-        missing = [w for w in ("rl", "st") if getattr(c, w) is None and (self.p.mode == "combined" or self.p.mode == w)]
+        missing = [w for w in ("rl", "st") if getattr(c, w) is None and self.p.mode in ("combined", w)]
         self.get_logger().warning(
             f"episode {c.world.episode_id} tick {c.world.tick}: deadline {self.p.input_deadline} s passed without "
             f"{' and '.join(missing) + ' plan' if missing else 'the terminal-state plan'} (newest plan ticks "
