@@ -27,6 +27,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
+from run_graph import DEFAULT_RECORD_PRIORITY  # noqa: E402
 
 
 def pct(x) -> dict:
@@ -101,7 +102,7 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
     return [b - a for a, b in zip(arrivals, arrivals[1:])], summary[-1].strip() if summary else out[-500:]
 
 
-RECORD_PRIORITIES = ("nice:10", "idle")   # run_graph.py --record-priority; the first is run_graph's default
+RECORD_PRIORITIES = (DEFAULT_RECORD_PRIORITY, "idle")   # run_graph.py --record-priority; the default first
 
 
 def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
@@ -119,12 +120,12 @@ def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
                                                 ["--record-priority", prio])
                 recorded[prio] += periods
     p = pct(plain)
-    by_prio = {prio: {**pct(t), "overhead_median": pct(t)["median_ms"] / p["median_ms"] - 1.0}
-               for prio, t in recorded.items()}
-    default = by_prio[RECORD_PRIORITIES[0]]
-    return {"tick_round_trip": p, "tick_round_trip_recording": {k: v for k, v in default.items()
-                                                                if k != "overhead_median"},
-            "recording_overhead_median": default["overhead_median"], "recording_by_priority": by_prio,
+    stats = {prio: pct(t) for prio, t in recorded.items()}
+    overhead = {prio: q["median_ms"] / p["median_ms"] - 1.0 for prio, q in stats.items()}
+    by_prio = {prio: {**stats[prio], "overhead_median": overhead[prio]} for prio in stats}
+    default = RECORD_PRIORITIES[0]
+    return {"tick_round_trip": p, "tick_round_trip_recording": stats[default],
+            "recording_overhead_median": overhead[default], "recording_by_priority": by_prio,
             "recording_priority": RECORD_PRIORITIES[0], "graph_summary": summary,
             "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
 

@@ -35,6 +35,7 @@ OUTCOME = {1: "merged", 2: "crashed", 3: "timed_out"}
 # the graph's topics and their types: the recorder's list (merge_recorder.recorder_node.DEFAULT_TOPICS)
 TOPIC_TYPES = dict(spec.split(":", 1) for spec in DEFAULT_TOPICS)
 FAULT_ACTIONS = ("kill", "stop", "restart")
+DEFAULT_RECORD_PRIORITY = "nice:10"   # idle measured no cheaper here, and a saturated machine starves it (README)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -54,7 +55,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                      help="record every topic into PATH (default, with no PATH: runs/recordings/<timestamp>.mcap) "
                           "with the `recording` nodes of config/graph.yaml; on by default")
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
-    ap.add_argument("--record-priority", default="nice:10", metavar="idle|nice:N|normal", type=record_priority,
+    ap.add_argument("--record-priority", default=DEFAULT_RECORD_PRIORITY, metavar="idle|nice:N|normal",
+                    type=record_priority,
                     help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
                          "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
                          "the recorder and loses the recording), or normal (as the graph)")
@@ -288,7 +290,7 @@ def main(argv=None) -> int:
         print("\ninterrupted: stopping the graph", file=sys.stderr)
     finally:
         if len(results) == args.episodes and "sumo_bridge" in procs:
-            try:   # the bridge ends itself once its last result is acknowledged: not interrupted in that wait
+            try:   # the bridge ends itself after a short linger for its last result: not interrupted in it
                 procs["sumo_bridge"].wait(timeout=4.0)
             except subprocess.TimeoutExpired:
                 pass

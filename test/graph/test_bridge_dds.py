@@ -119,7 +119,7 @@ def test_unknown_parameter_stops_start_up_with_its_name(ros):
 def test_unknown_traffic_model_parameter_is_named(ros):
     proc = start_node("sumo_bridge", "sumo_bridge_node", {"traffic_model": "rush_hour"}, log_name="bridge_badtm")
     assert proc.wait(timeout=30) == 2
-    log = open(__import__("graph_helpers").ROOT / "log" / "test" / "bridge_badtm.log").read()
+    log = (ROOT / "log" / "test" / "bridge_badtm.log").read_text()
     assert "rush_hour" in log
 
 

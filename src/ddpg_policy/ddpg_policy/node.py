@@ -16,7 +16,7 @@ from sumo_bridge.config import ConfigError, check, repo_root
 from sumo_bridge.geometry import route_geometry
 from sumo_bridge.network import build_network
 from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, speed_profile_msg, subscribe_when_connected
+from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, speed_profile_msg, subscribe_when_read
 from sumo_bridge.scenario import load_scenario
 
 from .artefact import ArtefactError, load_policy
@@ -47,14 +47,12 @@ class PolicyNode(Node):
         except ArtefactError as exc:
             raise ConfigError(f"ddpg_policy.model_dir: {exc}") from exc
         self.path = route_geometry(build_network(), load_scenario()).path
-        from st_planner.scenes import make_snapshot  # warm up (JIT caches) before subscribing
-        rl_rollout(make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0)]), self.policy, self.p.rollout_ticks)
+        from st_planner.scenes import warmup_snapshot  # warm up (JIT caches) before subscribing
+        rl_rollout(warmup_snapshot(), self.policy, self.p.rollout_ticks)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
-        subscribe_when_connected(self, lambda: any(p.get_subscription_count() > 0 for p in outputs),
-                                 "a reader of the plan or the command", WorldState, WORLD_TOPIC, self.on_world, qos)
+        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, WORLD_TOPIC, self.on_world, qos)
         self.get_logger().info(f"policy from {model_dir}")
 
     def on_world(self, msg: WorldState) -> None:

@@ -134,14 +134,13 @@ class MergeSupervisor(Node):
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
-        self.rule_counts: dict[str, int] = {}
         self.last_plan_tick: dict[str, int] = {}   # the newest plan's tick per input, for the fallback warnings
         self.create_timer(0.005, self.on_timer)
 
     def warm_up(self) -> None:
-        from st_planner.scenes import make_snapshot
+        from st_planner.scenes import warmup_snapshot
         from .algorithm1 import plan_min_centre_clearance
-        snap = make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)])
+        snap = warmup_snapshot()
         states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks)
         plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]))
         snapshot_to_msg(states[-1])
@@ -275,7 +274,6 @@ class MergeSupervisor(Node):
                             decision_time=(time.perf_counter() - t0) if t0 is not None else 0.0)
         dec.header = w.header
         self.decision_pub.publish(dec)
-        self.rule_counts[rule] = self.rule_counts.get(rule, 0) + 1
 
 
 def main(args=None) -> int:

@@ -17,11 +17,11 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from sumo_bridge.config import ConfigError, from_dict
 from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import (all_params, msg_to_snapshot, run_node, speed_profile_msg,
-                                 subscribe_when_connected)
+from sumo_bridge.ros_io import all_params, msg_to_snapshot, run_node, speed_profile_msg, subscribe_when_read
 
 from .config import STPlannerConfig
 from .planner import STPlanner
+from .scenes import warmup_snapshot
 
 PLAN_TOPIC = "/merge/st_plan"
 PLAN_SERVICE = "/merge/st_plan_from_state"
@@ -56,8 +56,7 @@ class PlannerNode(Node):
             self.planner = make_planner(planner_params)
             # one plan of a constructed scene before subscribing: the lazy imports and compiles of a planner's
             # first call (0.7 s for gap_planner) must not make tick 0 miss the supervisor's input deadline
-            from .scenes import make_snapshot
-            self.planner.plan(make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)]))
+            self.planner.plan(warmup_snapshot())
         except ConfigError:
             raise                  # already names the node and the key
         except ValueError as exc:
@@ -66,9 +65,7 @@ class PlannerNode(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
-        subscribe_when_connected(self, lambda: any(p.get_subscription_count() > 0 for p in outputs),
-                                 "a reader of the plan or the command", WorldState, WORLD_TOPIC, self.on_world, qos)
+        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, WORLD_TOPIC, self.on_world, qos)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
         self.last = (-1, -1)  # (episode, tick) last planned
         self.rejected = 0

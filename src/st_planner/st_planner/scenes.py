@@ -24,6 +24,12 @@ def make_snapshot(ego_s: float = 0.0, ego_v: float = 15.0, ego_a: float = 0.0, c
                          others=tuple(others))
 
 
+def warmup_snapshot() -> WorldSnapshot:
+    """The scene the nodes plan once before they subscribe (lazy imports and JIT compiles of a first call): the ego
+    10 m before the merge at 10 m/s, a car just behind the merge point and one 8.5 m past it."""
+    return make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)])
+
+
 def random_scene(rng: np.random.Generator, ego_a: float | None = None) -> WorldSnapshot:
     """Ego 0..160 m before the merge, a platoon at 7..15 m/s spaced 1.2..2.0 s (headway), within sensor range."""
     dist = rng.uniform(0.0, 160.0)

@@ -85,9 +85,7 @@ class SumoBridge(Node):
         self.clock_offset = 0.0      # sim seconds of earlier episodes, so /clock never runs backwards
         self.running = False
         self.waiting_since = 0.0
-        self.pending_jerk: float | None = None
-        self.pending_source = ""
-        self.pending_reason = ""
+        self.pending: JerkCommand | None = None   # free-running: the newest valid command for the current tick
         self.reason_counts: dict[str, int] = {}   # applied commands by reason, this episode
         self.started_at = time.monotonic()
         self.ready_since: float | None = None
@@ -112,22 +110,22 @@ class SumoBridge(Node):
         stamp = self.clock_offset + snap.time
         self.clock_pub.publish(Clock(clock=to_time(stamp)))
         self.world_pub.publish(snapshot_to_msg(snap, stamp))
-        self.pending_jerk = None
-        self.pending_source = ""
-        self.pending_reason = ""
+        self.pending = None
         self.waiting_since = time.monotonic()
 
-    def advance(self, jerk: float | None, source: str = "", reason: str = "") -> None:
-        """Step one tick with ``jerk`` (from a command of ``source`` for ``reason``), or the fallback when None."""
-        reason = "bridge_fallback" if jerk is None else (reason or source or "unspecified")
+    def advance(self, cmd: JerkCommand | None) -> None:
+        """Step one tick with a valid command for it, or the bridge's fallback when None."""
+        reason = "bridge_fallback" if cmd is None else (cmd.reason or cmd.source or "unspecified")
         self.reason_counts[reason] = self.reason_counts.get(reason, 0) + 1
-        if jerk is None:
+        if cmd is None:
             snap = self.sim.snapshot
             jerk = 0.0 if self.p.fallback == "hold" else braking_jerk(snap.ego.accel, self.p.fallback_decel,
                                                                        snap.dt, self.sim.limits)
             self.sim.metrics.fallback_commands += 1
-        elif source == "fallback":
-            self.sim.metrics.degraded_commands += 1
+        else:
+            jerk = cmd.jerk
+            if cmd.source == "fallback":
+                self.sim.metrics.degraded_commands += 1
         res = self.sim.step(jerk)
         if res.done:
             self.finish_episode()
@@ -186,11 +184,9 @@ class SumoBridge(Node):
             return
         if self.p.mode == "lockstep":
             self.tick_overheads.append(time.monotonic() - self.waiting_since)
-            self.advance(msg.jerk, msg.source, msg.reason)
+            self.advance(msg)
         else:
-            self.pending_jerk = msg.jerk
-            self.pending_source = msg.source
-            self.pending_reason = msg.reason
+            self.pending = msg
 
     def on_lockstep_timer(self) -> None:
         if not self.running:
@@ -215,7 +211,7 @@ class SumoBridge(Node):
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 self.start_episode(self.traffic, self.p.seed)
             return
-        self.advance(self.pending_jerk, self.pending_source, self.pending_reason)
+        self.advance(self.pending)
 
     def on_reset(self, request: ResetEpisode.Request, response: ResetEpisode.Response) -> ResetEpisode.Response:
         traffic = request.traffic_model or self.traffic

@@ -8,6 +8,7 @@ import math
 import os
 import signal
 import sys
+import time
 from typing import Callable, TypeVar
 
 import rclpy
@@ -85,12 +86,12 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
     subscription.get_publisher_count()). A message sent on a link whose two ends have not matched yet is lost, so an
     upstream that waits for the readers of its topic before it publishes (the bridge's min_subscribers, the fault
     relay) so waits for the whole chain behind each of them. ``what`` names the wait in the log."""
-    started = node.get_clock().now()
+    started = time.monotonic()   # wall time: the node's clock may be /clock, which the bridge has not started
     timer = None
 
     def poll() -> None:
         if not connected():
-            waited = (node.get_clock().now() - started).nanoseconds * 1e-9
+            waited = time.monotonic() - started
             node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
                                    throttle_duration_sec=5.0, skip_first=True)
             return
@@ -99,6 +100,14 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
         node.create_subscription(msg_type, topic, callback, qos, **kwargs)
 
     timer = node.create_timer(0.02, poll)
+
+
+def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos) -> None:
+    """subscribe_when_connected for a node that answers on any of ``outputs`` (publishers; None entries skipped):
+    it subscribes once one of them has a reader."""
+    pubs = [p for p in outputs if p is not None]
+    subscribe_when_connected(node, lambda: any(p.get_subscription_count() > 0 for p in pubs),
+                             f"a reader of {' or '.join(p.topic_name for p in pubs)}", msg_type, topic, callback, qos)
 
 
 EXECUTOR_ENV = "MERGE_ROS_EXECUTOR"
