@@ -104,10 +104,10 @@ class RecorderParams:
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
             raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
-        if min(self.chunk_size, self.flush_period, self.discovery_period, self.depth, self.drain_quiet,
-               self.drain_timeout) <= 0:
-            raise ConfigError("recorder: chunk_size, flush_period, discovery_period, depth, drain_quiet and "
-                              "drain_timeout must be > 0")
+        bad = [f"{k} = {getattr(self, k)!r}" for k in ("chunk_size", "flush_period", "discovery_period", "depth",
+                                                        "drain_quiet", "drain_timeout") if getattr(self, k) <= 0]
+        if bad:
+            raise ConfigError(f"recorder: must be > 0: {', '.join(bad)}")
 
 
 def sha256_file(path: Path) -> str:
