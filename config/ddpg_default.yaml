@@ -18,6 +18,10 @@ hidden_sizes: [400, 300] # ReLU, actor and critic
 train_freq: 1
 gradient_steps: 1
 
+reward_success: 10.0     # w1: +w1 merge, -w1 crash (the paper's reward r = w1 s - w2 - w3 u^2)
+reward_per_step: 0.02    # w2: every 0.2 s tick
+reward_jerk: 0.02        # w3: times jerk^2
+
 eval_every: 10000
 eval_episodes: 30
 final_eval_episodes: 200

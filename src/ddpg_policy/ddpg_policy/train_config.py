@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from sumo_bridge.config import ConfigError, check, config_path, from_dict, load_yaml
+from sumo_bridge.reward import RewardWeights
 
 ALGORITHMS = ("ddpg", "td3", "sac")
 
@@ -41,6 +42,11 @@ class TrainConfig:
     hidden_sizes: tuple[int, ...] = (400, 300)  # ReLU hidden layers, the same for the actor and the critic
     train_freq: int = 1              # environment steps between gradient phases
     gradient_steps: int = 1          # gradient steps per phase (1:1 with environment steps, as the authors)
+
+    # --- reward r = w1 s(x, u) - w2 - w3 u^2 (the paper's Section VI; "chosen after some experimentation")
+    reward_success: float = 10.0     # w1: +w1 on merging, -w1 on crashing
+    reward_per_step: float = 0.02    # w2: charged every 0.2 s tick, for a short time to merge
+    reward_jerk: float = 0.02        # w3: times the squared jerk command, (m/s^3)^2
 
     # --- evaluation, checkpoints, output
     eval_every: int = 10_000         # steps between deterministic evaluations (run at the next episode end)
@@ -71,6 +77,7 @@ class TrainConfig:
         check(self.eval_seed_base >= 0, "eval_seed_base must be >= 0")
         check(self.checkpoint_every >= 0, "checkpoint_every must be >= 0")
         check(self.torch_threads >= 1, "torch_threads must be >= 1")
+        check(min(self.reward_success, self.reward_per_step, self.reward_jerk) >= 0, "reward weights must be >= 0")
 
     # --- derived values
     def run_name(self) -> str:
@@ -80,6 +87,9 @@ class TrainConfig:
         if self.output_dir:
             return Path(self.output_dir)
         return (root or Path.cwd()) / "runs" / "train" / self.run_name()
+
+    def reward_weights(self) -> RewardWeights:
+        return RewardWeights(self.reward_success, self.reward_per_step, self.reward_jerk)
 
     def scaled_noise_sigma(self, jerk_min: float, jerk_max: float) -> float:
         """The exploration std in SB3's [-1, 1] action space: SB3 adds the noise after scaling the action."""

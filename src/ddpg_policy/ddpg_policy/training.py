@@ -36,7 +36,7 @@ EVAL_FIELDS = ["step", "episodes", "merge_rate", "crash_rate", "timeout_rate", "
 
 def make_env(cfg: TrainConfig) -> gym.Env:
     """The gymnasium merge env for cfg.traffic (seeded by SB3 through the model's seed)."""
-    return gym.make(ENV_ID, traffic=cfg.traffic)
+    return gym.make(ENV_ID, traffic=cfg.traffic, weights=cfg.reward_weights())
 
 
 def build_model(cfg: TrainConfig, env: gym.Env):
@@ -74,7 +74,7 @@ def evaluate_model(model, traffic: str, seeds: list[int]) -> tuple[dict, list[di
     """
     env = merge_env_of(model)
     t0 = time.perf_counter()
-    rows = run_episodes(policy_from_sb3(model, env.obs_spec), traffic, seeds, sim=env.sim)
+    rows = run_episodes(policy_from_sb3(model, env.obs_spec), traffic, seeds, sim=env.sim, weights=env.weights)
     summary = summarize(rows)
     summary["wall_s"] = time.perf_counter() - t0
     return summary, rows

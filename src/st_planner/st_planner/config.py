@@ -56,6 +56,9 @@ class STPlannerConfig:
     qp_eps_rel: float = 1e-6
     qp_max_iter: int = 4000
     qp_polish: bool = True
+    qp_rho: float = 0.1           # ADMM step size each solve starts from (OSQP's default)
+    qp_adaptive_rho_interval: int = 25  # adapt rho every this many ADMM iterations (0: fixed rho); an iteration
+                                        # count, not OSQP's default wall-time rule, so a plan stays deterministic
     # prediction model f-hat
     prediction_dt: float = 0.1    # s, internal integration step (divides the 0.2 s tick and the 0.3 s lattice step)
     pred_headway: float = 1.0     # s
@@ -74,13 +77,15 @@ class STPlannerConfig:
                 continue
             if not isinstance(val, (int, float)) or not math.isfinite(val):
                 raise ValueError(f"config field {f.name!r} must be a finite number, got {val!r}")
+            if f.type in (int, "int") and not float(val).is_integer():
+                raise ValueError(f"config field {f.name!r} must be an integer, got {val!r}")
         positive = ("lattice_dt", "ds", "horizon", "s_max", "tick_dt", "prediction_dt", "d_c",
-                    "qp_eps_abs", "qp_eps_rel", "qp_max_iter", "exact_max_expansions", "validation_tol")
+                    "qp_eps_abs", "qp_eps_rel", "qp_max_iter", "qp_rho", "exact_max_expansions", "validation_tol")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"config field {name!r} must be > 0, got {getattr(self, name)!r}")
         nonneg = ("w1", "w2", "w3", "w4", "w5", "v_min", "qp_jerk_weight", "qp_limit_margin",
-                  "qp_corridor_margin", "pred_headway", "pred_standstill", "pred_max_decel")
+                  "qp_corridor_margin", "qp_adaptive_rho_interval", "pred_headway", "pred_standstill", "pred_max_decel")
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"config field {name!r} must be >= 0, got {getattr(self, name)!r}")

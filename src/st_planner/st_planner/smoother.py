@@ -8,7 +8,9 @@ absorbs the solver tolerance) and the corridor lower_i <= s_i <= upper_i.
 Objective: sum_i (s_i - s_ref_i)^2 + qp_jerk_weight * sum_i j_i^2.
 
 The sparsity is fixed: the problem is set up once and each solve only updates q, l, u. Every solve warm-starts from
-the reference path itself (not from the previous solution) with a fixed rho, so a plan depends on its input alone:
+the reference path itself (not from the previous solution) and from the same rho, adapted every
+qp_adaptive_rho_interval iterations (fixed rho needed the 4000-iteration cap on about 2% of the combined agent's
+solves, and then failed as "solved inaccurate"), so a plan depends on its input alone:
 the planner gives the same answer whatever it planned before (the graph and the in-process run agree exactly).  The returned jerk sequence is re-integrated with the exact ``ego_step`` by the caller.
 """
 from __future__ import annotations
@@ -76,8 +78,11 @@ class QPSmoother:
         self.solver = osqp.OSQP()
         self.solver.setup(self.P, self.q, self.A, self.l, self.u, verbose=False, eps_abs=config.qp_eps_abs,
                           eps_rel=config.qp_eps_rel, max_iter=config.qp_max_iter, polishing=config.qp_polish,
-                          warm_starting=True, adaptive_rho=False)
+                          warm_starting=True, rho=config.qp_rho,
+                          adaptive_rho=config.qp_adaptive_rho_interval > 0,
+                          adaptive_rho_interval=config.qp_adaptive_rho_interval)
         self.y0 = np.zeros(r)
+        self._rho_adapted = False
 
     def solve(self, v0: float, a0: float, s_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
         """s_ref, lower, upper: (N,) at ticks 1..N, relative to the current position."""
@@ -97,8 +102,11 @@ class QPSmoother:
         self.l[b:b + N] = lower
         self.u[b:b + N] = upper
         self.solver.update(q=self.q, l=self.l, u=self.u)
+        if self._rho_adapted:  # undo the last solve's adaptation: every solve starts from qp_rho
+            self.solver.update_settings(rho=self.cfg.qp_rho)
         self.solver.warm_start(x=self._reference_state(v0, a0, np.asarray(s_ref, dtype=np.float64)), y=self.y0)
         res = self.solver.solve(raise_error=False)
+        self._rho_adapted = res.info.rho_updates > 0
         status = str(res.info.status)
         if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED or res.x is None or not np.all(np.isfinite(res.x)):
             return QPResult(False, status, None, int(res.info.iter))

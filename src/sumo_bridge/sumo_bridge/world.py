@@ -8,6 +8,7 @@ Frames and units
 """
 from __future__ import annotations
 
+import itertools
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -144,11 +145,13 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
         raise ValueError(f"world state: field 'path' must be an EgoPath or None, got {type(snap.path).__name__}")
     vehicles = (snap.ego,) + snap.others
     try:
-        arr = np.array([[v.x, v.y, v.s, v.speed, v.accel, v.length] for v in vehicles], dtype=np.float64)
+        rows = [(v.x, v.y, v.s, v.speed, v.accel, v.length) for v in vehicles]
+        arr = np.array(rows, dtype=np.float64)
         ok = bool(np.isfinite(arr).all() and (arr[:, 3] >= 0).all() and (arr[:, 5] > 0).all())
+        ok = ok and bool not in set(map(type, itertools.chain.from_iterable(rows)))  # numpy takes True as 1.0
     except (TypeError, ValueError, AttributeError):
         ok = False
-    if not ok or any(type(getattr(v, f)) is bool for v in vehicles for f in _VEHICLE_FIELDS):
+    if not ok:
         _check_vehicle(snap.ego, "ego")
         for v in snap.others:
             _check_vehicle(v, "other")
