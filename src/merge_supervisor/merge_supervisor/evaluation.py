@@ -12,6 +12,8 @@ from concurrent.futures.process import BrokenProcessPool
 
 
 _POOL_SIM = None   # a pool worker's simulation, started once per process (libsumo: one per process)
+_POOL_AGENTS: dict = {}  # a pool worker's agents by (name, options): built once, not once per job
+EPISODES_PER_JOB = 8     # small jobs keep both workers busy to the end; the agent cache makes them cheap
 
 
 def _init_pool_worker() -> None:
@@ -21,17 +23,25 @@ def _init_pool_worker() -> None:
     _POOL_SIM = MergeSimulation()
 
 
+def _run_seeds(sim, agent, traffic: str, seeds: list[int], first_seed: int) -> list[dict]:
+    from sumo_bridge.episodes import run_episode
+    # episode ids by position in the evaluation (1 for the first seed), as the bridge numbers a run's episodes:
+    # independent of which worker ran what before
+    return [run_episode(sim, agent, traffic, s, episode_id=s - first_seed + 1) for s in seeds]
+
+
 def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
+    """One job in a worker process (pool or Ray). Agents are history-independent (each episode starts with
+    agent.reset(), the planner keeps no state between plans), so one agent per process serves every job."""
     agent_name, traffic, seeds, options, first_seed = job
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from merge_supervisor.agents import make_agent
-    from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
+    key = (agent_name, repr(sorted(options.items())))
+    if key not in _POOL_AGENTS:
+        _POOL_AGENTS[key] = make_agent(agent_name, **options)
     sim = _POOL_SIM or MergeSimulation()
-    agent = make_agent(agent_name, **options)
-    # episode ids by position in the evaluation (1 for the first seed), as the bridge numbers a run's episodes:
-    # independent of which worker ran what before
-    out = [run_episode(sim, agent, traffic, s, episode_id=s - first_seed + 1) for s in seeds]
+    out = _run_seeds(sim, _POOL_AGENTS[key], traffic, seeds, first_seed)
     if sim is not _POOL_SIM:
         sim.close()
     return out
@@ -41,14 +51,21 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
              backend: str = "local", address: str | None = None) -> list[dict]:
     """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count."""
     seeds = list(range(seed, seed + episodes))
-    chunks = max(1, min(len(seeds), workers * 8))
-    jobs = [(agent, traffic, seeds[i::chunks], options or {}, seed) for i in range(chunks)]
+    options = options or {}
+    chunks = max(1, min(len(seeds), max(workers * 8, -(-len(seeds) // EPISODES_PER_JOB))))
+    jobs = [(agent, traffic, seeds[i::chunks], options, seed) for i in range(chunks)]
     if backend == "ray":
         results = _run_on_ray(jobs, workers, address)
     elif backend != "local":
         raise ValueError(f"unknown backend {backend!r}: local or ray")
     elif workers <= 1:
-        results = [r for j in jobs for r in _worker(j)]
+        from merge_supervisor.agents import make_agent
+        from sumo_bridge.simulation import MergeSimulation
+        sim = MergeSimulation()
+        try:
+            results = _run_seeds(sim, make_agent(agent, **options), traffic, seeds, seed)
+        finally:
+            sim.close()
     else:
         # concurrent.futures, not multiprocessing.Pool: a worker that cannot start (or dies) raises
         # BrokenProcessPool here instead of being respawned forever
