@@ -31,5 +31,6 @@ agents:
   gap_seeking: [gap_seeking]
   combined_gap: [gap_planner, ddpg_policy, supervisor_via_service]   # Algorithm 1 with gap_planner in place of st_planner
 default_agent: combined
-# the nodes `run_graph.py --record` adds (each one subscribes the world state; the bridge waits for them too)
-recording: [recorder, scene_markers]
+# the nodes `run_graph.py --record` adds (each one subscribes the world state; the bridge waits for them too);
+# scene_markers joins them with --markers live (by default the markers are drawn into the file after the run)
+recording: [recorder]

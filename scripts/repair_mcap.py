@@ -19,35 +19,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src" / "merge_recorder"))  # mcap_io needs no ROS environment
 
-from merge_recorder.mcap_io import format_ns, scan  # noqa: E402
+from merge_recorder.mcap_io import format_ns, scan, write_recording  # noqa: E402
 
 
 def repair(src: Path, dst: Path) -> dict:
-    from mcap.writer import CompressionType, Writer
     rec = scan(src)
     if src.resolve() == dst.resolve():
         raise SystemExit("repair_mcap: OUT must differ from IN")
-    schema_ids: dict[int, int] = {}
-    channel_ids: dict[int, int] = {}
-    with open(dst, "wb") as f:
-        w = Writer(f, compression=CompressionType.ZSTD)
-        w.start(profile="ros2", library="merge_recorder/repair_mcap")
-        for sid, s in sorted(rec.schemas.items()):
-            schema_ids[sid] = w.register_schema(s.name, s.encoding, s.data)
-        for cid, c in sorted(rec.channels.items()):
-            channel_ids[cid] = w.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0),
-                                                  dict(c.metadata))
-        by_topic = {c.topic: channel_ids[cid] for cid, c in rec.channels.items()}
-        for m in rec.messages:
-            w.add_message(by_topic[m.topic], log_time=m.log_time, data=m.data, publish_time=m.publish_time,
-                          sequence=m.sequence)
-        for name, data in rec.metadata.items():
-            w.add_metadata(name, data)
-        w.add_metadata("repair", {"source": str(src), "source_bytes": str(rec.size),
-                                  "readable_bytes": str(rec.error_offset), "stopped_at": rec.error or "end of file",
-                                  "messages": str(len(rec.messages)), "chunks": str(rec.chunks),
-                                  "source_complete": str(rec.complete).lower()})
-        w.finish()
+    write_recording(rec, dst, library="merge_recorder/repair_mcap", metadata={"repair": {
+        "source": str(src), "source_bytes": str(rec.size), "readable_bytes": str(rec.error_offset),
+        "stopped_at": rec.error or "end of file", "messages": str(len(rec.messages)), "chunks": str(rec.chunks),
+        "source_complete": str(rec.complete).lower()}})
     return {"rec": rec}
 
 

@@ -60,6 +60,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
                          "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
                          "the recorder and loses the recording), or normal (as the graph)")
+    ap.add_argument("--markers", choices=("offline", "live", "none"), default="offline",
+                    help="Foxglove scene markers (/merge/markers) in the recording: offline (default) draws them "
+                         "from the recorded world states and plans once the file is closed, at no cost to the "
+                         "graph; live runs the scene_markers node beside the graph (about 2 ms of CPU a tick)")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
@@ -139,7 +143,9 @@ def lower_priority(priority: str):
 
 
 def recording_nodes(args) -> list[str]:
-    return list(args.graph.get("recording", ["recorder"])) if args.record is not None else []
+    if args.record is None:
+        return []
+    return list(args.graph.get("recording", ["recorder"])) + (["scene_markers"] if args.markers == "live" else [])
 
 
 def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict) -> None:
@@ -153,6 +159,7 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
+    args.record_path = path
     run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
@@ -163,8 +170,9 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
     print(f"recording to {path} ({', '.join(names)}, priority {args.record_priority})", flush=True)
 
 
-def stop_recording(procs: dict) -> None:
-    """After the graph has stopped: SIGINT, the recorder drains and closes the file (summary, footer)."""
+def stop_recording(args, procs: dict) -> None:
+    """After the graph has stopped: SIGINT, the recorder drains and closes the file (summary, footer); then the
+    offline scene markers are added to it (--markers offline)."""
     for p in procs.values():
         if p.poll() is None:
             p.send_signal(signal.SIGINT)
@@ -174,6 +182,15 @@ def stop_recording(procs: dict) -> None:
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
+    if procs and args.markers == "offline" and getattr(args, "record_path", None):
+        from merge_recorder.mcap_io import RecordingError
+        from merge_recorder.offline_markers import add_scene_markers
+        try:
+            done = add_scene_markers(args.record_path)
+            print(f"scene markers: {done['added']} MarkerArrays added to {args.record_path} in "
+                  f"{done['seconds']:.1f} s" + (f" ({done['reason']})" if done.get("reason") else ""), flush=True)
+        except (RecordingError, OSError) as exc:
+            print(f"scene markers not added (the recording is unchanged): {exc}", flush=True)
 # ------------------------------------------------------------------ end of recording
 
 
@@ -303,7 +320,7 @@ def main(argv=None) -> int:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-        stop_recording(rec_procs)
+        stop_recording(args, rec_procs)
         node.destroy_node()
         rclpy.try_shutdown()
 

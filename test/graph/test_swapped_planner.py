@@ -37,3 +37,6 @@ def test_gap_planner_in_place_of_st(artefact, tmp_path):  # noqa: F811
     missing = [(d.tick, d.rule) for d in decisions if d.rule in ("st_missing", "rl_terminal_unanswered")]
     assert not missing, f"ticks without the swapped planner's answer: {missing}\n{proc.stdout[-2000:]}"
     assert {d.controller for d in decisions} <= {"rl", "st"}
+    # run_graph's default --markers offline: the scene drawn into the file after the run, one array per tick
+    assert recording.counts()["/merge/markers"] == episodes[0]["ticks"]
+    assert "MarkerArrays added to" in proc.stdout

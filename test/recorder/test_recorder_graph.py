@@ -99,6 +99,59 @@ def test_sigint_closes_the_file_with_summary_and_footer(recording):
     assert stats.message_count == len(r.messages) and stats.chunk_count == r.chunks >= 1
 
 
+def test_offline_markers_are_drawn_from_the_recorded_world_states_and_plans(recording, tmp_path):
+    """run_graph's default: the recording made without the marker node gets /merge/markers after the run, one array
+    per world state at its log time, with the same cars as the live node drew and that tick's own ST plan."""
+    from merge_recorder.mcap_io import Decoders, write_recording
+    from merge_recorder.offline_markers import add_scene_markers
+    from merge_recorder.scene_markers_node import ego_path
+    live = load_recording(recording["path"])
+    plain = tmp_path / "no_markers.mcap"
+    without = [m for m in live.messages if m.topic != "/merge/markers"]
+    live_markers = live.on("/merge/markers")
+    live.messages = without
+    write_recording(live, plain)
+    done = add_scene_markers(plain)
+    assert done["added"] == 110
+    rec = load_recording(plain)
+    counts = rec.counts()
+    assert counts["/merge/markers"] == counts["/merge/world_state"] == 110
+    assert sum(counts.values()) == len(without) + 110, "a recorded message was lost in the rewrite"
+    assert rec.metadata["scene_markers"]["arrays"] == "110" and "run" in rec.metadata
+    d = Decoders(rec)
+    worlds = {m.log_time: d.decode(m) for m in rec.on("/merge/world_state")}
+    plans = {d.decode(m).tick: d.decode(m) for m in rec.on("/merge/st_plan")}
+    path = ego_path()
+    live_by_tick = {}
+    for m in live_markers:
+        arr = d.decode(m)
+        label = [x for x in arr.markers if x.ns == "label"][0].text
+        live_by_tick[int(label.split()[3])] = arr
+    for m in rec.on("/merge/markers"):
+        arr, world = d.decode(m), worlds[m.log_time]   # at the log time of the world state it draws
+        cubes = [(x.pose.position.x, x.pose.position.y) for x in arr.markers if x.ns == "vehicles"]
+        assert len(cubes) == 1 + len(world.vehicles)
+        if world.tick in live_by_tick:
+            assert cubes == [(x.pose.position.x, x.pose.position.y)
+                             for x in live_by_tick[world.tick].markers if x.ns == "vehicles"]
+        line = [x for x in arr.markers if x.ns == "plans"]
+        assert len(line) == 1 and len(line[0].points) == len(plans[world.tick].s)
+        assert (line[0].points[-1].x, line[0].points[-1].y) == pytest.approx(path.xy(plans[world.tick].s[-1]))
+    assert add_scene_markers(plain)["added"] == 0, "markers must not be added twice"
+
+
+def test_offline_markers_leave_a_truncated_recording_unchanged(recording, tmp_path):
+    from merge_recorder.mcap_io import RecordingError
+    from merge_recorder.offline_markers import add_scene_markers
+    cut = tmp_path / "cut.mcap"
+    data = recording["path"].read_bytes()
+    cut.write_bytes(data[:len(data) // 2])
+    with pytest.raises(RecordingError, match="truncated or corrupt"):
+        add_scene_markers(cut)
+    assert cut.read_bytes() == data[:len(data) // 2]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cut.mcap"]
+
+
 def test_metrics_recomputed_from_the_world_states_equal_the_recorded(recording):
     out = run_script("recording_metrics.py", recording["path"], timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr

@@ -294,3 +294,40 @@ def iter_decoded(rec: Recording, topics: Iterable[str], decoders: Decoders | Non
             msg = decoders.decode(m)
             if msg is not None:
                 yield m, msg
+
+
+# ---------------------------------------------------------------------------------------------------- writing
+def write_recording(rec: Recording, dst: str | Path, extra: Iterable[RecordedMessage] = (), library: str = "",
+                    metadata: dict[str, dict[str, str]] | None = None) -> int:
+    """Write ``rec`` (schemas, channels, messages, metadata) and the ``extra`` messages, merged in log-time order, to
+    a new indexed MCAP file with zstd chunks. A new topic among ``extra`` gets a channel and its schema (ros2msg text
+    from the ament prefixes). Returns the number of messages written."""
+    from mcap.writer import CompressionType, Writer
+    extra = sorted(extra, key=lambda m: m.log_time)
+    with open(dst, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library=library or "merge_recorder")
+        schema_ids = {sid: w.register_schema(s.name, s.encoding, s.data) for sid, s in sorted(rec.schemas.items())}
+        by_topic = {c.topic: w.register_channel(c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0),
+                                                dict(c.metadata)) for _, c in sorted(rec.channels.items())}
+        for m in extra:
+            if m.topic not in by_topic:
+                sid = w.register_schema(m.schema_name, SCHEMA_ENCODING, message_definition(m.schema_name).encode())
+                by_topic[m.topic] = w.register_channel(m.topic, MESSAGE_ENCODING, sid)
+        n, i = 0, 0
+        for m in rec.messages:
+            while i < len(extra) and extra[i].log_time <= m.log_time:
+                w.add_message(by_topic[extra[i].topic], log_time=extra[i].log_time, data=extra[i].data,
+                              publish_time=extra[i].publish_time, sequence=extra[i].sequence)
+                i, n = i + 1, n + 1
+            w.add_message(by_topic[m.topic], log_time=m.log_time, data=m.data, publish_time=m.publish_time,
+                          sequence=m.sequence)
+            n += 1
+        for m in extra[i:]:
+            w.add_message(by_topic[m.topic], log_time=m.log_time, data=m.data, publish_time=m.publish_time,
+                          sequence=m.sequence)
+            n += 1
+        for name, data in {**rec.metadata, **(metadata or {})}.items():
+            w.add_metadata(name, data)
+        w.finish()
+    return n
