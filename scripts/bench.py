@@ -102,32 +102,35 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
     return [b - a for a, b in zip(arrivals, arrivals[1:])], summary[-1].strip() if summary else out[-500:]
 
 
-RECORD_PRIORITIES = (DEFAULT_RECORD_PRIORITY, "idle")   # run_graph.py --record-priority; the default first
+# run_graph.py recording options compared, the default first: the live marker node was the default before
+# markers were drawn offline; SCHED_IDLE was measured no cheaper than nice 10 (README)
+RECORDING_VARIANTS = {
+    f"default ({DEFAULT_RECORD_PRIORITY}, markers offline)": [],
+    "live marker node": ["--markers", "live"],
+    "idle priority": ["--record-priority", "idle"],
+}
 
 
 def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
-    """Tick round trip without the recorder and with it at each of RECORD_PRIORITIES, alternating ``rounds`` times
+    """Tick round trip without recording and with each RECORDING_VARIANTS entry, alternating ``rounds`` times
     (the machine is noisy: each overhead is a ratio of pooled medians of the same run)."""
     plain: list[float] = []
-    recorded: dict[str, list[float]] = {p: [] for p in RECORD_PRIORITIES}
+    recorded: dict[str, list[float]] = {k: [] for k in RECORDING_VARIANTS}
     summary = ""
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(rounds):
             periods, summary = graph_tick_periods(model_dir, episodes, None)
             plain += periods
-            for prio in RECORD_PRIORITIES:
-                periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}.mcap",
-                                                ["--record-priority", prio])
-                recorded[prio] += periods
+            for i, (name, extra) in enumerate(RECORDING_VARIANTS.items()):
+                periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}-{i}.mcap", extra)
+                recorded[name] += periods
     p = pct(plain)
-    stats = {prio: pct(t) for prio, t in recorded.items()}
-    overhead = {prio: q["median_ms"] / p["median_ms"] - 1.0 for prio, q in stats.items()}
-    by_prio = {prio: {**stats[prio], "overhead_median": overhead[prio]} for prio in stats}
-    default = RECORD_PRIORITIES[0]
+    stats = {name: pct(t) for name, t in recorded.items()}
+    variants = {name: {**q, "overhead_median": q["median_ms"] / p["median_ms"] - 1.0} for name, q in stats.items()}
+    default = next(iter(RECORDING_VARIANTS))
     return {"tick_round_trip": p, "tick_round_trip_recording": stats[default],
-            "recording_overhead_median": overhead[default], "recording_by_priority": by_prio,
-            "recording_priority": RECORD_PRIORITIES[0], "graph_summary": summary,
-            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
+            "recording_overhead_median": variants[default]["overhead_median"], "recording_variants": variants,
+            "graph_summary": summary, "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
 
 
 # the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over
@@ -217,8 +220,8 @@ def main() -> int:
     g = res["graph"]["tick_round_trip"]
     print(f"graph tick (combined, {res['graph']['executor']} executor) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
           f"{res['graph']['graph_summary']}")
-    for prio, rp in res["graph"]["recording_by_priority"].items():
-        print(f"  recording ({prio:7s}) median {rp['median_ms']:.2f} ms  p99 {rp['p99_ms']:.2f} ms over {rp['n']} "
+    for name, rp in res["graph"]["recording_variants"].items():
+        print(f"  recording, {name}: median {rp['median_ms']:.2f} ms  p99 {rp['p99_ms']:.2f} ms over {rp['n']} "
               f"ticks: adds {100 * rp['overhead_median']:+.1f}% to the median tick")
     res["graph_variants"] = gv = bench_graph_variants(a.model, a.graph_episodes, a.graph_rounds)
     print("graph tick by variant: " + ", ".join(f"{k} median {gv[k]['median_ms']:.2f} ms p99 {gv[k]['p99_ms']:.2f} ms"

@@ -110,12 +110,26 @@ def test_env_reward_uses_clipped_jerk():
     env.close()
 
 
+def test_training_env_gets_the_configured_reward_weights():
+    from ddpg_policy.training import make_env
+    cfg = load_train_config(overrides={"reward_per_step": 0.1, "reward_jerk": 0.05, "traffic": "low"})
+    env = make_env(cfg)
+    assert env.unwrapped.weights == RewardWeights(success=10.0, per_step=0.1, jerk=0.05)
+    env.reset(seed=3)
+    _, r, *_ = env.step(np.array([2.0], dtype=np.float32))
+    assert r == pytest.approx(-0.1 - 0.05 * 4.0)
+    env.close()
+    with pytest.raises(ConfigError, match="reward weights"):
+        load_train_config(overrides={"reward_jerk": -0.01})
+
+
 # ---------------------------------------------------------------------------------------------------- config
 def test_default_yaml_matches_dataclass_defaults():
     cfg = load_train_config()
     assert cfg == TrainConfig()
     assert (cfg.algorithm, cfg.discount, cfg.learning_rate, cfg.batch_size, cfg.polyak_tau, cfg.replay_size,
             cfg.learning_starts, cfg.hidden_sizes) == ("ddpg", 0.98, 2e-4, 100, 0.005, 1_000_000, 5000, (400, 300))
+    assert cfg.reward_weights() == RewardWeights(10.0, 0.02, 0.02)   # the paper's w1, w2, w3
     assert cfg.scaled_noise_sigma(-5.0, 5.0) == pytest.approx(0.1)
 
 
