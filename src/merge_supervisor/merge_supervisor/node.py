@@ -16,7 +16,7 @@ mode "st" / "rl" passes one planner's command through the same checks of tick an
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -89,7 +89,9 @@ class TickInputs:
     waiting_terminal: bool = False
     terminal_request: object = None   # built but not sent yet: the service is not discovered yet
     done: bool = False
-    counts: dict = field(default_factory=dict)
+    rollout: tuple | None = None      # rollout_check's (states, commands, applied, unsafe step), once the RL plan came
+    terminal_ok: bool | None = None   # terminal_check of the ST plan from x_n (None: not known yet)
+    compute_s: float = 0.0            # wall time spent in Algorithm 1 for this tick (not waiting for inputs)
 
 
 def local_st_planner(param_file: str):
@@ -183,8 +185,11 @@ class MergeSupervisor(Node):
 
     # ------------------------------------------------------------------ decision
     def try_decide(self) -> None:
+        """Algorithm 1 as its inputs come: the rollout check and the terminal-state plan (lines 1-11) need only the
+        world state and the RL plan, so they run while the ST planner is still planning; the ST plan decides
+        the rest. The rules and their order are decide()'s: the same command, earlier."""
         c = self.cur
-        if c is None or c.done or c.waiting_terminal:
+        if c is None or c.done:
             return
         if self.p.mode == "st":
             if c.st is not None:
@@ -194,26 +199,40 @@ class MergeSupervisor(Node):
             if c.rl is not None:
                 self.publish(c.rl.jerk_command, "rl", "rl_only")
             return
-        if c.rl is None or c.st is None:
+        if c.rl is not None and c.rollout is None:
+            self.check_rollout(c)
+        if c.st is None or c.rollout is None:
             return
         t0 = time.perf_counter()
-        jerks = list(c.rl.j[1:self.cfg.rollout_ticks + 1])
-        states, commands, applied, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks)
-        c.counts = {"t0": t0, "states": states, "applied": applied}
+        states, _, applied, unsafe = c.rollout
         if unsafe is not None:
             self.publish(c.st.jerk_command, "st", "rl_rollout_unsafe", t0)
-            return
-        if self.local_planner is not None:
+        elif c.terminal_ok is None:
+            return   # waiting for PlanFromState
+        elif not c.terminal_ok:
+            self.publish(c.st.jerk_command, "st", "rl_terminal_unsafe", t0)
+        else:
+            rule = compare(states, applied, Profile.from_msg(c.st), self.cfg)
+            self.publish(c.rl.jerk_command if rule == "rl_safe" else c.st.jerk_command,
+                         "rl" if rule == "rl_safe" else "st", rule, t0)
+
+    def check_rollout(self, c: TickInputs) -> None:
+        """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""
+        t0 = time.perf_counter()
+        jerks = list(c.rl.j[1:self.cfg.rollout_ticks + 1])
+        c.rollout = states, _, _, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks)
+        if unsafe is None and self.local_planner is not None:
             try:
                 plan = self.local_planner.plan(states[-1])
             except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
                 self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
                 plan = None
-            self.decide_with_terminal_plan(plan)
-            return
-        c.waiting_terminal = True
-        c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
-        self.send_terminal_request()
+            c.terminal_ok = terminal_check(states[-1], plan, self.cfg)
+        elif unsafe is None:
+            c.waiting_terminal = True
+            c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
+            self.send_terminal_request()
+        c.compute_s += time.perf_counter() - t0
 
     def send_terminal_request(self) -> None:
         # Service discovery can finish after topic discovery (first ticks, a restarted planner): the request waits
@@ -232,19 +251,10 @@ class MergeSupervisor(Node):
         if c is None or c.done or (c.world.episode_id, c.world.tick) != key:
             return  # answered too late: the tick was already decided
         c.waiting_terminal = False
-        self.decide_with_terminal_plan(Profile.from_msg(future.result().plan))
-
-    def decide_with_terminal_plan(self, plan) -> None:
-        c = self.cur
-        states, applied, t0 = c.counts["states"], c.counts["applied"], c.counts["t0"]
-        if not terminal_check(states[-1], plan, self.cfg):
-            self.publish(c.st.jerk_command, "st", "rl_terminal_unsafe", t0)
-            return
-        rule = compare(states, applied, Profile.from_msg(c.st), self.cfg)
-        if rule == "rl_safe":
-            self.publish(c.rl.jerk_command, "rl", rule, t0)
-        else:
-            self.publish(c.st.jerk_command, "st", rule, t0)
+        t0 = time.perf_counter()
+        c.terminal_ok = terminal_check(c.rollout[0][-1], Profile.from_msg(future.result().plan), self.cfg)
+        c.compute_s += time.perf_counter() - t0
+        self.try_decide()
 
     def on_timer(self) -> None:
         self.send_terminal_request()
@@ -270,8 +280,10 @@ class MergeSupervisor(Node):
         cmd = JerkCommand(episode_id=w.episode_id, tick=w.tick, jerk=float(jerk), source=controller, reason=rule)
         cmd.header = w.header
         self.cmd_pub.publish(cmd)
+        if t0 is not None:
+            c.compute_s += time.perf_counter() - t0
         dec = MergeDecision(episode_id=w.episode_id, tick=w.tick, controller=controller, rule=rule, jerk=float(jerk),
-                            decision_time=(time.perf_counter() - t0) if t0 is not None else 0.0)
+                            decision_time=c.compute_s)
         dec.header = w.header
         self.decision_pub.publish(dec)
 
