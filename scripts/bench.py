@@ -154,16 +154,18 @@ def bench_graph_variants(model_dir, episodes: int, rounds: int) -> dict:
 
 
 def bench_scaling(episodes: int) -> dict:
-    """Evaluation throughput of the ST agent with 1 and 2 worker processes (pool start-up included, as a user sees
-    it); efficiency = t1 / (2 t2). Meaningful only on an otherwise idle machine."""
+    """Evaluation throughput of the ST agent from 1 to 2 worker processes, start-up included (spawn, imports, SUMO,
+    planner warm-up): efficiency = t(1 process) / (2 t(2 processes)). Also the in-process run (--workers 1, no
+    process start-up) against 2 processes. Meaningful only on an otherwise idle machine."""
     from merge_supervisor.evaluation import evaluate
     walls = {}
-    for workers in (1, 2):
+    for name, workers, in_process in (("in_process", 1, True), ("1_worker", 1, False), ("2_workers", 2, False)):
         t = time.perf_counter()
-        evaluate("st", "heavy", episodes, 0, workers)
-        walls[workers] = time.perf_counter() - t
-    return {"episodes": episodes, "wall_1_worker_s": walls[1], "wall_2_workers_s": walls[2],
-            "efficiency_1_to_2": walls[1] / (2 * walls[2])}
+        evaluate("st", "heavy", episodes, 0, workers, in_process=in_process)
+        walls[name] = time.perf_counter() - t
+    return {"episodes": episodes, "wall_in_process_s": walls["in_process"], "wall_1_worker_s": walls["1_worker"],
+            "wall_2_workers_s": walls["2_workers"], "efficiency_1_to_2": walls["1_worker"] / (2 * walls["2_workers"]),
+            "efficiency_in_process_to_2": walls["in_process"] / (2 * walls["2_workers"])}
 
 
 def bench_training(steps: int) -> dict:
@@ -195,7 +197,7 @@ def main() -> int:
     ap.add_argument("--graph-episodes", type=int, default=2, help="episodes per graph run")
     ap.add_argument("--graph-rounds", type=int, default=2, help="alternating runs without / with the recorder")
     ap.add_argument("--train-steps", type=int, default=1000)
-    ap.add_argument("--scaling-episodes", type=int, default=60, help="ST episodes for the 1 vs 2 worker scaling")
+    ap.add_argument("--scaling-episodes", type=int, default=200, help="ST episodes for the 1 vs 2 worker scaling")
     ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--compare", type=Path, help="an earlier --json output: print each figure's ratio to it")
@@ -229,8 +231,9 @@ def main() -> int:
           + f": new / old median {gv['median_ratio_new_to_old']:.2f}")
     res["scaling"] = bench_scaling(a.scaling_episodes)
     sc = res["scaling"]
-    print(f"evaluation scaling  {sc['episodes']} ST episodes: 1 worker {sc['wall_1_worker_s']:.1f} s, 2 workers "
-          f"{sc['wall_2_workers_s']:.1f} s: efficiency {100 * sc['efficiency_1_to_2']:.0f}%")
+    print(f"evaluation scaling  {sc['episodes']} ST episodes: 1 worker process {sc['wall_1_worker_s']:.1f} s, 2 "
+          f"{sc['wall_2_workers_s']:.1f} s: efficiency {100 * sc['efficiency_1_to_2']:.0f}% (in this process "
+          f"{sc['wall_in_process_s']:.1f} s: {100 * sc['efficiency_in_process_to_2']:.0f}%)")
     res["training"] = bench_training(a.train_steps)
     print(f"training            {res['training']['ddpg_steps_per_s']:.0f} DDPG steps/s (SB3, one thread)")
     res["peak_rss_mb"] = {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,

@@ -5,6 +5,12 @@ recorder is up is missed) plus every topic discovered every ``discovery_period``
 minus ``exclude`` (fnmatch patterns). Each is subscribed raw (bytes, no Python conversion) with a QoS that matches
 its publishers (best effort / transient local where every publisher is), depth ``depth``.
 
+Batch takes: the subscriptions belong to a second node that no executor spins, so a message does not wake the
+recorder's Python thread (a lockstep graph publishes ~7 messages a tick, ~100 ticks a second, and each wake-up on a
+2-core machine delays the graph's own hops); every ``take_period`` s a timer takes everything queued on every
+subscription, orders the batch by receive time and writes it. Log time = the DDS receive timestamp, publish time =
+the writer's source timestamp (both wall clock, from the message info of each take).
+
 A topic whose type has no .msg definition under the ament prefixes or no Python class is skipped, logged once and
 listed in the "recorder" metadata record at close; the recorder never takes the graph down (every callback catches).
 
@@ -78,6 +84,7 @@ class RecorderParams:
     topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
+    take_period: float = 0.05        # s (wall) between batch takes of every subscription's queue
     depth: int = 1000                # subscription queue depth (keep last): ~10 s of a lockstep graph, for a
                                      # recorder at a lower priority than the graph, behind while the graph is busy
     drain_quiet: float = 0.3         # s (wall): at SIGINT/SIGTERM, take messages until none came for this long
@@ -105,7 +112,7 @@ class RecorderParams:
         if self.compression not in ("zstd", "lz4", "none"):
             raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
         bad = [f"{k} = {getattr(self, k)!r}" for k in ("chunk_size", "flush_period", "discovery_period", "depth",
-                                                        "drain_quiet", "drain_timeout") if getattr(self, k) <= 0]
+                                                        "drain_quiet", "drain_timeout", "take_period") if getattr(self, k) <= 0]
         if bad:
             raise ConfigError(f"recorder: must be > 0: {', '.join(bad)}")
 
@@ -143,7 +150,8 @@ class Recorder(Node):
         self.last_message = time.monotonic()   # of the newest message taken (the drain at close waits for quiet)
         self.schemas: dict[str, int] = {}        # type -> schema id
         self.channels: dict[str, int] = {}       # topic -> channel id (registered at the first message)
-        self.subs: dict[str, object] = {}        # topic -> subscription
+        self.subs: dict[str, object] = {}        # topic -> subscription (on self.readers)
+        self.readers = rclpy.create_node("recorder_readers", context=self.context)   # never spun: see the module doc
         self.types: dict[str, str] = {}          # topic -> type
         self.counts: dict[str, int] = {}
         self.skipped: dict[str, str] = {}        # "topic (type)" -> why
@@ -164,6 +172,7 @@ class Recorder(Node):
                 self.subscribe(topic, type_name)
         self.create_timer(self.p.discovery_period, self.safe(self.discover))
         self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
+        self.create_timer(self.p.take_period, self.safe(self.take_all))
         self.discover()
         self.get_logger().info(f"recording to {self.path}")
 
@@ -219,8 +228,8 @@ class Recorder(Node):
             self.skip(topic, type_name, str(exc))
             return
         self.types[topic] = type_name
-        self.subs[topic] = self.create_subscription(cls, topic, self.make_callback(topic), self.qos_for(topic),
-                                                    raw=True)
+        self.subs[topic] = self.readers.create_subscription(cls, topic, lambda _data: None, self.qos_for(topic),
+                                                            raw=True)
 
     def discover(self) -> None:
         if self.gated is not None:
@@ -242,26 +251,32 @@ class Recorder(Node):
             self.subscribe(topic, types[0])
         self.maybe_fetch_bridge_params()
 
-    def make_callback(self, topic: str):
-        # no MessageInfo argument: rclpy's EventsExecutor cannot call such callbacks (SystemError in spin_once), so
-        # a message's log and publish time are its receive time here, not the writer's source timestamp
-        def on_message(data: bytes) -> None:
+    def take_all(self) -> int:
+        """Take every queued message of every subscription, write them in receive-time order; returns how many."""
+        batch = []
+        for topic, sub in list(self.subs.items()):
+            with sub.handle:
+                while (got := sub.handle.take_message(sub.msg_type, True)) is not None:
+                    data, info = got
+                    batch.append((info["received_timestamp"], info["source_timestamp"], topic, data))
+        batch.sort(key=lambda b: b[0])
+        for received, source, topic, data in batch:
             try:
-                now = time.time_ns()
                 cid = self.channels.get(topic)
                 if cid is None:
                     cid = self.writer.register_channel(topic, MESSAGE_ENCODING, self.schemas[self.types[topic]],
                                                        {"type": self.types[topic]})
                     self.channels[topic] = cid
                 n = self.counts.get(topic, 0)
-                self.writer.add_message(cid, log_time=now, data=bytes(data), publish_time=now, sequence=n)
-                self.last_message = time.monotonic()
+                self.writer.add_message(cid, log_time=received, data=bytes(data), publish_time=source, sequence=n)
                 self.counts[topic] = n + 1
                 self.unflushed += 1
-            except Exception as exc:  # noqa: BLE001
+            except Exception as exc:  # noqa: BLE001 - one bad message must not cost the rest of the batch
                 self.errors += 1
                 self.get_logger().error(f"recorder: {topic}: {type(exc).__name__}: {exc}", throttle_duration_sec=2.0)
-        return on_message
+        if batch:
+            self.last_message = time.monotonic()
+        return len(batch)
 
     def maybe_flush(self) -> None:
         if self.unflushed and time.monotonic() - self.last_flush >= self.p.flush_period:
@@ -398,9 +413,15 @@ def main(args=None) -> int:
             executor.spin_once(timeout_sec=0.1)
         # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages
         end = time.monotonic() + node.p.drain_timeout
-        while (time.monotonic() < end and rclpy.ok()
-               and time.monotonic() - node.last_message < node.p.drain_quiet):
-            executor.spin_once(timeout_sec=0.02)
+        node.last_message = time.monotonic()
+        while time.monotonic() < end and time.monotonic() - node.last_message < node.p.drain_quiet:
+            try:
+                taken = node.take_all()
+            except Exception as exc:  # noqa: BLE001 - close the file with what was taken
+                print(f"recorder: draining stopped: {type(exc).__name__}: {exc}", file=sys.stderr)
+                break
+            if not taken:
+                time.sleep(0.02)
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
         code = 2
@@ -415,6 +436,7 @@ def main(args=None) -> int:
                 code = code or 1
             if executor is not None:
                 executor.remove_node(node)
+            node.readers.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

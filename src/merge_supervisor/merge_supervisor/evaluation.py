@@ -48,8 +48,10 @@ def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
 
 
 def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, options: dict | None = None,
-             backend: str = "local", address: str | None = None) -> list[dict]:
-    """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count."""
+             backend: str = "local", address: str | None = None, in_process: bool | None = None) -> list[dict]:
+    """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count.
+
+    Local backend: ``workers`` worker processes, or this process (``in_process``, the default for workers <= 1)."""
     seeds = list(range(seed, seed + episodes))
     options = options or {}
     chunks = max(1, min(len(seeds), max(workers * 8, -(-len(seeds) // EPISODES_PER_JOB))))
@@ -58,7 +60,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
         results = _run_on_ray(jobs, workers, address)
     elif backend != "local":
         raise ValueError(f"unknown backend {backend!r}: local or ray")
-    elif workers <= 1:
+    elif in_process if in_process is not None else workers <= 1:
         from merge_supervisor.agents import make_agent
         from sumo_bridge.simulation import MergeSimulation
         sim = MergeSimulation()
@@ -69,7 +71,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     else:
         # concurrent.futures, not multiprocessing.Pool: a worker that cannot start (or dies) raises
         # BrokenProcessPool here instead of being respawned forever
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"), initializer=_init_pool_worker) as pool:
+        with ProcessPoolExecutor(max(1, workers), mp_context=mp.get_context("spawn"), initializer=_init_pool_worker) as pool:
             try:
                 results = [r for part in pool.map(_worker, jobs) for r in part]
             except BrokenProcessPool as exc:
