@@ -60,3 +60,5 @@ def test_graph_matches_in_process(agent, artefact, tmp_path):
         assert g["mean_abs_jerk"] == pytest.approx(l["mean_abs_jerk"], abs=1e-9)
         assert (math.isnan(g["time_to_merge"]) and math.isnan(l["time_to_merge"])) or \
             g["time_to_merge"] == pytest.approx(l["time_to_merge"], abs=1e-9)
+        if agent == "combined":   # the same rule decided every tick (the bridge's counts vs the in-process agent's)
+            assert g["rules"] == l["rules"]

@@ -40,6 +40,8 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
             break
     out = sim.metrics.as_dict()
     out["agent"] = agent.name
+    if isinstance(getattr(agent, "rules", None), dict):   # Algorithm 1: how many ticks each rule decided
+        out["rules"] = dict(sorted(agent.rules.items()))
     if reward_weights is not None:
         out["return"] = ret
     return out

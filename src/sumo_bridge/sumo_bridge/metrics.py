@@ -58,6 +58,12 @@ def summarize(episodes: list[dict]) -> dict:
         out["return"] = float(np.mean([e["return"] for e in episodes]))
     out["fallback_commands"] = int(sum(e.get("fallback_commands", 0) for e in episodes))
     out["rejected_commands"] = int(sum(e.get("rejected_commands", 0) for e in episodes))
+    if episodes and all("rules" in e for e in episodes):
+        rules: dict[str, int] = {}
+        for e in episodes:
+            for k, c in e["rules"].items():
+                rules[k] = rules.get(k, 0) + int(c)
+        out["rules"] = dict(sorted(rules.items(), key=lambda kv: -kv[1]))
     return out
 
 
@@ -78,4 +84,7 @@ def format_summary(s: dict, title: str = "") -> str:
             f"  closest gap     {num('min_gap', 'm')}",
             f"  highway braking {num('max_highway_brake', 'm/s^2')}",
             f"  fallback / rejected commands: {s['fallback_commands']} / {s['rejected_commands']}"]
+    if s.get("rules"):
+        ticks = sum(s["rules"].values())
+        rows.append("  ticks by rule   " + ", ".join(f"{k} {100 * n / ticks:.1f}%" for k, n in s["rules"].items()))
     return "\n".join(rows)
