@@ -129,8 +129,8 @@ def canonical_type(type_name: str) -> str:
 class RecordedMessage:
     topic: str
     schema_name: str      # pkg/msg/Name
-    log_time: int         # ns (recorder receive time, wall clock)
-    publish_time: int     # ns (our recorder: the receive time, as log_time)
+    log_time: int         # ns (the DDS receive time at the recorder, wall clock)
+    publish_time: int     # ns (the writer's source timestamp, wall clock)
     data: bytes           # raw CDR
     sequence: int = 0
 
