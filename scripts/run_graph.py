@@ -148,18 +148,17 @@ def recording_nodes(args) -> list[str]:
     return list(args.graph.get("recording", ["recorder"])) + (["scene_markers"] if args.markers == "live" else [])
 
 
-def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict) -> None:
+def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict) -> Path | None:
     """Start the recording nodes before the graph. The bridge waits for min_subscribers, which counts them; the
     recorder subscribes the world state only once it sees the agents and the other recording nodes
     (wait_for_graph), so it has discovered every publisher of the graph before tick 0."""
     names = recording_nodes(args)
     if not names:
-        return
+        return None
     import datetime
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
-    args.record_path = path
     run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
@@ -168,9 +167,10 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
                                        preexec_fn=lower_priority(args.record_priority))
     print(f"recording to {path} ({', '.join(names)}, priority {args.record_priority})", flush=True)
+    return path
 
 
-def stop_recording(args, procs: dict) -> None:
+def stop_recording(markers: str, procs: dict, path: Path | None) -> None:
     """After the graph has stopped: SIGINT, the recorder drains and closes the file (summary, footer); then the
     offline scene markers are added to it (--markers offline)."""
     for p in procs.values():
@@ -182,12 +182,12 @@ def stop_recording(args, procs: dict) -> None:
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
-    if procs and args.markers == "offline" and getattr(args, "record_path", None):
+    if procs and markers == "offline" and path is not None:
         from merge_recorder.mcap_io import RecordingError
         from merge_recorder.offline_markers import add_scene_markers
         try:
-            done = add_scene_markers(args.record_path)
-            print(f"scene markers: {done['added']} MarkerArrays added to {args.record_path} in "
+            done = add_scene_markers(path)
+            print(f"scene markers: {done['added']} MarkerArrays added to {path} in "
                   f"{done['seconds']:.1f} s" + (f" ({done['reason']})" if done.get("reason") else ""), flush=True)
         except (RecordingError, OSError) as exc:
             print(f"scene markers not added (the recording is unchanged): {exc}", flush=True)
@@ -268,8 +268,9 @@ def main(argv=None) -> int:
     interrupted = False
     t0 = time.monotonic()
     rec_procs: dict[str, subprocess.Popen] = {}
+    rec_path: Path | None = None
     try:
-        start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
+        rec_path = start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
         for name, cmd in relay_cmds.items():
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         for name in names:
@@ -320,7 +321,7 @@ def main(argv=None) -> int:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
-        stop_recording(args, rec_procs)
+        stop_recording(args.markers, rec_procs, rec_path)
         node.destroy_node()
         rclpy.try_shutdown()
 
