@@ -9,7 +9,7 @@ from sumo_bridge.config import ConfigError, from_dict
 from sumo_bridge.fault_relay import RelayParams
 
 
-@pytest.mark.parametrize("key,value", [("drain_quiet", 0.0), ("drain_timeout", -1.0), ("depth", 0)])
+@pytest.mark.parametrize("key,value", [("drain_quiet", 0.0), ("drain_timeout", -1.0), ("depth", 0), ("take_period", 0.0)])
 def test_recorder_names_a_non_positive_value(key, value):
     with pytest.raises(ConfigError, match=rf"must be > 0: {key} = {value!r}$"):
         from_dict(RecorderParams, {key: value}, "recorder")
