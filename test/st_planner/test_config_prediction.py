@@ -4,7 +4,7 @@ import pytest
 
 from sumo_bridge.world import EgoPath
 from st_planner.config import STPlannerConfig, PAPER_LIMITS
-from st_planner.prediction import ego_step, predict_obstacles, step_world
+from st_planner.prediction import ego_step, predict_obstacles, rollout_world, step_world
 from st_planner.scenes import make_snapshot
 
 
@@ -108,3 +108,28 @@ def test_step_world_ego_and_path():
     s1, v1, a1, _ = ego_step(10.0, 10.0, 0.0, 2.0, 0.2)
     assert (w.ego.s, w.ego.speed, w.ego.accel) == pytest.approx((s1, v1, a1))
     assert (w.ego.x, w.ego.y) == pytest.approx(path.xy(s1))
+
+
+def test_rollout_world_puts_the_cars_on_the_planners_prediction_grid():
+    snap = make_snapshot(ego_s=50.0, ego_v=12.0, cars=[(150.0, 12.0), (170.0, 8.0), (160.0, 14.0)])
+    S, V, _ = predict_obstacles(snap, np.arange(6) * 0.2)
+    states, commands, applied, stopped = rollout_world(snap, 5, lambda i, x: [1.0, -2.0, 0.5, 0.0, 3.0][i])
+    assert not stopped and len(states) == 6 and commands == [1.0, -2.0, 0.5, 0.0, 3.0]
+    by_id = {o.id: k for k, o in enumerate(snap.others)}
+    for i, x in enumerate(states):
+        assert [o.s for o in x.others] == sorted(o.s for o in x.others)
+        for o in x.others:   # exactly the values the planner predicts from x_0 (no re-integration drift)
+            assert (o.s, o.speed) == (S[by_id[o.id], i], V[by_id[o.id], i])
+    e = snap.ego
+    for i, u in enumerate(commands):   # the ego: the bridge's integration, tick by tick
+        s1, v1, a1, j1 = ego_step(e.s, e.speed, e.accel, u, 0.2)
+        assert (states[i + 1].ego.s, states[i + 1].ego.speed, applied[i]) == (s1, v1, j1)
+        e = states[i + 1].ego
+    one = step_world(snap, 1.0)
+    assert [(o.id, o.s) for o in one.others] == [(o.id, o.s) for o in states[1].others]
+
+
+def test_rollout_world_stops_at_the_first_state_stop_when_flags():
+    snap = make_snapshot(ego_s=50.0, ego_v=12.0, cars=[(150.0, 12.0)])
+    states, commands, _, stopped = rollout_world(snap, 5, lambda i, x: 0.0, stop_when=lambda x: x.tick == 2)
+    assert stopped and len(states) == 3 and len(commands) == 2 and states[-1].tick == 2

@@ -24,12 +24,8 @@ class RLTrajectory:
 
 
 def rl_rollout(x0: WorldSnapshot, policy, n: int) -> RLTrajectory:
-    from st_planner.prediction import step_world
-    states, commands = [x0], []
-    for _ in range(n):
-        u = float(policy(states[-1]))
-        commands.append(u)
-        states.append(step_world(states[-1], u, x0.dt))
+    from st_planner.prediction import rollout_world
+    states, commands, _, _ = rollout_world(x0, n, lambda i, x: policy(x), x0.dt)
     a = np.array([x.ego.accel for x in states])
     j = np.concatenate([[0.0], np.diff(a) / x0.dt])
     return RLTrajectory(t=np.arange(n + 1) * x0.dt, s=np.array([x.ego.s for x in states]),

@@ -87,18 +87,11 @@ def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], c
     With ``jerks`` given (the RL node's published rollout) the policy is not called: the states are rebuilt with
     f-hat from those commands, which is what the policy node itself computed.
     """
-    from st_planner.prediction import step_world
-    states, commands, applied = [x0], [], []
-    for i in range(1, cfg.rollout_ticks + 1):
-        x = states[-1]
-        u = float(jerks[i - 1]) if jerks is not None else float(policy(x))
-        nxt = step_world(x, u, x.dt)
-        commands.append(u)
-        applied.append((nxt.ego.accel - x.ego.accel) / x.dt)
-        states.append(nxt)
-        if is_unsafe(nxt, cfg.d_min):
-            return states, commands, applied, i
-    return states, commands, applied, None
+    from st_planner.prediction import rollout_world
+    jerk_of = (lambda i, x: jerks[i]) if jerks is not None else (lambda i, x: policy(x))
+    states, commands, applied, unsafe = rollout_world(x0, cfg.rollout_ticks, jerk_of, x0.dt,
+                                                      stop_when=lambda x: is_unsafe(x, cfg.d_min))
+    return states, commands, applied, len(commands) if unsafe else None
 
 
 def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig) -> bool:

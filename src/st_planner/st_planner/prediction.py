@@ -8,7 +8,8 @@ Rule, applied to every highway car at each internal step h (``config.prediction_
 
 ``step_world`` is f-hat(x, u): the others advance one tick with the rule above (in sub-steps of ``prediction_dt``
 when the tick is a multiple of it, so that it agrees with ``predict_obstacles``) and the ego under the jerk u with
-exactly the simulator bridge's integration (``ego_step``).
+exactly the simulator bridge's integration (``ego_step``). ``rollout_world`` chains n ticks of it (Algorithm 1's
+rollout), with the cars' motion over all n ticks predicted at once.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from numba import njit
 
 from sumo_bridge import kinematics as _kinematics
 from sumo_bridge.kinematics import EgoLimits
-from sumo_bridge.world import WorldSnapshot
+from sumo_bridge.world import VehicleState, WorldSnapshot
 
 from .config import PAPER_LIMITS, STPlannerConfig
 
@@ -135,23 +136,52 @@ _DEFAULT_CONFIG = STPlannerConfig(warmup=False)
 def step_world(snapshot: WorldSnapshot, jerk: float, dt: float = 0.2,
                config: STPlannerConfig | None = None) -> WorldSnapshot:
     """f-hat(x, u): the world one tick later under the ego jerk command ``jerk``."""
+    states, _, _, _ = rollout_world(snapshot, 1, lambda i, x: jerk, dt, config)
+    return states[1]
+
+
+def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
+                  config: STPlannerConfig | None = None, stop_when=None):
+    """x_0..x_n under f-hat, the ego driven by ``jerk_of(i, x_i)`` (the command at x_i).
+
+    Returns (states, commands, applied jerks, stopped): ``stop_when(x_i)`` true ends the rollout at x_i (i >= 1).
+    The prediction is static (the other cars do not react to the ego), so their motion over all n ticks is one
+    ``predict_grid`` call and x_i's cars sit exactly on the grid the planner itself predicts from x_0.
+    """
     cfg = config or _DEFAULT_CONFIG
-    ego = snapshot.ego
-    s1, v1, a1, _ = ego_step(ego.s, ego.speed, ego.accel, jerk, dt, cfg.limits)
-    new_ego = ego.moved(s1 - ego.s, v1, a1, snapshot.path)
-    others = snapshot.others
+    dt = x0.dt if dt is None else dt
+    h = cfg.prediction_dt
+    n_sub = int(round(dt / h))
+    if not (n_sub >= 1 and abs(n_sub * h - dt) < 1e-9):
+        n_sub, h = 1, dt
+    others = x0.others
     if others:
-        s0, v0, _, length = snapshot.arrays()
-        h = cfg.prediction_dt
-        n_sub = int(round(dt / h))
-        if n_sub >= 1 and abs(n_sub * h - dt) < 1e-9:
-            S, V = predict_grid(s0, v0, length, n_sub, h, cfg.pred_headway, cfg.pred_standstill,
-                                cfg.pred_max_decel)
-        else:
-            S, V = predict_grid(s0, v0, length, 1, dt, cfg.pred_headway, cfg.pred_standstill,
-                                cfg.pred_max_decel)
-        moved = [o.moved(float(S[i, -1] - o.s), float(V[i, -1]), float((V[i, -1] - V[i, 0]) / dt))
-                 for i, o in enumerate(others)]
-        moved.sort(key=lambda o: o.s)
-        others = tuple(moved)
-    return replace(snapshot, time=snapshot.time + dt, tick=snapshot.tick + 1, ego=new_ego, others=others)
+        s0, v0, _, length = x0.arrays()
+        S, V = predict_grid(s0, v0, length, n * n_sub, h, cfg.pred_headway, cfg.pred_standstill,
+                            cfg.pred_max_decel)
+        x_0 = np.array([o.x for o in others])
+    lim = cfg.limits
+    limits = EgoLimits(lim.v_max, lim.a_min, lim.a_max, lim.j_min, lim.j_max, lim.v_min)
+    states, commands, applied = [x0], [], []
+    for i in range(1, n + 1):
+        x = states[-1]
+        u = float(jerk_of(i - 1, x))
+        ego = x.ego
+        s1, v1, a1, j1 = _kinematics.ego_step(ego.s, ego.speed, ego.accel, u, dt, limits)
+        new_ego = ego.moved(s1 - ego.s, v1, a1, x.path)
+        moved = others
+        if others:
+            k = i * n_sub
+            s_k, v_k, v_prev = S[:, k], V[:, k], V[:, k - n_sub]
+            xs = x_0 + (s_k - s0)
+            moved = sorted((VehicleState(o.id, float(xs[c]), o.y, float(s_k[c]), float(v_k[c]),
+                                         float((v_k[c] - v_prev[c]) / dt), o.length) for c, o in enumerate(others)),
+                           key=lambda o: o.s)
+            moved = tuple(moved)
+        nxt = replace(x, time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved)
+        states.append(nxt)
+        commands.append(u)
+        applied.append(j1)
+        if stop_when is not None and stop_when(nxt):
+            return states, commands, applied, True
+    return states, commands, applied, False
