@@ -5,6 +5,7 @@
     python scripts/select_models.py                     # every traffic model with finished runs
     python scripts/select_models.py --traffic heavy     # just one
     python scripts/select_models.py --dry-run           # print the ranking, copy nothing
+    python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe   # runs of another recipe
 
 Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json),
 and the model shipped now in models/<traffic>/ (its run folder may be gone: runs/ is not kept in git), scored by the
@@ -45,7 +46,7 @@ def _num(x, default=math.inf) -> float:
     return default if math.isnan(v) else v
 
 
-def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path) -> list[dict]:
+def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False) -> list[dict]:
     out = []
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
@@ -64,7 +65,8 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path) -
             "score": [crash + timeout, crash, _num(final.get("time_to_merge")), _num(final.get("mean_abs_jerk")),
                       int(meta.get("seed", 0))],
         })
-    out += earlier_candidates(models_dir / traffic, {c["run"] for c in out})
+    if not new_recipe:
+        out += earlier_candidates(models_dir / traffic, {c["run"] for c in out})
     out.sort(key=lambda c: (not c.get("available", True), c["score"]))
     return out
 
@@ -201,11 +203,14 @@ def main(argv=None) -> int:
     ap.add_argument("--algorithm", default="ddpg")
     ap.add_argument("--traffic", action="append", help="traffic model(s) to select (default: all found)")
     ap.add_argument("--dry-run", action="store_true")
+    ap.add_argument("--new-recipe", action="store_true",
+                    help="the runs under --runs follow a new training recipe: the shipped model and its earlier "
+                         "candidates do not compete (their record in selection.json is replaced)")
     args = ap.parse_args(argv)
     traffics = args.traffic or [t for t in TRAFFIC_ORDER]
     args.models.mkdir(parents=True, exist_ok=True)
     for traffic in traffics:
-        ranked = candidates(args.runs, traffic, args.algorithm, args.models)
+        ranked = candidates(args.runs, traffic, args.algorithm, args.models, args.new_recipe)
         if not ranked:
             print(f"{traffic}: no finished {args.algorithm} runs under {args.runs}")
             continue

@@ -6,8 +6,12 @@
 #   nohup scripts/train_all.sh > runs/train/train_all.log 2>&1 &
 #   STEPS=75000 SEEDS="0 1 2" TRAFFICS="heavy medium moderate low fast" scripts/train_all.sh
 #
+# The recipe of the shipped weights (5x the paper's time penalty, 150k steps; README "RL training recipe"):
+#   RUNS=runs/train/w2_0.1-150k STEPS=150000 TRAIN_ARGS="--reward_per_step 0.1" SELECT_ARGS=--new-recipe \
+#     nohup scripts/train_all.sh > runs/train/train_all.log 2>&1 &
+#
 # A run whose run_summary.json already records STEPS steps is skipped; an unfinished one is restarted from scratch
-# (runs are seeded, so this reproduces it). Per-run logs: runs/train/logs/<traffic>-ddpg-s<seed>.log.
+# (runs are seeded, so this reproduces it). Per-run logs: $RUNS/logs/<traffic>-ddpg-s<seed>.log.
 set -uo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -19,7 +23,10 @@ STEPS="${STEPS:-75000}"
 SEEDS="${SEEDS:-0 1 2}"
 TRAFFICS="${TRAFFICS:-heavy medium moderate low fast}"
 ALGO="${ALGO:-ddpg}"
-mkdir -p runs/train/logs
+RUNS="${RUNS:-runs/train}"
+TRAIN_ARGS="${TRAIN_ARGS:-}"
+SELECT_ARGS="${SELECT_ARGS:-}"
+mkdir -p "$RUNS/logs"
 
 exec 9>runs/train/.train_all.lock
 if ! flock -n 9; then
@@ -27,11 +34,12 @@ if ! flock -n 9; then
   exit 1
 fi
 
-echo "[train_all] $(date -u +%FT%TZ) pid $$: steps $STEPS, seeds $SEEDS, traffic $TRAFFICS, algorithm $ALGO"
+echo "[train_all] $(date -u +%FT%TZ) pid $$: steps $STEPS, seeds $SEEDS, traffic $TRAFFICS, algorithm $ALGO," \
+  "runs $RUNS, train.py args '$TRAIN_ARGS'"
 for seed in $SEEDS; do
   for traffic in $TRAFFICS; do
     name="$traffic-$ALGO-s$seed"
-    run="runs/train/$name"
+    run="$RUNS/$name"
     if [ -f "$run/run_summary.json" ] && python - "$run/run_summary.json" "$STEPS" <<'PY'
 import json, sys
 sys.exit(0 if json.load(open(sys.argv[1])).get("steps") == int(sys.argv[2]) else 1)
@@ -39,17 +47,20 @@ PY
     then
       echo "[train_all] $name: already trained for $STEPS steps, skipped"
     else
-      echo "[train_all] $(date -u +%FT%TZ) $name: training ($STEPS steps), log runs/train/logs/$name.log"
+      echo "[train_all] $(date -u +%FT%TZ) $name: training ($STEPS steps), log $RUNS/logs/$name.log"
       start=$(date +%s)
+      # shellcheck disable=SC2086
       if python scripts/train.py --algorithm "$ALGO" --traffic "$traffic" --seed "$seed" --total_steps "$STEPS" \
-          > "runs/train/logs/$name.log" 2>&1; then
+          --output_dir "$RUNS/$name" $TRAIN_ARGS > "$RUNS/logs/$name.log" 2>&1; then
         echo "[train_all] $(date -u +%FT%TZ) $name: done in $(( $(date +%s) - start )) s"
       else
-        echo "[train_all] $(date -u +%FT%TZ) $name: FAILED (exit $?), see runs/train/logs/$name.log"
+        echo "[train_all] $(date -u +%FT%TZ) $name: FAILED (exit $?), see $RUNS/logs/$name.log"
         continue
       fi
     fi
-    python scripts/select_models.py --algorithm "$ALGO" --traffic "$traffic" || echo "[train_all] select failed"
+    # shellcheck disable=SC2086
+    python scripts/select_models.py --runs "$RUNS" --algorithm "$ALGO" --traffic "$traffic" $SELECT_ARGS \
+      || echo "[train_all] select failed"
   done
 done
 echo "[train_all] $(date -u +%FT%TZ) all runs finished"

@@ -49,3 +49,14 @@ def test_shipped_model_competes_with_new_runs(tmp_path):
     name, avail = chosen(models)
     assert name == "heavy-ddpg-s8" and avail[shipped] is False and avail["heavy-ddpg-s8"]
     assert "heavy" in (models / "README.md").read_text()
+
+
+def test_a_new_recipe_replaces_the_shipped_model_and_its_record(tmp_path):
+    runs, models = tmp_path / "runs", tmp_path / "models"
+    shutil.copytree(ROOT / "models" / "heavy", models / "heavy")
+    shipped = chosen(models)[0]
+    fake_run(runs, 7, crash=0.30, ttm=20.0)   # worse than the shipped model, but the only run of the new recipe
+    assert select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy",
+                               "--new-recipe"]) == 0
+    name, avail = chosen(models)
+    assert name == "heavy-ddpg-s7" and set(avail) == {"heavy-ddpg-s7"} and shipped != name
