@@ -256,3 +256,37 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
     with open(fixed, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert sum(1 for _ in reader.iter_decoded_messages()) == len(rep.messages)
+
+
+def test_a_recorder_stopped_while_the_graph_goes_on_closes_at_once(ros, tmp_path):
+    """The graph never falls quiet, so the drain must end on catching up with the signal, not on drain_timeout."""
+    out = tmp_path / "stopped_mid_run.mcap"
+    seen: list[int] = []
+    rec = start_recorder(ros, out, drain_timeout=20.0, log_name="rec_mid_run")
+    pub = ros.create_publisher(JerkCommand, "/merge/jerk_command", QOS)
+
+    def answer(m: WorldState) -> None:
+        seen.append(m.tick)
+        time.sleep(0.01)
+        pub.publish(JerkCommand(episode_id=m.episode_id, tick=m.tick, jerk=-0.5, source="test"))
+    sub = ros.create_subscription(WorldState, "/merge/world_state", answer, QOS)
+    bridge = start_bridge("heavy", 1, min_subscribers=2, log_name="rec_bridge_mid")
+    try:
+        assert spin_until(ros, lambda: len(seen) >= 20, 25), "no world states"
+        tick_at_stop = seen[-1]
+        rec.send_signal(signal.SIGINT)
+        t_stop = time.monotonic()
+        spin_until(ros, lambda: rec.poll() is not None, 15)
+        took = time.monotonic() - t_stop
+        n_after = len(seen)
+        spin_until(ros, lambda: len(seen) > n_after + 5, 10)
+        assert len(seen) > n_after + 5, "the graph stopped with the recorder"
+    finally:
+        stop(bridge)
+        ros.destroy_subscription(sub)
+        ros.destroy_publisher(pub)
+    assert rec.returncode == 0 and took < 5.0, f"recorder took {took:.1f} s to close (drain_timeout 20 s)"
+    r = load_recording(out)
+    assert r.complete
+    ticks = [m.tick for m in rec_decode(r, "/merge/world_state")]
+    assert ticks and max(ticks) >= tick_at_stop   # nothing published before the signal is lost

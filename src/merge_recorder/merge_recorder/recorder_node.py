@@ -27,8 +27,9 @@ and a command publisher, i.e. once it has discovered, and therefore matched, the
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
 complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
-came for ``drain_quiet`` s (run_graph.py runs the recorder at a lower priority than the graph, so it may be behind),
-then the "recorder" metadata and the summary/footer are written, exit 0.
+came for ``drain_quiet`` s (run_graph.py runs the recorder at a lower priority than the graph, so it may be behind)
+or, when the graph goes on without it, until it has taken a message published after the signal (it has caught up
+with the moment it was stopped); then the "recorder" metadata and the summary/footer are written, exit 0.
 """
 from __future__ import annotations
 
@@ -148,6 +149,7 @@ class Recorder(Node):
         self.started_ns = time.time_ns()
         self.closed = False
         self.last_message = time.monotonic()   # of the newest message taken (the drain at close waits for quiet)
+        self.newest_source_ns = 0              # the latest publish (source) time taken, ns since the epoch
         self.schemas: dict[str, int] = {}        # type -> schema id
         self.channels: dict[str, int] = {}       # topic -> channel id (registered at the first message)
         self.subs: dict[str, object] = {}        # topic -> subscription (on self.readers)
@@ -260,6 +262,8 @@ class Recorder(Node):
                     data, info = got
                     batch.append((info["received_timestamp"], info["source_timestamp"], topic, data))
         batch.sort(key=lambda b: b[0])
+        if batch:
+            self.newest_source_ns = max(self.newest_source_ns, max(b[1] for b in batch))
         for received, source, topic, data in batch:
             try:
                 cid = self.channels.get(topic)
@@ -411,10 +415,13 @@ def main(args=None) -> int:
         executor.add_node(node)
         while not signals["stop"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages
+        # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages;
+        # a graph that goes on never falls quiet, so stop once a message published after the signal was taken
+        stop_ns = time.time_ns()
         end = time.monotonic() + node.p.drain_timeout
         node.last_message = time.monotonic()
-        while time.monotonic() < end and time.monotonic() - node.last_message < node.p.drain_quiet:
+        while time.monotonic() < end and time.monotonic() - node.last_message < node.p.drain_quiet \
+                and node.newest_source_ns < stop_ns:
             try:
                 taken = node.take_all()
             except Exception as exc:  # noqa: BLE001 - close the file with what was taken
