@@ -10,7 +10,8 @@ recorder's start-up and its closing of the file) are left out: the figure is the
     source scripts/env.sh && python scripts/bench_recording.py [--pairs 10] [--window 12] [--json PATH]
 
 Prints the median tick with and without recording, the paired ratio per (off, on) window pair, its median and a
-bootstrap 95% interval of the mean ratio (seeded), and how many world states each recording holds.
+bootstrap 95% interval of the mean ratio (seeded), the CPU time the graph's processes and the recorder take per
+tick (from /proc: far less noisy than wall time here), and how many world states each recording holds.
 """
 from __future__ import annotations
 
@@ -44,6 +45,21 @@ def world_states_in(path: Path) -> int:
     return sum(n for cid, n in summary.statistics.channel_message_counts.items() if topic[cid] == WORLD_TOPIC)
 
 
+def cpu_seconds(pids=None, session: int | None = None) -> float:
+    """user + system CPU time of the given processes, or of every process in a session (/proc, Linux)."""
+    total = 0
+    for d in os.listdir("/proc"):
+        if not d.isdigit() or (pids is not None and int(d) not in pids):
+            continue
+        try:
+            fields = open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue   # exited meanwhile
+        if session is None or int(fields[3]) == session:   # fields after the name: state ppid pgrp session ...
+            total += int(fields[11]) + int(fields[12])       # utime stime
+    return total / os.sysconf("SC_CLK_TCK")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--pairs", type=int, default=10, help="(off, on) window pairs")
@@ -72,6 +88,7 @@ def main() -> int:
          "--seed", str(a.seed), "--traffic", "heavy", "--no-record", "--param", f"ddpg_policy:model_dir:={a.model}"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     windows: list[tuple[str, float, float]] = []   # (arm, start, end)
+    cpu: list[tuple[float, float, int]] = []        # per window: graph CPU s, recorder CPU s, ticks (after settle)
     recordings: list[Path] = []
     recorder = None
     tmp = Path(tempfile.mkdtemp(prefix="bench_recording_"))
@@ -97,8 +114,12 @@ def main() -> int:
                     stdout=open(tmp / f"window{k}.log", "w"), stderr=subprocess.STDOUT,
                     preexec_fn=lower_priority(DEFAULT_RECORD_PRIORITY))
             start = time.perf_counter()
-            ok = spin_until(start + a.window)
+            ok = spin_until(start + a.settle)
+            c0 = (cpu_seconds(session=graph_proc.pid), cpu_seconds({recorder.pid}) if recorder else 0.0, len(arrivals))
+            ok = ok and spin_until(start + a.window)
             windows.append((arm, start + a.settle, time.perf_counter()))
+            c1 = (cpu_seconds(session=graph_proc.pid), cpu_seconds({recorder.pid}) if recorder else 0.0, len(arrivals))
+            cpu.append(tuple(y - x for x, y in zip(c0, c1)))
             if recorder is not None:
                 recorder.send_signal(signal.SIGINT)
                 recorder.wait(timeout=20)
@@ -129,6 +150,13 @@ def main() -> int:
         med[arm].append(float(np.median(sel)))
         pooled[arm].append(sel)
     ratios = np.array(med["on"]) / np.array(med["off"])
+    graph_cpu = {"off": [], "on": []}
+    rec_cpu = []
+    for (arm, _, _), (g, r, n) in zip(windows, cpu):
+        graph_cpu[arm].append(1e3 * g / n)
+        if arm == "on":
+            rec_cpu.append(1e3 * r / n)
+    cpu_ratios = np.array(graph_cpu["on"]) / np.array(graph_cpu["off"])
     rng = np.random.default_rng(a.seed)
     boot = [float(np.mean(rng.choice(ratios, ratios.size))) for _ in range(10000)]
     counts = [world_states_in(p) for p in recordings]
@@ -140,6 +168,9 @@ def main() -> int:
         "window_medians_off_ms": med["off"], "window_medians_on_ms": med["on"],
         "paired_ratios": ratios.tolist(), "overhead_median_of_pairs": float(np.median(ratios) - 1),
         "overhead_mean_ci95": [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)],
+        "graph_cpu_ms_per_tick_off": graph_cpu["off"], "graph_cpu_ms_per_tick_on": graph_cpu["on"],
+        "graph_cpu_overhead_median_of_pairs": float(np.median(cpu_ratios) - 1),
+        "recorder_cpu_ms_per_tick": rec_cpu,
         "world_states_per_recording": counts, "bootstrap_seed": a.seed,
     }
     print(f"graph tick without recording: median {res['median_tick_off_ms']:.2f} ms over {res['ticks_off']} ticks; "
@@ -148,6 +179,9 @@ def main() -> int:
     print("paired ratios on/off: " + " ".join(f"{r:.3f}" for r in ratios))
     print(f"recording adds {100 * res['overhead_median_of_pairs']:+.1f}% (median of pairs), mean 95% interval "
           f"[{100 * res['overhead_mean_ci95'][0]:+.1f}%, {100 * res['overhead_mean_ci95'][1]:+.1f}%]")
+    print(f"CPU of the graph's processes per tick: {np.median(graph_cpu['off']):.2f} ms without recording, "
+          f"{np.median(graph_cpu['on']):.2f} ms with (median of pairs {100 * res['graph_cpu_overhead_median_of_pairs']:+.1f}%); "
+          f"the recorder's own: {np.median(rec_cpu):.2f} ms per tick")
     print(f"world states in each recording: {counts}")
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)

@@ -30,6 +30,26 @@ def start_recorder(node, out: Path, log_name: str = "recorder", **params) -> sub
     return proc
 
 
+def gentle_planner(node, seen: list[int]):
+    """A slow planner that brakes gently, so the episode goes on for a while: answers every world state (its tick
+    appended to ``seen``). Returns a function that removes it."""
+    from merge_interfaces.msg import JerkCommand, WorldState
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(JerkCommand, "/merge/jerk_command", qos)
+
+    def answer(m: WorldState) -> None:
+        seen.append(m.tick)
+        time.sleep(0.01)
+        pub.publish(JerkCommand(episode_id=m.episode_id, tick=m.tick, jerk=-0.5, source="test"))
+    sub = node.create_subscription(WorldState, WORLD, answer, qos)
+
+    def remove() -> None:
+        node.destroy_subscription(sub)
+        node.destroy_publisher(pub)
+    return remove
+
+
 def start_bridge(traffic: str, seed: int, min_subscribers: int, log_name: str = "rec_bridge", **params):
     p = {"episodes": 1, "traffic_model": traffic, "seed": seed, "min_subscribers": min_subscribers,
          "start_delay": 0.5, **params}

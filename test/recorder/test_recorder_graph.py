@@ -12,12 +12,13 @@ import time
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from merge_interfaces.msg import SpeedProfile, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import spin_until, start_node, stop
 from merge_recorder.mcap_io import load_recording, scan
-from recorder_helpers import clean_shm, run_script, start_bridge, start_recorder, stop_all, wait_exit
+from recorder_helpers import (clean_shm, gentle_planner, run_script, start_bridge, start_recorder, stop_all,
+                              wait_exit)
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -219,13 +220,7 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
     out = tmp_path / "killed.mcap"
     seen: list[int] = []
     rec = start_recorder(ros, out, flush_period=0.3, log_name="rec_kill9")
-    pub = ros.create_publisher(JerkCommand, "/merge/jerk_command", QOS)
-
-    def answer(m: WorldState) -> None:       # a slow, gentle planner: keeps the episode going for a while
-        seen.append(m.tick)
-        time.sleep(0.01)
-        pub.publish(JerkCommand(episode_id=m.episode_id, tick=m.tick, jerk=-0.5, source="test"))
-    sub = ros.create_subscription(WorldState, "/merge/world_state", answer, QOS)
+    remove_planner = gentle_planner(ros, seen)
     bridge = start_bridge("heavy", 1, min_subscribers=2, log_name="rec_bridge_k9")
     try:
         assert spin_until(ros, lambda: len(seen) >= 1, 25), "no world state"
@@ -235,8 +230,7 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
         rec.wait()
     finally:
         stop(bridge)
-        ros.destroy_subscription(sub)
-        ros.destroy_publisher(pub)
+        remove_planner()
         clean_shm()
     truncated = scan(out)
     assert not truncated.complete and len(truncated.messages) > 0
@@ -263,13 +257,7 @@ def test_a_recorder_stopped_while_the_graph_goes_on_closes_at_once(ros, tmp_path
     out = tmp_path / "stopped_mid_run.mcap"
     seen: list[int] = []
     rec = start_recorder(ros, out, drain_timeout=20.0, log_name="rec_mid_run")
-    pub = ros.create_publisher(JerkCommand, "/merge/jerk_command", QOS)
-
-    def answer(m: WorldState) -> None:
-        seen.append(m.tick)
-        time.sleep(0.01)
-        pub.publish(JerkCommand(episode_id=m.episode_id, tick=m.tick, jerk=-0.5, source="test"))
-    sub = ros.create_subscription(WorldState, "/merge/world_state", answer, QOS)
+    remove_planner = gentle_planner(ros, seen)
     bridge = start_bridge("heavy", 1, min_subscribers=2, log_name="rec_bridge_mid")
     try:
         assert spin_until(ros, lambda: len(seen) >= 20, 25), "no world states"
@@ -283,8 +271,7 @@ def test_a_recorder_stopped_while_the_graph_goes_on_closes_at_once(ros, tmp_path
         assert len(seen) > n_after + 5, "the graph stopped with the recorder"
     finally:
         stop(bridge)
-        ros.destroy_subscription(sub)
-        ros.destroy_publisher(pub)
+        remove_planner()
     assert rec.returncode == 0 and took < 5.0, f"recorder took {took:.1f} s to close (drain_timeout 20 s)"
     r = load_recording(out)
     assert r.complete
