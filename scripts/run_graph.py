@@ -258,9 +258,11 @@ def main(argv=None) -> int:
                                                        if r["degraded"] else ""), flush=True)
 
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
-    # run ticks (/clock) for the fault schedule
+    # run ticks (/clock) for the fault schedule, only when there is one: a Python callback and a pass of this loop
+    # every tick cost about 0.1 of a core, taken from the graph on a 2-core machine
     ticks = [0]
-    node.create_subscription(Clock, "/clock", lambda _m: ticks.__setitem__(0, ticks[0] + 1), qos)
+    if args.faults:
+        node.create_subscription(Clock, "/clock", lambda _m: ticks.__setitem__(0, ticks[0] + 1), qos)
 
     remaps, relay_cmds = relay_commands(args)
     commands: dict[str, list[str]] = {}
@@ -333,7 +335,7 @@ def main(argv=None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"agent": args.agent, "traffic": args.traffic, "seed": args.seed,
                                          "episodes": results, "summary": summary, "faults": args.faults,
-                                         "relays": args.relays, "run_ticks": ticks[0]}, indent=2))
+                                         "relays": args.relays, "run_ticks": ticks[0] if args.faults else None}, indent=2))
     if interrupted:
         return 130
     return 0 if len(results) == args.episodes else 1
