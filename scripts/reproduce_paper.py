@@ -85,8 +85,8 @@ def main() -> int:
                 t0 = time.perf_counter()
                 res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on})
                 s = summarize(res)
-                s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0], trained_on=key[1],
-                         weights_sha256=weights[2:] or None)
+                s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
+                         trained_on=key[1], weights_sha256=weights[2:] or None)
                 f.write_text(json.dumps(s, indent=1))
                 summaries[key] = s
                 print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
