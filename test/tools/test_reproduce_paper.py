@@ -1,0 +1,27 @@
+"""scripts/reproduce_paper.py end to end on 2 episodes per cell: three tables, every cell beside the paper's value,
+cells cached per weights so that a second run reuses them."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_tables_from_cached_cells(tmp_path):
+    out, cache = tmp_path / "tables.md", tmp_path / "cache"
+    cmd = [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"), "--episodes", "2", "--workers", "1",
+           "--out", str(out), "--cache", str(cache)]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert first.returncode == 0, first.stdout + first.stderr
+    text = out.read_text()
+    assert text.count("## Table") == 3 and "2 episodes per cell" in text
+    cells = sorted(p.name for p in cache.glob("*.json"))
+    assert len(cells) == 5 + 9 + 9   # ST once per traffic model; RL and combined per (traffic, trained on)
+    assert all(json.loads((cache / c).read_text())["workers"] == 1 for c in cells)
+    # (paper) values sit beside ours: heavy's ST crash rate cell
+    assert "(0.0%)" in text and "| heavy | crash rate |" in text
+    second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0 and "crash" not in second.stdout.split("wrote")[0]   # nothing re-evaluated
