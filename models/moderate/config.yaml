@@ -1,7 +1,7 @@
 algorithm: ddpg
 traffic: moderate
-total_steps: 75000
-seed: 0
+total_steps: 150000
+seed: 1
 discount: 0.98
 learning_rate: 0.0002
 lr_schedule: cosine
@@ -15,11 +15,14 @@ hidden_sizes:
 - 300
 train_freq: 1
 gradient_steps: 1
+reward_success: 10.0
+reward_per_step: 0.1
+reward_jerk: 0.02
 eval_every: 10000
 eval_episodes: 30
 final_eval_episodes: 200
 eval_seed_base: 10000000
 checkpoint_every: 25000
 save_replay_buffer: false
-output_dir: ''
+output_dir: runs/train/exp/moderate-w2_0.1-150k-s1
 torch_threads: 1
