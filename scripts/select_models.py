@@ -51,6 +51,9 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
         if not (summary_path.is_file() and final_path.is_file() and (run / "artefact" / META_FILE).is_file()):
+            # a training still running, or one that has written its final evaluation but not yet its summary
+            print(f"{traffic}: {run.name}: skipped, unfinished (needs run_summary.json, final_eval.json and "
+                  f"artefact/{META_FILE})")
             continue
         summary = json.loads(summary_path.read_text())
         final = json.loads(final_path.read_text())

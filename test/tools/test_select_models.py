@@ -51,8 +51,10 @@ def test_shipped_model_competes_with_new_runs(tmp_path):
     assert "heavy" in (models / "README.md").read_text()
 
 
-def test_a_new_recipe_replaces_the_shipped_model_and_its_record(tmp_path):
+def test_a_new_recipe_replaces_the_shipped_model_and_its_record(tmp_path, capsys):
     runs, models = tmp_path / "runs", tmp_path / "models"
+    (runs / "heavy-ddpg-s9").mkdir(parents=True)   # still training: named as skipped, not shipped
+    (runs / "heavy-ddpg-s9" / "final_eval.json").write_text("{}")
     shutil.copytree(ROOT / "models" / "heavy", models / "heavy")
     shipped = chosen(models)[0]
     fake_run(runs, 7, crash=0.30, ttm=20.0)   # worse than the shipped model, but the only run of the new recipe
@@ -60,3 +62,4 @@ def test_a_new_recipe_replaces_the_shipped_model_and_its_record(tmp_path):
                                "--new-recipe"]) == 0
     name, avail = chosen(models)
     assert name == "heavy-ddpg-s7" and set(avail) == {"heavy-ddpg-s7"} and shipped != name
+    assert "heavy-ddpg-s9: skipped, unfinished" in capsys.readouterr().out
