@@ -45,18 +45,15 @@ def world_states_in(path: Path) -> int:
     return sum(n for cid, n in summary.statistics.channel_message_counts.items() if topic[cid] == WORLD_TOPIC)
 
 
-def cpu_seconds(pids=None, session: int | None = None) -> float:
-    """user + system CPU time of the given processes, or of every process in a session (/proc, Linux)."""
+def cpu_seconds(pids) -> float:
+    """user + system CPU time of the given processes (/proc, Linux); processes gone meanwhile count 0."""
     total = 0
-    for d in os.listdir("/proc"):
-        if not d.isdigit() or (pids is not None and int(d) not in pids):
-            continue
+    for pid in pids:
         try:
-            fields = open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()
+            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
         except OSError:
-            continue   # exited meanwhile
-        if session is None or int(fields[3]) == session:   # fields after the name: state ppid pgrp session ...
-            total += int(fields[11]) + int(fields[12])       # utime stime
+            continue
+        total += int(fields[11]) + int(fields[12])   # utime stime (fields after the name)
     return total / os.sysconf("SC_CLK_TCK")
 
 
@@ -74,6 +71,7 @@ def main() -> int:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
     from run_graph import DEFAULT_RECORD_PRIORITY, lower_priority, node_command
+    from soak import children
 
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
     env = dict(os.environ, ROS_DOMAIN_ID=str(140 + os.getpid() % 40))
@@ -115,10 +113,11 @@ def main() -> int:
                     preexec_fn=lower_priority(DEFAULT_RECORD_PRIORITY))
             start = time.perf_counter()
             ok = spin_until(start + a.settle)
-            c0 = (cpu_seconds(session=graph_proc.pid), cpu_seconds({recorder.pid}) if recorder else 0.0, len(arrivals))
+            graph_pids = [graph_proc.pid] + children(graph_proc.pid)
+            c0 = (cpu_seconds(graph_pids), cpu_seconds([recorder.pid]) if recorder else 0.0, len(arrivals))
             ok = ok and spin_until(start + a.window)
             windows.append((arm, start + a.settle, time.perf_counter()))
-            c1 = (cpu_seconds(session=graph_proc.pid), cpu_seconds({recorder.pid}) if recorder else 0.0, len(arrivals))
+            c1 = (cpu_seconds(graph_pids), cpu_seconds([recorder.pid]) if recorder else 0.0, len(arrivals))
             cpu.append(tuple(y - x for x, y in zip(c0, c1)))
             if recorder is not None:
                 recorder.send_signal(signal.SIGINT)

@@ -335,7 +335,8 @@ def main(argv=None) -> int:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"agent": args.agent, "traffic": args.traffic, "seed": args.seed,
                                          "episodes": results, "summary": summary, "faults": args.faults,
-                                         "relays": args.relays, "run_ticks": ticks[0] if args.faults else None}, indent=2))
+                                         "relays": args.relays,
+                                         "run_ticks": ticks[0] if args.faults else None}, indent=2))
     if interrupted:
         return 130
     return 0 if len(results) == args.episodes else 1

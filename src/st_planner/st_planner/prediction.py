@@ -27,8 +27,12 @@ from .config import PAPER_LIMITS, STPlannerConfig
 
 def ego_step(s: float, v: float, a: float, jerk: float, dt: float = 0.2, limits=PAPER_LIMITS):
     """One ego tick, exactly as the simulator bridge integrates it (sumo_bridge.kinematics.ego_step)."""
-    return _kinematics.ego_step(s, v, a, float(jerk), dt, EgoLimits(limits.v_max, limits.a_min, limits.a_max,
-                                                                    limits.j_min, limits.j_max, limits.v_min))
+    return _kinematics.ego_step(s, v, a, float(jerk), dt, ego_limits(limits))
+
+
+def ego_limits(limits) -> EgoLimits:
+    """The planner's kinematic limits as the bridge's EgoLimits (the same numbers, the bridge's field order)."""
+    return EgoLimits(limits.v_max, limits.a_min, limits.a_max, limits.j_min, limits.j_max, limits.v_min)
 
 
 @njit(cache=True)
@@ -160,8 +164,7 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
         S, V = predict_grid(s0, v0, length, n * n_sub, h, cfg.pred_headway, cfg.pred_standstill,
                             cfg.pred_max_decel)
         x_0 = np.array([o.x for o in others])
-    lim = cfg.limits
-    limits = EgoLimits(lim.v_max, lim.a_min, lim.a_max, lim.j_min, lim.j_max, lim.v_min)
+    limits = ego_limits(cfg.limits)
     states, commands, applied = [x0], [], []
     for i in range(1, n + 1):
         x = states[-1]
@@ -174,10 +177,9 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
             k = i * n_sub
             s_k, v_k, v_prev = S[:, k], V[:, k], V[:, k - n_sub]
             xs = x_0 + (s_k - s0)
-            moved = sorted((VehicleState(o.id, float(xs[c]), o.y, float(s_k[c]), float(v_k[c]),
-                                         float((v_k[c] - v_prev[c]) / dt), o.length) for c, o in enumerate(others)),
-                           key=lambda o: o.s)
-            moved = tuple(moved)
+            moved = tuple(sorted((VehicleState(o.id, float(xs[c]), o.y, float(s_k[c]), float(v_k[c]),
+                                               float((v_k[c] - v_prev[c]) / dt), o.length)
+                                  for c, o in enumerate(others)), key=lambda o: o.s))
         nxt = replace(x, time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved)
         states.append(nxt)
         commands.append(u)
