@@ -13,8 +13,6 @@ rollout), with the cars' motion over all n ticks predicted at once.
 """
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 from numba import njit
 
@@ -164,6 +162,8 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
         S, V = predict_grid(s0, v0, length, n * n_sub, h, cfg.pred_headway, cfg.pred_standstill,
                             cfg.pred_max_decel)
         x_0 = np.array([o.x for o in others])
+        ids, ys, lengths = [o.id for o in others], [o.y for o in others], [o.length for o in others]
+        by_index = range(len(others))
     limits = ego_limits(cfg.limits)
     states, commands, applied = [x0], [], []
     for i in range(1, n + 1):
@@ -174,13 +174,15 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
         new_ego = ego.moved(s1 - ego.s, v1, a1, x.path)
         moved = others
         if others:
+            # one vectorised step for all cars, then plain floats: ~75 VehicleStates a decision make this loop hot
             k = i * n_sub
-            s_k, v_k, v_prev = S[:, k], V[:, k], V[:, k - n_sub]
-            xs = x_0 + (s_k - s0)
-            moved = tuple(sorted((VehicleState(o.id, float(xs[c]), o.y, float(s_k[c]), float(v_k[c]),
-                                               float((v_k[c] - v_prev[c]) / dt), o.length)
-                                  for c, o in enumerate(others)), key=lambda o: o.s))
-        nxt = replace(x, time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved)
+            s_k, v_k = S[:, k], V[:, k]
+            xs, ss, vs = (x_0 + (s_k - s0)).tolist(), s_k.tolist(), v_k.tolist()
+            acc = ((v_k - V[:, k - n_sub]) / dt).tolist()
+            moved = tuple(VehicleState.of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
+                          for c in sorted(by_index, key=ss.__getitem__))
+        nxt = WorldSnapshot(x.time + dt, x.tick + 1, x.episode_id, x.merge_s, x.goal_s, new_ego, moved, x.dt,
+                            x.sensor_range, x.path)
         states.append(nxt)
         commands.append(u)
         applied.append(j1)

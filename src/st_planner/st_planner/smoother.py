@@ -101,16 +101,20 @@ class QPSmoother:
         b = self.row_s
         self.l[b:b + N] = lower
         self.u[b:b + N] = upper
-        self.solver.update(q=self.q, l=self.l, u=self.u)
+        # the extension's own calls: osqp.OSQP's wrappers (derivative caches, a SimpleNamespace of every info field,
+        # the +-OSQP_INFTY clip our finite bounds never reach) cost 20 us a solve (osqp pinned in requirements.txt)
+        ext = self.solver._solver
+        ext.update_data_vec(q=self.q, l=self.l, u=self.u)
         if self._rho_adapted:  # undo the last solve's adaptation: every solve starts from qp_rho
-            self.solver.update_settings(rho=self.cfg.qp_rho)
-        self.solver.warm_start(x=self._reference_state(v0, a0, np.asarray(s_ref, dtype=np.float64)), y=self.y0)
-        res = self.solver.solve(raise_error=False)
-        self._rho_adapted = res.info.rho_updates > 0
-        status = str(res.info.status)
-        if res.info.status_val != osqp.SolverStatus.OSQP_SOLVED or res.x is None or not np.all(np.isfinite(res.x)):
-            return QPResult(False, status, None, int(res.info.iter))
-        return QPResult(True, status, np.array(res.x[iJ:iJ + N]), int(res.info.iter))
+            ext.update_rho(self.cfg.qp_rho)
+        ext.warm_start(self._reference_state(v0, a0, np.asarray(s_ref, dtype=np.float64)), self.y0)
+        ext.solve()
+        info, x = ext.info, ext.solution.x
+        self._rho_adapted = info.rho_updates > 0
+        status = str(info.status)
+        if info.status_val != osqp.SolverStatus.OSQP_SOLVED or x is None or not np.all(np.isfinite(x)):
+            return QPResult(False, status, None, int(info.iter))
+        return QPResult(True, status, np.array(x[iJ:iJ + N]), int(info.iter))
 
     def _reference_state(self, v0: float, a0: float, s_ref: np.ndarray) -> np.ndarray:
         """(s, v, a, j) of the reference path by backward differences: the deterministic warm start."""

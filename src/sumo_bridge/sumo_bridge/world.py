@@ -26,6 +26,15 @@ class VehicleState:
     accel: float      # m/s^2
     length: float = 5.0  # m
 
+    @classmethod
+    def of_floats(cls, id: str, x: float, y: float, s: float, speed: float, accel: float,
+                  length: float) -> "VehicleState":
+        """The same as the constructor for arguments of the right types, 2.5x faster: a frozen dataclass's
+        __init__ sets each field through object.__setattr__. For f-hat rollouts, which build ~75 a decision."""
+        v = object.__new__(cls)
+        v.__dict__.update(id=id, x=x, y=y, s=s, speed=speed, accel=accel, length=length)
+        return v
+
     def moved(self, ds: float, speed: float, accel: float, path: "EgoPath | None" = None) -> "VehicleState":
         """The same vehicle advanced by ds along its lane (x shifts with s on the straight highway)."""
         s = self.s + ds
