@@ -133,3 +133,16 @@ def test_rollout_world_stops_at_the_first_state_stop_when_flags():
     snap = make_snapshot(ego_s=50.0, ego_v=12.0, cars=[(150.0, 12.0)])
     states, commands, _, stopped = rollout_world(snap, 5, lambda i, x: 0.0, stop_when=lambda x: x.tick == 2)
     assert stopped and len(states) == 3 and len(commands) == 2 and states[-1].tick == 2
+
+
+def test_vehicle_of_floats_is_the_constructed_vehicle():
+    from dataclasses import FrozenInstanceError
+    from sumo_bridge.world import VehicleState
+    args = ("car_3", 12.5, -1.0, 140.25, 13.0, -0.5, 4.5)
+    fast, built = VehicleState.of_floats(*args), VehicleState(*args)
+    assert fast == built and hash(fast) == hash(built) and repr(fast) == repr(built)
+    with pytest.raises(FrozenInstanceError):
+        fast.s = 0.0
+    snap = make_snapshot(ego_s=50.0, ego_v=12.0, cars=[(150.0, 12.0), (160.0, 14.0)])
+    for x in rollout_world(snap, 3, lambda i, x: 0.0)[0][1:]:   # the rollout's cars carry plain floats
+        assert all(type(getattr(o, f)) is float for o in x.others for f in ("x", "y", "s", "speed", "accel"))
