@@ -50,6 +50,22 @@ def model_hash(trained_on: str) -> str:
     return hashlib.sha256((ROOT / "models" / trained_on / "actor.pt").read_bytes()).hexdigest()[:12]
 
 
+def planner_hash(agent: str) -> str:
+    """First 12 hex digits of the sha256 of the ST planner's and the supervisor's configuration an agent plans with
+    ('' for RL alone): a changed planner default is evaluated afresh, not served from an old cell."""
+    import dataclasses
+    import hashlib
+
+    from merge_supervisor.algorithm1 import SupervisorConfig
+    from st_planner.config import STPlannerConfig
+    if agent == "rl":
+        return ""
+    cfg = {"st": dataclasses.asdict(STPlannerConfig(warmup=False))}
+    if agent == "combined":
+        cfg["supervisor"] = dataclasses.asdict(SupervisorConfig())
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]
+
+
 def main() -> int:
     from evaluate import code_revision
     from merge_supervisor.evaluation import evaluate
@@ -76,9 +92,11 @@ def main() -> int:
                 if key in summaries or agent not in a.agents or \
                         (a.trained_on and agent != "st" and trained_on not in a.trained_on):
                     continue
-                # cached per weights: a re-trained model is evaluated afresh
+                # cached per weights and planner configuration: a re-trained model or a changed planner default
+                # is evaluated afresh
                 weights = "" if agent == "st" else "-w" + model_hash(trained_on)
-                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}-n{a.episodes}-s{a.seed}.json"
+                planner = planner_hash(agent) and "-p" + planner_hash(agent)
+                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-n{a.episodes}-s{a.seed}.json"
                 if f.is_file():
                     summaries[key] = json.loads(f.read_text())
                     continue
@@ -86,7 +104,7 @@ def main() -> int:
                 res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on})
                 s = summarize(res)
                 s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
-                         trained_on=key[1], weights_sha256=weights[2:] or None)
+                         trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None)
                 f.write_text(json.dumps(s, indent=1))
                 summaries[key] = s
                 print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "

@@ -67,3 +67,27 @@ def test_rl_standing_still(planner):
     snap = make_snapshot(ego_s=100.0, ego_v=0.0, ego_a=0.0, cars=[(MERGE_S + 60.0, 7.0)])
     d = decide(snap, const(-5.0), planner.plan)
     assert (d.controller, d.rule) == ("st", "rl_standing_still")
+
+
+def test_the_planners_feasible_plans_pass_the_terminal_clearance():
+    """The QP corridor keeps more than the bumper gap d_min leaves (0.1 m for 5 m cars): else the terminal check
+    rejects ST plans that the planner itself calls feasible (with a 0.05 m corridor: 2-6 a medium episode)."""
+    import numpy as np
+
+    from merge_supervisor.agents import make_agent
+    from merge_supervisor.algorithm1 import plan_min_centre_clearance
+    from sumo_bridge.episodes import run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    agent = make_agent("combined", trained_on="medium")
+    plans, plan = [], agent.planner.plan
+    agent.planner.plan = lambda snap: plans.append((snap, plan(snap))) or plans[-1][1]
+    sim = MergeSimulation()
+    try:
+        for seed in (1000000, 1000002):
+            run_episode(sim, agent, "medium", seed, episode_id=1)
+    finally:
+        sim.close()
+    feasible = [(s, p) for s, p in plans if p.feasible]
+    assert len(feasible) > 200
+    worst = min(plan_min_centre_clearance(s, np.asarray(p.t), np.asarray(p.s)) for s, p in feasible)
+    assert worst >= agent.cfg.d_min, f"a feasible ST plan comes within {worst:.3f} m (centre distance)"

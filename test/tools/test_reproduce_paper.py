@@ -21,6 +21,11 @@ def test_tables_from_cached_cells(tmp_path):
     cells = sorted(p.name for p in cache.glob("*.json"))
     assert len(cells) == 5 + 9 + 9   # ST once per traffic model; RL and combined per (traffic, trained on)
     assert all(json.loads((cache / c).read_text())["workers"] == 1 for c in cells)
+    # ST and combined cells are keyed by the planner configuration too (a changed default is evaluated afresh)
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from reproduce_paper import planner_hash
+    assert len({planner_hash("st"), planner_hash("combined")}) == 2 and planner_hash("rl") == ""
+    assert all(f"-p{planner_hash(c.split('-')[0])}-" in c for c in cells if not c.startswith("rl-"))
     # (paper) values sit beside ours: heavy's ST crash rate cell
     assert "(0.0%)" in text and "| heavy | crash rate |" in text
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)

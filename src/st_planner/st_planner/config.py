@@ -51,7 +51,7 @@ class STPlannerConfig:
     tick_dt: float = 0.2          # s
     qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)
     qp_limit_margin: float = 1e-3  # the QP's v/a/j bounds are tightened by this much (absorbs solver tolerance)
-    qp_corridor_margin: float = 0.05  # m, bumper gap the QP corridor keeps to obstacles
+    qp_corridor_margin: float = 0.15  # m, bumper gap the QP corridor keeps (> the 0.1 m that Algorithm 1's d_min leaves)
     qp_eps_abs: float = 1e-6
     qp_eps_rel: float = 1e-6
     qp_max_iter: int = 4000
