@@ -95,7 +95,7 @@ def main() -> int:
                 # cached per weights and planner configuration: a re-trained model or a changed planner default
                 # is evaluated afresh
                 weights = "" if agent == "st" else "-w" + model_hash(trained_on)
-                planner = planner_hash(agent) and "-p" + planner_hash(agent)
+                planner = (h := planner_hash(agent)) and "-p" + h
                 f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-n{a.episodes}-s{a.seed}.json"
                 if f.is_file():
                     summaries[key] = json.loads(f.read_text())

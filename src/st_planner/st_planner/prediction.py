@@ -163,7 +163,6 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
                             cfg.pred_max_decel)
         x_0 = np.array([o.x for o in others])
         ids, ys, lengths = [o.id for o in others], [o.y for o in others], [o.length for o in others]
-        by_index = range(len(others))
     limits = ego_limits(cfg.limits)
     states, commands, applied = [x0], [], []
     for i in range(1, n + 1):
@@ -180,9 +179,10 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
             xs, ss, vs = (x_0 + (s_k - s0)).tolist(), s_k.tolist(), v_k.tolist()
             acc = ((v_k - V[:, k - n_sub]) / dt).tolist()
             moved = tuple(VehicleState.of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
-                          for c in sorted(by_index, key=ss.__getitem__))
-        nxt = WorldSnapshot(x.time + dt, x.tick + 1, x.episode_id, x.merge_s, x.goal_s, new_ego, moved, x.dt,
-                            x.sensor_range, x.path)
+                          for c in sorted(range(len(ss)), key=ss.__getitem__))
+        nxt = WorldSnapshot(time=x.time + dt, tick=x.tick + 1, episode_id=x.episode_id, merge_s=x.merge_s,
+                            goal_s=x.goal_s, ego=new_ego, others=moved, dt=x.dt, sensor_range=x.sensor_range,
+                            path=x.path)
         states.append(nxt)
         commands.append(u)
         applied.append(j1)
