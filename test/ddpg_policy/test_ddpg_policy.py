@@ -161,6 +161,23 @@ def test_cosine_schedule_and_cli_overrides():
     assert cfg.run_name() == "fast-ddpg-s0" and cfg.resolved_output_dir(Path("/r")) == Path("/r/runs/train/fast-ddpg-s0")
 
 
+def test_exponent_floats_without_a_dot_are_numbers(tmp_path):
+    """PyYAML (YAML 1.1) reads 2e-5 as a string; the CLI and the config files must read it as the number."""
+    import argparse
+    from ddpg_policy.train_config import add_override_arguments, overrides_from_args
+    ap = argparse.ArgumentParser()
+    add_override_arguments(ap)
+    assert load_train_config(overrides=overrides_from_args(ap.parse_args(["--learning_rate", "2e-5"]))).learning_rate \
+        == 2e-5
+    p = tmp_path / "c.yaml"
+    p.write_text("learning_rate: 1E-3\npolyak_tau: 5e-3\ntraffic: 1e5\n")  # a str field keeps its text
+    with pytest.raises(ConfigError, match="traffic"):
+        load_train_config(p)
+    p.write_text("learning_rate: 1E-3\npolyak_tau: 5e-3\n")
+    cfg = load_train_config(p)
+    assert (cfg.learning_rate, cfg.polyak_tau) == (1e-3, 5e-3)
+
+
 # ---------------------------------------------------------------------------------------------------- artefact
 def short_config(algorithm: str) -> TrainConfig:
     return TrainConfig(algorithm=algorithm, traffic="heavy", total_steps=300, learning_starts=100, replay_size=1000,

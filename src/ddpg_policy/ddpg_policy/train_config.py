@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from sumo_bridge.config import ConfigError, check, config_path, from_dict, load_yaml
+from sumo_bridge.config import ConfigError, check, config_path, from_dict, load_yaml, parse_yaml
 from sumo_bridge.reward import RewardWeights
 
 ALGORITHMS = ("ddpg", "td3", "sac")
@@ -149,7 +149,7 @@ def overrides_from_args(args: argparse.Namespace) -> dict[str, Any]:
         raw = getattr(args, f"cfg_{f.name}", None)
         if raw is None:
             continue
-        value = yaml.safe_load(raw) if raw != "" else ""
+        value = parse_yaml(raw) if raw != "" else ""
         if f.type in ("str", str) and not isinstance(value, str):
             value = str(raw)  # e.g. --output_dir 123 or --traffic yes stays a string
         out[f.name] = value

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import types
 import typing
 from pathlib import Path
@@ -92,13 +93,28 @@ def check(condition: bool, message: str) -> None:
         raise ConfigError(message)
 
 
+class _Yaml12FloatLoader(yaml.SafeLoader):
+    """SafeLoader that also reads YAML 1.2 floats such as ``2e-5`` or ``1e6`` as numbers: PyYAML follows YAML 1.1,
+    which needs a dot (``2.0e-5``) and would hand ``learning_rate: 2e-5`` to the config as a string. ROS 2's own
+    parameter parser reads them as doubles, so the in-process loaders must too."""
+
+
+_Yaml12FloatLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text -> Python value (safe; YAML 1.2 floats with an exponent are numbers)."""
+    return yaml.load(text, Loader=_Yaml12FloatLoader)
+
+
 def load_yaml(path: str | os.PathLike) -> Any:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file not found: {path}")
     try:
-        with path.open() as f:
-            return yaml.safe_load(f)
+        return parse_yaml(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError(f"{path}: invalid YAML: {exc}") from exc
 
