@@ -2,9 +2,10 @@
 """One benchmark for the whole stack, printed in one run:
 
   ST plan time (median, p99), Algorithm 1 decision time (median, p99), episodes/s per agent in-process, the graph's
-  lockstep tick latency with the combined agent (median, p99) without and with the recorder (its overhead as the
-  ratio of the medians) and before / after the latency work (GRAPH_VARIANTS: executor, terminal-state plan), evaluation scaling from 1 to 2 workers, training steps/s, peak memory; with --compare OLD.json
-  the ratio of each figure to an earlier run.
+  lockstep tick latency with the combined agent (median, p99), what recording adds to it (the same episodes with
+  the recorder paused and recording: scripts/bench_recording.py), the graph before / after the latency work
+  (GRAPH_VARIANTS: executor, terminal-state plan), evaluation scaling from 1 to 2 workers, training steps/s, peak
+  memory; with --compare OLD.json the ratio of each figure to an earlier run.
 
     source scripts/env.sh && python scripts/bench.py --json runs/bench.json [--compare runs/bench-old.json]
 
@@ -19,7 +20,6 @@ import os
 import resource
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,7 +27,6 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
-from run_graph import DEFAULT_RECORD_PRIORITY  # noqa: E402
 
 
 def pct(x) -> dict:
@@ -102,39 +101,26 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
     return [b - a for a, b in zip(arrivals, arrivals[1:])], summary[-1].strip() if summary else out[-500:]
 
 
-# run_graph.py recording options compared, the default first: the live marker node was the default before
-# markers were drawn offline; SCHED_IDLE was measured no cheaper than nice 10 (README)
-RECORDING_VARIANTS = {
-    f"default ({DEFAULT_RECORD_PRIORITY}, markers offline)": [],
-    "live marker node": ["--markers", "live"],
-    "idle priority": ["--record-priority", "idle"],
-}
-
-
 def bench_graph(model_dir, episodes: int, rounds: int) -> dict:
-    """Tick round trip without recording and with each RECORDING_VARIANTS entry, alternating ``rounds`` times
-    (the machine is noisy: each overhead is a ratio of pooled medians of the same run)."""
+    """Tick round trip of the default graph, ``rounds`` runs of ``episodes`` episodes (pooled)."""
     plain: list[float] = []
-    recorded: dict[str, list[float]] = {k: [] for k in RECORDING_VARIANTS}
     summary = ""
-    with tempfile.TemporaryDirectory() as tmp:
-        for r in range(rounds):
-            periods, summary = graph_tick_periods(model_dir, episodes, None)
-            plain += periods
-            for i, (name, extra) in enumerate(RECORDING_VARIANTS.items()):
-                periods, _ = graph_tick_periods(model_dir, episodes, Path(tmp) / f"bench{r}-{i}.mcap", extra)
-                recorded[name] += periods
-    p = pct(plain)
-    stats = {name: pct(t) for name, t in recorded.items()}
-    variants = {name: {**q, "overhead_median": q["median_ms"] / p["median_ms"] - 1.0} for name, q in stats.items()}
-    default = next(iter(RECORDING_VARIANTS))
-    return {"tick_round_trip": p, "tick_round_trip_recording": stats[default],
-            "recording_overhead_median": variants[default]["overhead_median"], "recording_variants": variants,
-            "graph_summary": summary, "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
+    for _ in range(rounds):
+        periods, summary = graph_tick_periods(model_dir, episodes, None)
+        plain += periods
+    return {"tick_round_trip": pct(plain), "graph_summary": summary,
+            "executor": os.environ.get("MERGE_ROS_EXECUTOR", "events")}
 
 
-# the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over
-# PlanFromState, against the defaults (EventsExecutor, terminal plan in the supervisor)
+def bench_recording(model_dir, pairs: int) -> dict:
+    """What recording adds: scripts/bench_recording.py's paired episodes (the same seeds with the recorder paused
+    and recording, in one graph)."""
+    import bench_recording as br
+    res = br.measure(pairs, "heavy", model_dir)
+    res["report"] = br.report(res)
+    return res
+
+
 GRAPH_VARIANTS = {
     "single+service": (["--param", "supervisor:terminal_plan:=service"], {"MERGE_ROS_EXECUTOR": "single"}),
     "events+local": ([], {"MERGE_ROS_EXECUTOR": "events"}),
@@ -195,7 +181,9 @@ def main() -> int:
     ap.add_argument("--instances", type=int, default=500, help="planning instances for the ST / Algorithm 1 timings")
     ap.add_argument("--episodes", type=int, default=10, help="episodes per agent for episodes/s")
     ap.add_argument("--graph-episodes", type=int, default=2, help="episodes per graph run")
-    ap.add_argument("--graph-rounds", type=int, default=2, help="alternating runs without / with the recorder")
+    ap.add_argument("--graph-rounds", type=int, default=2, help="graph runs for the tick round trip")
+    ap.add_argument("--recording-pairs", type=int, default=20,
+                    help="episode pairs (paused / recording) for the recording overhead")
     ap.add_argument("--train-steps", type=int, default=1000)
     ap.add_argument("--scaling-episodes", type=int, default=200, help="ST episodes for the 1 vs 2 worker scaling")
     ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
@@ -222,9 +210,8 @@ def main() -> int:
     g = res["graph"]["tick_round_trip"]
     print(f"graph tick (combined, {res['graph']['executor']} executor) median {g['median_ms']:.2f} ms  p99 {g['p99_ms']:.2f} ms over {g['n']} ticks; "
           f"{res['graph']['graph_summary']}")
-    for name, rp in res["graph"]["recording_variants"].items():
-        print(f"  recording, {name}: median {rp['median_ms']:.2f} ms  p99 {rp['p99_ms']:.2f} ms over {rp['n']} "
-              f"ticks: adds {100 * rp['overhead_median']:+.1f}% to the median tick")
+    res["recording"] = bench_recording(a.model, a.recording_pairs)
+    print("recording (paired episodes, scripts/bench_recording.py):\n  " + res["recording"]["report"].replace("\n", "\n  "))
     res["graph_variants"] = gv = bench_graph_variants(a.model, a.graph_episodes, a.graph_rounds)
     print("graph tick by variant: " + ", ".join(f"{k} median {gv[k]['median_ms']:.2f} ms p99 {gv[k]['p99_ms']:.2f} ms"
                                                  for k in GRAPH_VARIANTS)

@@ -1,17 +1,21 @@
 #!/usr/bin/env python3
-"""What recording adds to the graph's tick, measured inside one graph run.
+"""What recording adds to the graph's tick: the same episodes run with and without recording, compared tick by tick.
 
-One long combined-agent graph run goes on without recording while this script starts the recorder (as
-run_graph.py --record starts it: same node, parameters and priority) and stops it in alternate windows. Both arms
-share the same node processes, CPU placement and episode mix; between separate graph runs the median tick moved
-by +-1.5 ms (bench.py), more than the 5% target. The first ``--settle`` seconds after each start or stop (the
-recorder's start-up and its closing of the file) are left out: the figure is the steady cost of recording.
+The tick time of a lockstep graph depends on what the planners see (heavy traffic with many cars costs more than an
+empty road), and on this 2-core machine it drifts by more than the 5% target over tens of seconds. So the two arms
+run the *same* episodes: one long combined-agent graph (run_graph.py, no recording of its own, the bridge started
+with episodes:=0 so that this script chooses every episode through /merge/reset) and one recorder process, started
+as run_graph.py --record starts it (same node, parameters and priority). For each pair this script runs episode seed
+s twice, once with the recorder paused (``~/pause``: it unsubscribes everything, so the graph pays nothing for it)
+and once recording (``~/resume``), in an order drawn from ``--seed``. The lockstep graph is deterministic, so both
+runs have the same ticks with the same cars; a tick's time is the wall time between the world states of two
+consecutive ticks, measured by this script's subscriber (present in both arms).
 
-    source scripts/env.sh && python scripts/bench_recording.py [--pairs 10] [--window 12] [--json PATH]
+    source scripts/env.sh && python scripts/bench_recording.py [--pairs 60] [--traffic heavy] [--json PATH]
 
-Prints the median tick with and without recording, the paired ratio per (off, on) window pair, its median and a
-bootstrap 95% interval of the mean ratio (seeded), the CPU time the graph's processes and the recorder take per
-tick (from /proc: far less noisy than wall time here), and how many world states each recording holds.
+Prints the median tick with and without recording, the per-pair ratio of total episode time (recording / not), its
+median and a bootstrap 95% interval of the mean (seeded), the same for the tick-median ratio, and how many world
+states the recording holds (every 'on' episode must be in it, none of the 'off' ones).
 """
 from __future__ import annotations
 
@@ -32,102 +36,131 @@ sys.path.insert(0, str(ROOT / "scripts"))
 WORLD_TOPIC = "/merge/world_state"
 
 
-def world_states_in(path: Path) -> int:
-    """World-state messages in a recording (from its summary): shows the recorder really recorded its window."""
-    from mcap.reader import make_reader
-    try:
-        with open(path, "rb") as f:
-            summary = make_reader(f).get_summary()
-    except Exception as exc:  # noqa: BLE001 - reported, not fatal: the timing is still valid
-        print(f"  {path.name}: unreadable ({exc})")
-        return -1
-    topic = {cid: ch.topic for cid, ch in summary.channels.items()}
-    return sum(n for cid, n in summary.statistics.channel_message_counts.items() if topic[cid] == WORLD_TOPIC)
+def recorded_episodes(path: Path) -> dict[int, int]:
+    """episode_id -> world states recorded."""
+    from merge_interfaces.msg import WorldState
+    from merge_recorder.mcap_io import load_recording
+    from rclpy.serialization import deserialize_message
+    out: dict[int, int] = {}
+    for m in load_recording(path).on(WORLD_TOPIC):
+        e = deserialize_message(m.data, WorldState).episode_id
+        out[e] = out.get(e, 0) + 1
+    return out
 
 
-def cpu_seconds(pids) -> float:
-    """user + system CPU time of the given processes (/proc, Linux); processes gone meanwhile count 0."""
-    total = 0
-    for pid in pids:
-        try:
-            fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        total += int(fields[11]) + int(fields[12])   # utime stime (fields after the name)
-    return total / os.sysconf("SC_CLK_TCK")
-
-
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--pairs", type=int, default=10, help="(off, on) window pairs")
-    ap.add_argument("--window", type=float, default=12.0, help="seconds per window")
-    ap.add_argument("--settle", type=float, default=3.0, help="seconds left out after each start / stop")
-    ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
-    ap.add_argument("--seed", type=int, default=0, help="graph scenario seed and bootstrap seed")
-    ap.add_argument("--json", type=Path)
-    a = ap.parse_args()
+def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
+            settle: float = 0.3) -> dict:
+    """Run the paired-episode comparison (see the module doc) and return its figures."""
     import rclpy
     import yaml
+    from merge_interfaces.msg import EpisodeResult, WorldState
+    from merge_interfaces.srv import ResetEpisode
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
+    from std_srvs.srv import Trigger
     from run_graph import DEFAULT_RECORD_PRIORITY, lower_priority, node_command
-    from soak import children
 
+    model = model or ROOT / "models" / traffic
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
     env = dict(os.environ, ROS_DOMAIN_ID=str(140 + os.getpid() % 40))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     rclpy.init(args=[])
     node = rclpy.create_node("bench_recording_observer")
-    arrivals: list[float] = []
-    node.create_subscription(Clock, "/clock", lambda m: arrivals.append(time.perf_counter()),
-                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    graph_proc = subprocess.Popen(
-        [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined", "--episodes", "100000",
-         "--seed", str(a.seed), "--traffic", "heavy", "--no-record", "--param", f"ddpg_policy:model_dir:={a.model}"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    windows: list[tuple[str, float, float]] = []   # (arm, start, end)
-    cpu: list[tuple[float, float, int]] = []        # per window: graph CPU s, recorder CPU s, ticks (after settle)
-    recordings: list[Path] = []
-    recorder = None
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    arrivals: dict[int, list[tuple[int, float]]] = {}      # episode_id -> [(tick, arrival)]
+    finished: set[int] = set()
+    node.create_subscription(WorldState, WORLD_TOPIC,
+                             lambda m: arrivals.setdefault(m.episode_id, []).append((m.tick, time.perf_counter())),
+                             qos)
+    node.create_subscription(EpisodeResult, "/merge/episode_result", lambda m: finished.add(m.episode_id), qos)
+    reset = node.create_client(ResetEpisode, "/merge/reset")
+    pause = node.create_client(Trigger, "/recorder/pause")
+    resume = node.create_client(Trigger, "/recorder/resume")
     tmp = Path(tempfile.mkdtemp(prefix="bench_recording_"))
+    recording = tmp / "paired.mcap"
+    graph_proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined", "--episodes", "1000000",
+         "--traffic", traffic, "--no-record", "--param", f"ddpg_policy:model_dir:={model}",
+         "--param", "sumo_bridge:episodes:=0"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    recorder = subprocess.Popen(
+        node_command(graph, "recorder", [f"output:={recording}", f"traffic_model:={traffic}", f"seed:={seed}",
+                                         "agent:=combined"]),
+        stdout=open(tmp / "recorder.log", "w"), stderr=subprocess.STDOUT,
+        preexec_fn=lower_priority(DEFAULT_RECORD_PRIORITY), env=env)
 
-    def spin_until(t_end: float) -> bool:
-        while time.perf_counter() < t_end:
-            if graph_proc.poll() is not None:
-                return False
-            rclpy.spin_once(node, timeout_sec=0.05)
-        return True
+    def spin_until(pred, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if pred():
+                return True
+            if graph_proc.poll() is not None or recorder.poll() is not None:
+                raise SystemExit("the graph or the recorder stopped; see log/graph/ and " + str(tmp))
+            rclpy.spin_once(node, timeout_sec=0.02)
+        return pred()
 
-    ok = True
+    def call(cli, req):
+        if not spin_until(cli.service_is_ready, 30.0):
+            raise SystemExit(f"{cli.srv_name} is not served")
+        fut = cli.call_async(req)
+        if not spin_until(fut.done, 10.0):
+            raise SystemExit(f"{cli.srv_name} did not answer")
+        return fut.result()
+
+    rng = np.random.default_rng(seed)
+    done = []   # per seed: {"on": {...}, "off": {...}}
+    order = []
+    recorded_ids: list[int] = []
+    off_ids: list[int] = []
     try:
-        while not arrivals and graph_proc.poll() is None:   # the graph's first tick
-            rclpy.spin_once(node, timeout_sec=0.1)
-        for k in range(2 * a.pairs):
-            arm = "off" if k % 2 == 0 else "on"
-            if arm == "on":
-                recordings.append(tmp / f"window{k}.mcap")
-                recorder = subprocess.Popen(
-                    node_command(graph, "recorder", [f"output:={recordings[-1]}", "traffic_model:=heavy",
-                                                     f"seed:={a.seed}", "agent:=combined"]),
-                    stdout=open(tmp / f"window{k}.log", "w"), stderr=subprocess.STDOUT,
-                    preexec_fn=lower_priority(DEFAULT_RECORD_PRIORITY))
-            start = time.perf_counter()
-            ok = spin_until(start + a.settle)
-            graph_pids = [graph_proc.pid] + children(graph_proc.pid)
-            c0 = (cpu_seconds(graph_pids), cpu_seconds([recorder.pid]) if recorder else 0.0, len(arrivals))
-            ok = ok and spin_until(start + a.window)
-            windows.append((arm, start + a.settle, time.perf_counter()))
-            c1 = (cpu_seconds(graph_pids), cpu_seconds([recorder.pid]) if recorder else 0.0, len(arrivals))
-            cpu.append(tuple(y - x for x, y in zip(c0, c1)))
-            if recorder is not None:
-                recorder.send_signal(signal.SIGINT)
-                recorder.wait(timeout=20)
-                recorder = None
-            if not ok:
-                break
+        # the recorder, the planners and the supervisor subscribed (and this script)
+        if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph["agents"]["combined"]) + 2
+                          and node.count_publishers("/merge/jerk_command") > 0, 60.0):
+            raise SystemExit("the graph did not come up")
+        recording_now = True
+        n_on = node.count_subscribers(WORLD_TOPIC)
+        for k in range(warmup):
+            eid = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=seed + pairs + k)).episode_id
+            if not spin_until(lambda: eid in finished, 120.0):
+                raise SystemExit(f"warm-up episode {eid} did not finish")
+            recorded_ids.append(eid)
+        for p in range(pairs):
+            episode_seed = seed + p
+            arms = ("on", "off") if rng.random() < 0.5 else ("off", "on")
+            order.append(arms[0])
+            pair = {}
+            for arm in arms:
+                want = arm == "on"
+                if want != recording_now:
+                    r = call(resume if want else pause, Trigger.Request())
+                    if not r.success:
+                        raise SystemExit(f"recorder: {r.message}")
+                    recording_now = want
+                    target = n_on if want else n_on - 1
+                    if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) == target, 10.0):
+                        raise SystemExit("the recorder's subscriptions did not (dis)appear")
+                    time.sleep(settle)   # matching of every topic, and the pause's last write
+                r = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=episode_seed))
+                if not r.success:
+                    raise SystemExit(f"reset: {r.message}")
+                eid = r.episode_id
+                if not spin_until(lambda: eid in finished, 120.0):
+                    raise SystemExit(f"episode {eid} (seed {episode_seed}) did not finish")
+                spin_until(lambda: False, 0.1)   # the result can overtake the last world states (other topic)
+                ticks = sorted(arrivals.pop(eid, []))
+                t = np.array([x for _, x in ticks])
+                pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3}
+                (recorded_ids if want else off_ids).append(eid)
+            if pair["on"]["ticks"] != pair["off"]["ticks"]:
+                raise SystemExit(f"seed {episode_seed}: the two runs had different ticks ({len(pair['on']['ticks'])} vs "
+                                 f"{len(pair['off']['ticks'])}): not the same episode")
+            done.append(pair)
     finally:
-        if recorder is not None:
-            recorder.kill()
+        if recorder.poll() is None:
+            recorder.send_signal(signal.SIGINT)
+            try:
+                recorder.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                recorder.kill()
         if graph_proc.poll() is None:
             os.killpg(graph_proc.pid, signal.SIGINT)
             try:
@@ -136,56 +169,69 @@ def main() -> int:
                 os.killpg(graph_proc.pid, signal.SIGKILL)
         node.destroy_node()
         rclpy.try_shutdown()
-    if not ok:
-        print(graph_proc.stdout.read()[-2000:])
-        sys.exit("the graph stopped before the last window")
 
-    t = np.array(arrivals)
-    period_end, period = t[1:], np.diff(t) * 1e3
-    med = {"off": [], "on": []}
-    pooled = {"off": [], "on": []}
-    for arm, lo, hi in windows:
-        sel = period[(period_end >= lo) & (period_end <= hi)]
-        med[arm].append(float(np.median(sel)))
-        pooled[arm].append(sel)
-    ratios = np.array(med["on"]) / np.array(med["off"])
-    graph_cpu = {"off": [], "on": []}
-    rec_cpu = []
-    for (arm, _, _), (g, r, n) in zip(windows, cpu):
-        graph_cpu[arm].append(1e3 * g / n)
-        if arm == "on":
-            rec_cpu.append(1e3 * r / n)
-    cpu_ratios = np.array(graph_cpu["on"]) / np.array(graph_cpu["off"])
-    rng = np.random.default_rng(a.seed)
-    boot = [float(np.mean(rng.choice(ratios, ratios.size))) for _ in range(10000)]
-    counts = [world_states_in(p) for p in recordings]
+    total_ratio = np.array([p["on"]["periods_ms"].sum() / p["off"]["periods_ms"].sum() for p in done])
+    median_ratio = np.array([np.median(p["on"]["periods_ms"]) / np.median(p["off"]["periods_ms"]) for p in done])
+    boot_rng = np.random.default_rng(seed)
+
+    def ci(x):
+        boot = [float(np.mean(boot_rng.choice(x, x.size))) for _ in range(10000)]
+        return [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)]
+
+    on = np.concatenate([p["on"]["periods_ms"] for p in done])
+    off = np.concatenate([p["off"]["periods_ms"] for p in done])
+    in_file = recorded_episodes(recording)
+    missing = [e for e in recorded_ids if in_file.get(e, 0) == 0]
+    leaked = [e for e in off_ids if in_file.get(e, 0) > 0]
     res = {
-        "pairs": int(ratios.size), "window_s": a.window, "settle_s": a.settle,
-        "median_tick_off_ms": float(np.median(np.concatenate(pooled["off"]))),
-        "median_tick_on_ms": float(np.median(np.concatenate(pooled["on"]))),
-        "ticks_off": int(sum(p.size for p in pooled["off"])), "ticks_on": int(sum(p.size for p in pooled["on"])),
-        "window_medians_off_ms": med["off"], "window_medians_on_ms": med["on"],
-        "paired_ratios": ratios.tolist(), "overhead_median_of_pairs": float(np.median(ratios) - 1),
-        "overhead_mean_ci95": [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)],
-        "graph_cpu_ms_per_tick_off": graph_cpu["off"], "graph_cpu_ms_per_tick_on": graph_cpu["on"],
-        "graph_cpu_overhead_median_of_pairs": float(np.median(cpu_ratios) - 1),
-        "recorder_cpu_ms_per_tick": rec_cpu,
-        "world_states_per_recording": counts, "bootstrap_seed": a.seed,
+        "design": "paired episodes: each seed run once recording and once with the recorder paused",
+        "traffic": traffic, "pairs": len(done), "first_seed": seed, "first_arm": order,
+        "ticks_per_arm": int(on.size),
+        "median_tick_off_ms": float(np.median(off)), "median_tick_on_ms": float(np.median(on)),
+        "p99_tick_off_ms": float(np.percentile(off, 99)), "p99_tick_on_ms": float(np.percentile(on, 99)),
+        "episode_time_ratios": total_ratio.tolist(),
+        "overhead_episode_time_median_of_pairs": float(np.median(total_ratio) - 1),
+        "overhead_episode_time_mean_ci95": ci(total_ratio),
+        "tick_median_ratios": median_ratio.tolist(),
+        "overhead_tick_median_median_of_pairs": float(np.median(median_ratio) - 1),
+        "overhead_tick_median_mean_ci95": ci(median_ratio),
+        "recorded_episodes": len(recorded_ids), "recorded_episodes_missing": missing,
+        "paused_episodes_in_file": leaked, "bootstrap_seed": seed,
     }
-    print(f"graph tick without recording: median {res['median_tick_off_ms']:.2f} ms over {res['ticks_off']} ticks; "
-          f"recording: {res['median_tick_on_ms']:.2f} ms over {res['ticks_on']} ticks ({a.pairs} window pairs of "
-          f"{a.window:g} s, first {a.settle:g} s of each left out)")
-    print("paired ratios on/off: " + " ".join(f"{r:.3f}" for r in ratios))
-    print(f"recording adds {100 * res['overhead_median_of_pairs']:+.1f}% (median of pairs), mean 95% interval "
-          f"[{100 * res['overhead_mean_ci95'][0]:+.1f}%, {100 * res['overhead_mean_ci95'][1]:+.1f}%]")
-    print(f"CPU of the graph's processes per tick: {np.median(graph_cpu['off']):.2f} ms without recording, "
-          f"{np.median(graph_cpu['on']):.2f} ms with (median of pairs {100 * res['graph_cpu_overhead_median_of_pairs']:+.1f}%); "
-          f"the recorder's own: {np.median(rec_cpu):.2f} ms per tick")
-    print(f"world states in each recording: {counts}")
+    return res
+
+
+def report(res: dict) -> str:
+    """The figures of :func:`measure` as the lines this script prints."""
+    pct = lambda x: f"{100 * x:+.1f}%"  # noqa: E731
+    return "\n".join([
+        f"{res['pairs']} episode pairs ({res['traffic']}, seeds {res['first_seed']}..{res['first_seed'] + res['pairs'] - 1}), "
+        f"{res['ticks_per_arm']} ticks per arm: median tick {res['median_tick_off_ms']:.2f} ms paused, "
+        f"{res['median_tick_on_ms']:.2f} ms recording (p99 {res['p99_tick_off_ms']:.1f} / {res['p99_tick_on_ms']:.1f} ms)",
+        f"episode time, recording / paused: median of pairs {pct(res['overhead_episode_time_median_of_pairs'])}, mean "
+        f"95% interval [{pct(res['overhead_episode_time_mean_ci95'][0])}, {pct(res['overhead_episode_time_mean_ci95'][1])}]",
+        f"tick median, recording / paused: median of pairs {pct(res['overhead_tick_median_median_of_pairs'])}, mean "
+        f"95% interval [{pct(res['overhead_tick_median_mean_ci95'][0])}, {pct(res['overhead_tick_median_mean_ci95'][1])}]",
+        f"recording: {res['recorded_episodes'] - len(res['recorded_episodes_missing'])} of {res['recorded_episodes']} "
+        f"recorded episodes in the file, {len(res['paused_episodes_in_file'])} paused ones"])
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--pairs", type=int, default=60, help="episode seeds, each run once per arm")
+    ap.add_argument("--traffic", default="heavy")
+    ap.add_argument("--model", type=Path, default=None, help="DDPG artefact folder (default models/<traffic>)")
+    ap.add_argument("--seed", type=int, default=0, help="first episode seed; also orders the arms and the bootstrap")
+    ap.add_argument("--warmup", type=int, default=2, help="episodes run first, not counted (first-call costs)")
+    ap.add_argument("--settle", type=float, default=0.3, help="s after a pause/resume is seen, before the episode")
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args()
+    res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle)
+    print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=2))
-    return 0
+    return 1 if res["recorded_episodes_missing"] or res["paused_episodes_in_file"] else 0
 
 
 if __name__ == "__main__":

@@ -17,7 +17,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import spin_until, start_node, stop
 from merge_recorder.mcap_io import load_recording, scan
-from recorder_helpers import (clean_shm, gentle_planner, run_script, start_bridge, start_recorder, stop_all,
+from recorder_helpers import (WORLD, clean_shm, gentle_planner, run_script, start_bridge, start_recorder, stop_all,
                               wait_exit)
 
 pytestmark = pytest.mark.graph
@@ -277,3 +277,50 @@ def test_a_recorder_stopped_while_the_graph_goes_on_closes_at_once(ros, tmp_path
     assert r.complete
     ticks = [m.tick for m in rec_decode(r, "/merge/world_state")]
     assert ticks and max(ticks) >= tick_at_stop   # nothing published before the signal is lost
+
+
+def call_trigger(node, name: str):
+    from std_srvs.srv import Trigger
+    cli = node.create_client(Trigger, name)
+    try:
+        assert spin_until(node, cli.service_is_ready, 10.0), f"{name} not served"
+        fut = cli.call_async(Trigger.Request())
+        assert spin_until(node, fut.done, 10.0), f"{name} did not answer"
+        return fut.result()
+    finally:
+        node.destroy_client(cli)
+
+
+def test_pause_unsubscribes_and_resume_records_again(ros, tmp_path):
+    """Paused: no subscription left (the graph pays nothing), nothing recorded; resumed: recording goes on."""
+    out = tmp_path / "paused.mcap"
+    seen: list[int] = []
+    rec = start_recorder(ros, out, log_name="rec_pause")
+    remove_planner = gentle_planner(ros, seen)
+    bridge = start_bridge("heavy", 2, min_subscribers=2, log_name="rec_bridge_pause")
+    try:
+        assert spin_until(ros, lambda: len(seen) >= 10, 25), "no world states"
+        n_subs = ros.count_subscribers(WORLD)
+        r = call_trigger(ros, "/recorder/pause")
+        assert r.success, r.message
+        assert call_trigger(ros, "/recorder/pause").success is False      # twice: refused, named
+        paused_from = seen[-1]
+        assert spin_until(ros, lambda: ros.count_subscribers(WORLD) == n_subs - 1, 5.0)
+        assert spin_until(ros, lambda: len(seen) >= paused_from + 15, 15)
+        paused_to = seen[-1]
+        assert call_trigger(ros, "/recorder/resume").success
+        assert spin_until(ros, lambda: ros.count_subscribers(WORLD) == n_subs, 5.0)
+        resumed_at = seen[-1]
+        assert spin_until(ros, lambda: len(seen) >= resumed_at + 15, 15)
+        last = seen[-1]
+    finally:
+        stop(bridge)
+        remove_planner()
+        assert stop(rec) == 0
+    r = load_recording(out)
+    ticks = {m.tick for m in rec_decode(r, "/merge/world_state")}
+    assert set(range(0, 10)) <= ticks                       # before the pause
+    assert not ticks & set(range(paused_from + 2, paused_to - 1))   # while paused (a tick of slack each side)
+    assert set(range(resumed_at + 3, last - 3)) <= ticks    # after the resume, once matched
+    pauses = json.loads(r.metadata["recorder"]["pauses"])
+    assert len(pauses) == 1 and pauses[0][0] < pauses[0][1]

@@ -24,6 +24,11 @@ recorder could still be blind to a planner's publishers when tick 0 goes out. Wi
 the world state (and so counts for the bridge) only once it sees ``wait_for_graph`` other world-state subscribers
 and a command publisher, i.e. once it has discovered, and therefore matched, the whole graph.
 
+Pause and resume (services ``~/pause`` and ``~/resume``, std_srvs/Trigger, as rosbag2's): pausing takes and writes
+what is queued, then removes every subscription, so a paused recorder costs the graph nothing (no DDS delivery to
+it, no wake-ups); resuming subscribes the same topics again (discovery goes on too). What is published meanwhile is
+not recorded; the intervals are listed in the "recorder" metadata record ("pauses", ns since the epoch).
+
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
 complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
@@ -49,6 +54,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from std_srvs.srv import Trigger
 
 from sumo_bridge.config import ConfigError, from_dict, repo_root
 from sumo_bridge.ros_io import all_params, make_executor, stop_on_signals
@@ -164,6 +170,8 @@ class Recorder(Node):
         self._param_futures = None
         self.write_start_metadata()
         self.gated: str | None = None      # the world-state type while its subscription is held back
+        self.paused_topics: dict[str, str] | None = None   # while paused: topic -> type, to subscribe on resume
+        self.pauses: list[list[int | None]] = []          # [start_ns, end_ns] of every pause
         self.gate_since = time.monotonic()
         for spec in self.p.topics:
             topic, _, type_name = str(spec).partition(":")
@@ -175,6 +183,8 @@ class Recorder(Node):
         self.create_timer(self.p.discovery_period, self.safe(self.discover))
         self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
         self.create_timer(self.p.take_period, self.safe(self.take_all))
+        self.create_service(Trigger, "~/pause", self.on_pause)
+        self.create_service(Trigger, "~/resume", self.on_resume)
         self.discover()
         self.get_logger().info(f"recording to {self.path}")
 
@@ -234,6 +244,8 @@ class Recorder(Node):
                                                             raw=True)
 
     def discover(self) -> None:
+        if self.paused_topics is not None:
+            return
         if self.gated is not None:
             others = self.count_subscribers(self.p.world_topic)
             if (others >= self.p.wait_for_graph and self.count_publishers(self.p.command_topic) > 0) or \
@@ -281,6 +293,36 @@ class Recorder(Node):
         if batch:
             self.last_message = time.monotonic()
         return len(batch)
+
+    def on_pause(self, _request, response):
+        if self.paused_topics is not None:
+            response.success, response.message = False, "already paused"
+            return response
+        try:
+            self.take_all()
+        finally:   # a failed last take must not keep the graph paying for a paused recorder
+            self.paused_topics = {t: self.types[t] for t in self.subs}
+            for sub in self.subs.values():
+                self.readers.destroy_subscription(sub)
+            self.subs.clear()
+            self.pauses.append([time.time_ns(), None])
+        self.flush()
+        response.success = True
+        response.message = f"paused: {len(self.paused_topics)} topics unsubscribed"
+        return response
+
+    def on_resume(self, _request, response):
+        if self.paused_topics is None:
+            response.success, response.message = False, "not paused"
+            return response
+        topics, self.paused_topics = self.paused_topics, None
+        self.pauses[-1][1] = time.time_ns()
+        for topic, type_name in topics.items():
+            self.subscribe(topic, type_name)
+        self.discover()
+        response.success = True
+        response.message = f"resumed: {len(self.subs)} topics subscribed"
+        return response
 
     def maybe_flush(self) -> None:
         if self.unflushed and time.monotonic() - self.last_flush >= self.p.flush_period:
@@ -385,6 +427,7 @@ class Recorder(Node):
             "message_counts": json.dumps(self.counts, sort_keys=True),
             "skipped_topics": json.dumps(self.skipped, sort_keys=True),
             "callback_errors": str(self.errors),
+            "pauses": json.dumps(self.pauses),
             "bridge_parameters": self.bridge_params_state,
         })
         self.writer.finish()
