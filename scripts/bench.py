@@ -139,19 +139,24 @@ def bench_graph_variants(model_dir, episodes: int, rounds: int) -> dict:
     return out
 
 
-def bench_scaling(episodes: int) -> dict:
+def bench_scaling(episodes: int, rounds: int) -> dict:
     """Evaluation throughput of the ST agent from 1 to 2 worker processes, start-up included (spawn, imports, SUMO,
-    planner warm-up): efficiency = t(1 process) / (2 t(2 processes)). Also the in-process run (--workers 1, no
-    process start-up) against 2 processes. Meaningful only on an otherwise idle machine."""
+    planner warm-up): efficiency = t(1 process) / (2 t(2 processes)), from the median walls of ``rounds``
+    alternated runs (this machine's speed drifts between runs a minute apart). Also the in-process run
+    (--workers 1, no process start-up) against 2 processes. Meaningful only on an otherwise idle machine."""
     from merge_supervisor.evaluation import evaluate
-    walls = {}
-    for name, workers, in_process in (("in_process", 1, True), ("1_worker", 1, False), ("2_workers", 2, False)):
-        t = time.perf_counter()
-        evaluate("st", "heavy", episodes, 0, workers, in_process=in_process)
-        walls[name] = time.perf_counter() - t
-    return {"episodes": episodes, "wall_in_process_s": walls["in_process"], "wall_1_worker_s": walls["1_worker"],
-            "wall_2_workers_s": walls["2_workers"], "efficiency_1_to_2": walls["1_worker"] / (2 * walls["2_workers"]),
-            "efficiency_in_process_to_2": walls["in_process"] / (2 * walls["2_workers"])}
+    walls: dict[str, list[float]] = {"in_process": [], "1_worker": [], "2_workers": []}
+    for _ in range(rounds):
+        for name, workers, in_process in (("in_process", 1, True), ("1_worker", 1, False), ("2_workers", 2, False)):
+            t = time.perf_counter()
+            evaluate("st", "heavy", episodes, 0, workers, in_process=in_process)
+            walls[name].append(time.perf_counter() - t)
+    med = {k: float(np.median(v)) for k, v in walls.items()}
+    return {"episodes": episodes, "rounds": rounds, "walls_s": walls, "wall_in_process_s": med["in_process"],
+            "wall_1_worker_s": med["1_worker"], "wall_2_workers_s": med["2_workers"],
+            "efficiency_1_to_2": med["1_worker"] / (2 * med["2_workers"]),
+            "efficiency_1_to_2_per_round": [a / (2 * b) for a, b in zip(walls["1_worker"], walls["2_workers"])],
+            "efficiency_in_process_to_2": med["in_process"] / (2 * med["2_workers"])}
 
 
 def bench_training(steps: int) -> dict:
@@ -186,6 +191,7 @@ def main() -> int:
                     help="episode pairs (paused / recording) for the recording overhead")
     ap.add_argument("--train-steps", type=int, default=1000)
     ap.add_argument("--scaling-episodes", type=int, default=200, help="ST episodes for the 1 vs 2 worker scaling")
+    ap.add_argument("--scaling-rounds", type=int, default=3, help="alternated 1 / 2 worker runs (median walls)")
     ap.add_argument("--model", type=Path, default=ROOT / "models" / "heavy")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--compare", type=Path, help="an earlier --json output: print each figure's ratio to it")
@@ -216,11 +222,13 @@ def main() -> int:
     print("graph tick by variant: " + ", ".join(f"{k} median {gv[k]['median_ms']:.2f} ms p99 {gv[k]['p99_ms']:.2f} ms"
                                                  for k in GRAPH_VARIANTS)
           + f": new / old median {gv['median_ratio_new_to_old']:.2f}")
-    res["scaling"] = bench_scaling(a.scaling_episodes)
+    res["scaling"] = bench_scaling(a.scaling_episodes, a.scaling_rounds)
     sc = res["scaling"]
-    print(f"evaluation scaling  {sc['episodes']} ST episodes: 1 worker process {sc['wall_1_worker_s']:.1f} s, 2 "
-          f"{sc['wall_2_workers_s']:.1f} s: efficiency {100 * sc['efficiency_1_to_2']:.0f}% (in this process "
-          f"{sc['wall_in_process_s']:.1f} s: {100 * sc['efficiency_in_process_to_2']:.0f}%)")
+    print(f"evaluation scaling  {sc['episodes']} ST episodes, median of {sc['rounds']} rounds: 1 worker process "
+          f"{sc['wall_1_worker_s']:.1f} s, 2 {sc['wall_2_workers_s']:.1f} s: efficiency "
+          f"{100 * sc['efficiency_1_to_2']:.0f}% (per round: "
+          + ", ".join(f"{100 * e:.0f}%" for e in sc["efficiency_1_to_2_per_round"])
+          + f"; in this process {sc['wall_in_process_s']:.1f} s: {100 * sc['efficiency_in_process_to_2']:.0f}%)")
     res["training"] = bench_training(a.train_steps)
     print(f"training            {res['training']['ddpg_steps_per_s']:.0f} DDPG steps/s (SB3, one thread)")
     res["peak_rss_mb"] = {"self": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
