@@ -6,12 +6,15 @@
     python scripts/select_models.py --traffic heavy     # just one
     python scripts/select_models.py --dry-run           # print the ranking, copy nothing
     python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe   # runs of another recipe
+    python scripts/select_models.py --traffic fast --eval-episodes 1000   # score on 1000 held-out seeds, not 200
 
 Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json),
 and the model shipped now in models/<traffic>/ (its run folder may be gone: runs/ is not kept in git), scored by the
 numbers in its selection.json; earlier candidates whose runs are gone stay in the record, marked unavailable.
 Score: the final deterministic evaluation of the exported actor (final_eval.json: the same held-out scenario
-seeds eval_seed_base + k for every run), ranked by
+seeds eval_seed_base + k for every run; with --eval-episodes N, an evaluation of the artefact on N such seeds, run
+here and cached in the run folder as selection_eval_n<N>.json: 200 episodes cannot tell a 0.5% crash rate from
+1.5%), ranked by
     1. failure rate = crash rate + timeout rate (= 1 - merge rate; the paper's runs never time out, so this is
        its crash rate, but a policy that avoids crashes by never merging must not win),
     2. crash rate,
@@ -46,7 +49,26 @@ def _num(x, default=math.inf) -> float:
     return default if math.isnan(v) else v
 
 
-def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False) -> list[dict]:
+def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int) -> dict:
+    """The run's artefact on ``episodes`` held-out seeds eval_seed_base + k (its config's), cached in the run."""
+    cache = run / f"selection_eval_n{episodes}.json"
+    if cache.is_file():
+        return json.loads(cache.read_text())
+    import yaml
+    from ddpg_policy.evaluate_rl import summarize
+    from ddpg_policy.train_config import TrainConfig
+    from merge_supervisor.evaluation import evaluate
+    cfg = run / "config.yaml"
+    base = ((yaml.safe_load(cfg.read_text()) or {}) if cfg.is_file() else {}).get("eval_seed_base",
+                                                                                TrainConfig.eval_seed_base)
+    rows = evaluate("rl", traffic, episodes, int(base), workers, options={"model_dir": str(run / "artefact")})
+    out = {"episodes": episodes, "seeds": f"{base}..{int(base) + episodes - 1}", **summarize(rows)}
+    cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
+    return out
+
+
+def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False,
+               eval_episodes: int = 0, workers: int = 2) -> list[dict]:
     out = []
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
@@ -57,6 +79,8 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
             continue
         summary = json.loads(summary_path.read_text())
         final = json.loads(final_path.read_text())
+        if eval_episodes:
+            final = held_out_evaluation(run, traffic, eval_episodes, workers)
         meta = json.loads((run / "artefact" / META_FILE).read_text())
         crash, timeout = _num(final.get("crash_rate")), _num(final.get("timeout_rate"), 0.0)
         out.append({
@@ -94,7 +118,7 @@ def earlier_candidates(shipped: Path, present: set[str]) -> list[dict]:
     return out
 
 
-def ship(best: dict, ranked: list[dict], dest: Path) -> None:
+def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0) -> None:
     run = repo_root() / best["path"]
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -102,14 +126,16 @@ def ship(best: dict, ranked: list[dict], dest: Path) -> None:
     artefact = run / "artefact" if (run / "artefact").is_dir() else run   # a run folder, or the shipped folder
     for name in (ACTOR_FILE, META_FILE):
         shutil.copy2(artefact / name, tmp / name)
-    for name in RUN_FILES:
+    for name in RUN_FILES + ((f"selection_eval_n{eval_episodes}.json",) if eval_episodes else ()):
         if (run / name).exists():
             shutil.copy2(run / name, tmp / name)
     summary = json.loads((tmp / "run_summary.json").read_text())
     summary["artefact"] = repo_relative(summary.get("artefact", run / "artefact"))
     (tmp / "run_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    scored_on = (f"selection_eval_n{eval_episodes}.json ({eval_episodes} held-out seeds eval_seed_base + k)"
+                 if eval_episodes else "final_eval.json (held-out seeds eval_seed_base + k)")
     selection = {"rule": "min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on "
-                         "final_eval.json (held-out seeds eval_seed_base + k)",
+                         + scored_on,
                  "chosen": best["run"], "candidates": ranked}
     (tmp / "selection.json").write_text(json.dumps(jsonable(selection), indent=2) + "\n")
     load_policy(tmp)  # verify hash, spec and shapes before replacing what is shipped
@@ -220,6 +246,9 @@ def main(argv=None) -> int:
     ap.add_argument("--algorithm", default="ddpg")
     ap.add_argument("--traffic", action="append", help="traffic model(s) to select (default: all found)")
     ap.add_argument("--dry-run", action="store_true")
+    ap.add_argument("--eval-episodes", type=int, default=0,
+                    help="score every candidate on this many held-out seeds (default: its final_eval.json, 200)")
+    ap.add_argument("--workers", type=int, default=2, help="evaluation worker processes for --eval-episodes")
     ap.add_argument("--new-recipe", action="store_true",
                     help="the runs under --runs follow a new training recipe: the shipped model and its earlier "
                          "candidates do not compete (their record in selection.json is replaced)")
@@ -227,7 +256,8 @@ def main(argv=None) -> int:
     traffics = args.traffic or [t for t in TRAFFIC_ORDER]
     args.models.mkdir(parents=True, exist_ok=True)
     for traffic in traffics:
-        ranked = candidates(args.runs, traffic, args.algorithm, args.models, args.new_recipe)
+        ranked = candidates(args.runs, traffic, args.algorithm, args.models, args.new_recipe, args.eval_episodes,
+                            args.workers)
         if not ranked:
             print(f"{traffic}: no finished {args.algorithm} runs under {args.runs}")
             continue
@@ -241,7 +271,7 @@ def main(argv=None) -> int:
             continue
         print(f"{traffic}: -> {best['run']}")
         if not args.dry_run:
-            ship(best, ranked, args.models / traffic)
+            ship(best, ranked, args.models / traffic, args.eval_episodes)
     if not args.dry_run:
         write_readme(args.models)
     return 0

@@ -63,3 +63,24 @@ def test_a_new_recipe_replaces_the_shipped_model_and_its_record(tmp_path, capsys
     name, avail = chosen(models)
     assert name == "heavy-ddpg-s7" and set(avail) == {"heavy-ddpg-s7"} and shipped != name
     assert "heavy-ddpg-s9: skipped, unfinished" in capsys.readouterr().out
+
+
+def test_eval_episodes_scores_on_a_fresh_held_out_evaluation_and_caches_it(tmp_path):
+    runs, models = tmp_path / "runs", tmp_path / "models"
+    fake_run(runs, 7, crash=0.0, ttm=10.0)    # its final_eval.json claims a 10 s merge
+    fake_run(runs, 8, crash=0.0, ttm=30.0)
+    (runs / "heavy-ddpg-s7" / "config.yaml").write_text("eval_seed_base: 10000000\n")
+    args = ["--runs", str(runs), "--models", str(models), "--traffic", "heavy", "--new-recipe", "--eval-episodes",
+            "3", "--workers", "1"]
+    assert select_models.main(args) == 0
+    sel = json.loads((models / "heavy" / "selection.json").read_text())
+    by_run = {c["run"]: c for c in sel["candidates"]}
+    assert all(c["eval_episodes"] == 3 for c in by_run.values()) and "selection_eval_n3" in sel["rule"]
+    # the same actor in both runs: the same real evaluation, not the claimed 10 s; the tie goes to the lower seed
+    assert by_run["heavy-ddpg-s7"]["time_to_merge"] == by_run["heavy-ddpg-s8"]["time_to_merge"] > 15.0
+    assert sel["chosen"] == "heavy-ddpg-s7" and (models / "heavy" / "selection_eval_n3.json").is_file()
+    cache = runs / "heavy-ddpg-s7" / "selection_eval_n3.json"
+    assert json.loads(cache.read_text())["seeds"] == "10000000..10000002"
+    cache.write_text(json.dumps({**json.loads(cache.read_text()), "crash_rate": 1.0}))   # the cache is what counts
+    assert select_models.main(args) == 0
+    assert json.loads((models / "heavy" / "selection.json").read_text())["chosen"] == "heavy-ddpg-s8"
