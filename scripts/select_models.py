@@ -7,6 +7,8 @@
     python scripts/select_models.py --dry-run           # print the ranking, copy nothing
     python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe   # runs of another recipe
     python scripts/select_models.py --traffic fast --eval-episodes 1000   # score on 1000 held-out seeds, not 200
+    python scripts/select_models.py --runs R --new-recipe --eval-episodes 1000 --combined-episodes 200
+        # rank by Algorithm 1 over each candidate against ST on held-out seeds (the RL failure rate must be <= 1%)
 
 Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json),
 and the model shipped now in models/<traffic>/ (its run folder may be gone: runs/ is not kept in git), scored by the
@@ -54,22 +56,56 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int) ->
     cache = run / f"selection_eval_n{episodes}.json"
     if cache.is_file():
         return json.loads(cache.read_text())
-    import yaml
-    from ddpg_policy.evaluate_rl import summarize
-    from ddpg_policy.train_config import TrainConfig
     from merge_supervisor.evaluation import evaluate
-    cfg = run / "config.yaml"
-    base = ((yaml.safe_load(cfg.read_text()) or {}) if cfg.is_file() else {}).get("eval_seed_base",
-                                                                                TrainConfig.eval_seed_base)
-    rows = evaluate("rl", traffic, episodes, int(base), workers, options={"model_dir": str(run / "artefact")})
-    out = {"episodes": episodes, "seeds": f"{base}..{int(base) + episodes - 1}", **summarize(rows)}
+    from sumo_bridge.metrics import summarize
+    base = eval_seed_base(run)
+    rows = evaluate("rl", traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
+    out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
     cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
     return out
 
 
+def eval_seed_base(run: Path) -> int:
+    import yaml
+    from ddpg_policy.train_config import TrainConfig
+    cfg = run / "config.yaml"
+    return int(((yaml.safe_load(cfg.read_text()) or {}) if cfg.is_file() else {}).get("eval_seed_base",
+                                                                                     TrainConfig.eval_seed_base))
+
+
+def combined_evaluation(run: Path, traffic: str, episodes: int, workers: int) -> dict:
+    """Algorithm 1 over the run's artefact on ``episodes`` held-out seeds, cached in the run folder."""
+    cache = run / f"selection_combined_n{episodes}.json"
+    if cache.is_file():
+        return json.loads(cache.read_text())
+    from merge_supervisor.evaluation import evaluate
+    from sumo_bridge.metrics import summarize
+    base = eval_seed_base(run)
+    rows = evaluate("combined", traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
+    out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
+    cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
+    return out
+
+
+def st_reference(traffic: str, episodes: int, base: int, workers: int) -> dict:
+    from merge_supervisor.evaluation import evaluate
+    from sumo_bridge.metrics import summarize
+    return summarize(evaluate("st", traffic, episodes, base, workers))
+
+
+def combined_score(rl_failure: float, comb: dict, st: dict) -> list[float]:
+    """1. the RL policy's own failure rate if above the 1% target (0 within it), 2. the combined agent's failure
+    rate, 3. its mean |jerk| and time to merge relative to ST's on the same seeds, summed (lower: better)."""
+    failure = _num(comb.get("crash_rate")) + _num(comb.get("timeout_rate"), 0.0)
+    rel = _num(comb.get("mean_abs_jerk")) / _num(st.get("mean_abs_jerk")) + \
+        _num(comb.get("time_to_merge")) / _num(st.get("time_to_merge"))
+    return [rl_failure if rl_failure > 0.01 else 0.0, failure, rel]
+
+
 def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False,
-               eval_episodes: int = 0, workers: int = 2) -> list[dict]:
+               eval_episodes: int = 0, workers: int = 2, combined_episodes: int = 0) -> list[dict]:
     out = []
+    st_ref: dict | None = None
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
         if not (summary_path.is_file() and final_path.is_file() and (run / "artefact" / META_FILE).is_file()):
@@ -92,6 +128,14 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
             "score": [crash + timeout, crash, _num(final.get("time_to_merge")), _num(final.get("mean_abs_jerk")),
                       int(meta.get("seed", 0))],
         })
+        if combined_episodes:
+            comb = combined_evaluation(run, traffic, combined_episodes, workers)
+            if st_ref is None:
+                st_ref = st_reference(traffic, combined_episodes, eval_seed_base(run), workers)
+            out[-1].update({f"combined_{k}": comb.get(k) for k in ("episodes", "crash_rate", "timeout_rate",
+                                                                  "mean_abs_jerk", "time_to_merge")})
+            out[-1].update({f"st_{k}": st_ref.get(k) for k in ("mean_abs_jerk", "time_to_merge")})
+            out[-1]["score"] = combined_score(crash + timeout, comb, st_ref) + [int(meta.get("seed", 0))]
     if not new_recipe:
         out += earlier_candidates(models_dir / traffic, {c["run"] for c in out})
     out.sort(key=lambda c: (not c.get("available", True), c["score"]))
@@ -118,7 +162,7 @@ def earlier_candidates(shipped: Path, present: set[str]) -> list[dict]:
     return out
 
 
-def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0) -> None:
+def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0, combined_episodes: int = 0) -> None:
     run = repo_root() / best["path"]
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
@@ -126,7 +170,9 @@ def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0) -> 
     artefact = run / "artefact" if (run / "artefact").is_dir() else run   # a run folder, or the shipped folder
     for name in (ACTOR_FILE, META_FILE):
         shutil.copy2(artefact / name, tmp / name)
-    for name in RUN_FILES + ((f"selection_eval_n{eval_episodes}.json",) if eval_episodes else ()):
+    extra = ((f"selection_eval_n{eval_episodes}.json",) if eval_episodes else ()) + \
+        ((f"selection_combined_n{combined_episodes}.json",) if combined_episodes else ())
+    for name in RUN_FILES + extra:
         if (run / name).exists():
             shutil.copy2(run / name, tmp / name)
     summary = json.loads((tmp / "run_summary.json").read_text())
@@ -134,8 +180,12 @@ def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0) -> 
     (tmp / "run_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     scored_on = (f"selection_eval_n{eval_episodes}.json ({eval_episodes} held-out seeds eval_seed_base + k)"
                  if eval_episodes else "final_eval.json (held-out seeds eval_seed_base + k)")
-    selection = {"rule": "min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on "
-                         + scored_on,
+    rule = ("min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on " + scored_on
+            if not combined_episodes else
+            f"min (RL failure rate if > 1% else 0, on {scored_on}; then on selection_combined_n{combined_episodes}"
+            f".json, Algorithm 1 over the candidate on {combined_episodes} held-out seeds: its failure rate, its "
+            f"mean |jerk| / ST's + its time to merge / ST's on the same seeds; seed)")
+    selection = {"rule": rule,
                  "chosen": best["run"], "candidates": ranked}
     (tmp / "selection.json").write_text(json.dumps(jsonable(selection), indent=2) + "\n")
     load_policy(tmp)  # verify hash, spec and shapes before replacing what is shipped
@@ -193,14 +243,15 @@ Differences from the authors' run (see ../shared/notes/paper-vs-original-code.md
 
 ## Selection rule
 
-Per traffic model, among the finished seeds, the one with the best **final evaluation** of its exported actor
-(`final_eval.json`: deterministic policy on the same held-out scenario seeds 10_000_000 + k, k < 200, for every
-run; training scenarios are drawn at random from [0, 2^62)), ranked by
+Per traffic model, among the finished seeds, the one with the best **held-out evaluation** of its exported actor
+(deterministic policy on the same scenario seeds 10_000_000 + k for every run: k < 1000 with
+`select_models.py --eval-episodes 1000`, cached as `selection_eval_n1000.json`, else `final_eval.json`'s k < 200;
+training scenarios are drawn at random from [0, 2^62), the paper tables use 1_000_000 + k), ranked by
 1. failure rate = crash rate + timeout rate (= 1 - merge rate; it is the paper's crash rate whenever nothing
    times out, but it keeps a policy that avoids crashes by never merging from winning),
 2. crash rate, 3. mean time to merge (merged episodes), 4. mean |jerk|, 5. the lower seed.
 
-## Results (final evaluation of the shipped actor)
+## Results (held-out evaluation of the shipped actor; the `episodes` column says which)
 
 | traffic | seed | steps | w2 | episodes | crash | timeout | merge | mean abs jerk (m/s^3) | time to merge (s) | seeds considered |
 |---|---|---|---|---|---|---|---|---|---|---|
@@ -248,30 +299,40 @@ def main(argv=None) -> int:
     ap.add_argument("--dry-run", action="store_true")
     ap.add_argument("--eval-episodes", type=int, default=0,
                     help="score every candidate on this many held-out seeds (default: its final_eval.json, 200)")
-    ap.add_argument("--workers", type=int, default=2, help="evaluation worker processes for --eval-episodes")
+    ap.add_argument("--combined-episodes", type=int, default=0,
+                    help="rank by Algorithm 1 over each candidate on this many held-out seeds, against ST on the "
+                         "same seeds (the policy ships inside the combined agent); the RL failure rate only "
+                         "has to meet the 1%% target")
+    ap.add_argument("--workers", type=int, default=2, help="evaluation worker processes")
     ap.add_argument("--new-recipe", action="store_true",
                     help="the runs under --runs follow a new training recipe: the shipped model and its earlier "
                          "candidates do not compete (their record in selection.json is replaced)")
     args = ap.parse_args(argv)
+    if args.combined_episodes and not args.new_recipe:
+        ap.error("--combined-episodes needs --new-recipe: the earlier candidates' records have no combined evaluation")
     traffics = args.traffic or [t for t in TRAFFIC_ORDER]
     args.models.mkdir(parents=True, exist_ok=True)
     for traffic in traffics:
         ranked = candidates(args.runs, traffic, args.algorithm, args.models, args.new_recipe, args.eval_episodes,
-                            args.workers)
+                            args.workers, args.combined_episodes)
         if not ranked:
             print(f"{traffic}: no finished {args.algorithm} runs under {args.runs}")
             continue
         for c in ranked:
             print(f"{traffic}: {c['run']:<22} steps {c['steps']} crash {_f(c['crash_rate'], '.1%')} "
                   f"timeout {_f(c['timeout_rate'], '.1%')} ttm {_f(c['time_to_merge'], '.1f')} "
-                  f"|jerk| {_f(c['mean_abs_jerk'], '.3f')}")
+                  f"|jerk| {_f(c['mean_abs_jerk'], '.3f')}"
+                  + (f"; combined: crash {_f(c['combined_crash_rate'], '.1%')} |jerk| "
+                     f"{_f(c['combined_mean_abs_jerk'], '.3f')} (ST {_f(c['st_mean_abs_jerk'], '.3f')}) ttm "
+                     f"{_f(c['combined_time_to_merge'], '.2f')} (ST {_f(c['st_time_to_merge'], '.2f')})"
+                     if "combined_episodes" in c else ""))
         best = ranked[0]
         if not best.get("available", True):
             print(f"{traffic}: no shippable candidate")
             continue
         print(f"{traffic}: -> {best['run']}")
         if not args.dry_run:
-            ship(best, ranked, args.models / traffic, args.eval_episodes)
+            ship(best, ranked, args.models / traffic, args.eval_episodes, args.combined_episodes)
     if not args.dry_run:
         write_readme(args.models)
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib.util
 import json
 import shutil
+
+import pytest
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -84,3 +86,30 @@ def test_eval_episodes_scores_on_a_fresh_held_out_evaluation_and_caches_it(tmp_p
     cache.write_text(json.dumps({**json.loads(cache.read_text()), "crash_rate": 1.0}))   # the cache is what counts
     assert select_models.main(args) == 0
     assert json.loads((models / "heavy" / "selection.json").read_text())["chosen"] == "heavy-ddpg-s8"
+
+
+def test_combined_episodes_ranks_by_algorithm1_against_st_within_the_rl_target(tmp_path):
+    runs, models = tmp_path / "runs", tmp_path / "models"
+    fake_run(runs, 7, crash=0.0, ttm=20.0)
+    fake_run(runs, 8, crash=0.0, ttm=20.0)
+    args = ["--runs", str(runs), "--models", str(models), "--traffic", "heavy", "--new-recipe", "--eval-episodes",
+            "2", "--combined-episodes", "2", "--workers", "1"]
+    assert select_models.main(args) == 0
+    sel = json.loads((models / "heavy" / "selection.json").read_text())
+    c7 = next(c for c in sel["candidates"] if c["run"] == "heavy-ddpg-s7")
+    assert c7["combined_episodes"] == 2 and c7["st_mean_abs_jerk"] > 0 and "Algorithm 1" in sel["rule"]
+    assert c7["score"][2] == pytest.approx(c7["combined_mean_abs_jerk"] / c7["st_mean_abs_jerk"]
+                                           + c7["combined_time_to_merge"] / c7["st_time_to_merge"])
+    assert sel["chosen"] == "heavy-ddpg-s7"          # the same actor twice: the lower seed
+    # seed 7's combined agent now worse against ST (cache edited): seed 8 wins
+    cache = runs / "heavy-ddpg-s7" / "selection_combined_n2.json"
+    cache.write_text(json.dumps({**json.loads(cache.read_text()), "mean_abs_jerk": 99.0}))
+    assert select_models.main(args) == 0
+    assert json.loads((models / "heavy" / "selection.json").read_text())["chosen"] == "heavy-ddpg-s8"
+    # an RL policy above the 1% target loses whatever its combined agent does
+    ev = runs / "heavy-ddpg-s8" / "selection_eval_n2.json"
+    ev.write_text(json.dumps({**json.loads(ev.read_text()), "crash_rate": 0.5}))
+    assert select_models.main(args) == 0
+    assert json.loads((models / "heavy" / "selection.json").read_text())["chosen"] == "heavy-ddpg-s7"
+    with pytest.raises(SystemExit):
+        select_models.main([a for a in args if a != "--new-recipe"])
