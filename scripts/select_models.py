@@ -51,20 +51,6 @@ def _num(x, default=math.inf) -> float:
     return default if math.isnan(v) else v
 
 
-def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int) -> dict:
-    """The run's artefact on ``episodes`` held-out seeds eval_seed_base + k (its config's), cached in the run."""
-    cache = run / f"selection_eval_n{episodes}.json"
-    if cache.is_file():
-        return json.loads(cache.read_text())
-    from merge_supervisor.evaluation import evaluate
-    from sumo_bridge.metrics import summarize
-    base = eval_seed_base(run)
-    rows = evaluate("rl", traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
-    out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
-    cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
-    return out
-
-
 def eval_seed_base(run: Path) -> int:
     import yaml
     from ddpg_policy.train_config import TrainConfig
@@ -73,15 +59,19 @@ def eval_seed_base(run: Path) -> int:
                                                                                      TrainConfig.eval_seed_base))
 
 
-def combined_evaluation(run: Path, traffic: str, episodes: int, workers: int) -> dict:
-    """Algorithm 1 over the run's artefact on ``episodes`` held-out seeds, cached in the run folder."""
-    cache = run / f"selection_combined_n{episodes}.json"
+CACHE_NAMES = {"rl": "selection_eval_n{}.json", "combined": "selection_combined_n{}.json"}
+
+
+def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, agent: str = "rl") -> dict:
+    """The run's artefact (``agent`` "rl": alone; "combined": under Algorithm 1) on ``episodes`` held-out seeds
+    eval_seed_base + k (its config's), cached in the run folder."""
+    cache = run / CACHE_NAMES[agent].format(episodes)
     if cache.is_file():
         return json.loads(cache.read_text())
     from merge_supervisor.evaluation import evaluate
     from sumo_bridge.metrics import summarize
     base = eval_seed_base(run)
-    rows = evaluate("combined", traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
+    rows = evaluate(agent, traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
     out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
     cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
     return out
@@ -129,7 +119,7 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
                       int(meta.get("seed", 0))],
         })
         if combined_episodes:
-            comb = combined_evaluation(run, traffic, combined_episodes, workers)
+            comb = held_out_evaluation(run, traffic, combined_episodes, workers, "combined")
             if st_ref is None:
                 st_ref = st_reference(traffic, combined_episodes, eval_seed_base(run), workers)
             out[-1].update({f"combined_{k}": comb.get(k) for k in ("episodes", "crash_rate", "timeout_rate",
@@ -170,15 +160,15 @@ def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0, com
     artefact = run / "artefact" if (run / "artefact").is_dir() else run   # a run folder, or the shipped folder
     for name in (ACTOR_FILE, META_FILE):
         shutil.copy2(artefact / name, tmp / name)
-    extra = ((f"selection_eval_n{eval_episodes}.json",) if eval_episodes else ()) + \
-        ((f"selection_combined_n{combined_episodes}.json",) if combined_episodes else ())
+    extra = tuple(CACHE_NAMES[agent].format(n) for agent, n in (("rl", eval_episodes), ("combined", combined_episodes))
+                  if n)
     for name in RUN_FILES + extra:
         if (run / name).exists():
             shutil.copy2(run / name, tmp / name)
     summary = json.loads((tmp / "run_summary.json").read_text())
     summary["artefact"] = repo_relative(summary.get("artefact", run / "artefact"))
     (tmp / "run_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    scored_on = (f"selection_eval_n{eval_episodes}.json ({eval_episodes} held-out seeds eval_seed_base + k)"
+    scored_on = (f"{CACHE_NAMES['rl'].format(eval_episodes)} ({eval_episodes} held-out seeds eval_seed_base + k)"
                  if eval_episodes else "final_eval.json (held-out seeds eval_seed_base + k)")
     rule = ("min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on " + scored_on
             if not combined_episodes else
