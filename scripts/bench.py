@@ -121,6 +121,8 @@ def bench_recording(model_dir, pairs: int) -> dict:
     return res
 
 
+# the graph before and after the latency work: rclpy's SingleThreadedExecutor with the terminal-state plan over
+# PlanFromState, against the defaults (EventsExecutor, terminal plan in the supervisor)
 GRAPH_VARIANTS = {
     "single+service": (["--param", "supervisor:terminal_plan:=service"], {"MERGE_ROS_EXECUTOR": "single"}),
     "events+local": ([], {"MERGE_ROS_EXECUTOR": "events"}),

@@ -183,8 +183,8 @@ class Recorder(Node):
         self.create_timer(self.p.discovery_period, self.safe(self.discover))
         self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
         self.create_timer(self.p.take_period, self.safe(self.take_all))
-        self.create_service(Trigger, "~/pause", self.on_pause)
-        self.create_service(Trigger, "~/resume", self.on_resume)
+        self.create_service(Trigger, "~/pause", self.answering(self.pause))
+        self.create_service(Trigger, "~/resume", self.answering(self.resume))
         self.discover()
         self.get_logger().info(f"recording to {self.path}")
 
@@ -294,10 +294,22 @@ class Recorder(Node):
             self.last_message = time.monotonic()
         return len(batch)
 
-    def on_pause(self, _request, response):
-        if self.paused_topics is not None:
-            response.success, response.message = False, "already paused"
+    def answering(self, fn):
+        """A Trigger service callback over ``fn() -> message``: a refusal (ValueError) or a failure is the answer,
+        never an exception in the executor (the recorder must not go down)."""
+        def callback(_request, response):
+            try:
+                response.success, response.message = True, fn()
+            except Exception as exc:  # noqa: BLE001
+                if not isinstance(exc, ValueError):
+                    self.errors += 1
+                response.success, response.message = False, f"{type(exc).__name__}: {exc}"
             return response
+        return callback
+
+    def pause(self) -> str:
+        if self.paused_topics is not None:
+            raise ValueError("already paused")
         try:
             self.take_all()
         finally:   # a failed last take must not keep the graph paying for a paused recorder
@@ -307,22 +319,17 @@ class Recorder(Node):
             self.subs.clear()
             self.pauses.append([time.time_ns(), None])
         self.flush()
-        response.success = True
-        response.message = f"paused: {len(self.paused_topics)} topics unsubscribed"
-        return response
+        return f"paused: {len(self.paused_topics)} topics unsubscribed"
 
-    def on_resume(self, _request, response):
+    def resume(self) -> str:
         if self.paused_topics is None:
-            response.success, response.message = False, "not paused"
-            return response
+            raise ValueError("not paused")
         topics, self.paused_topics = self.paused_topics, None
         self.pauses[-1][1] = time.time_ns()
         for topic, type_name in topics.items():
             self.subscribe(topic, type_name)
         self.discover()
-        response.success = True
-        response.message = f"resumed: {len(self.subs)} topics subscribed"
-        return response
+        return f"resumed: {len(self.subs)} topics subscribed"
 
     def maybe_flush(self) -> None:
         if self.unflushed and time.monotonic() - self.last_flush >= self.p.flush_period:
