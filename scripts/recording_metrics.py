@@ -18,8 +18,6 @@ import math
 import sys
 from pathlib import Path
 
-import yaml
-
 WORLD, RESULT, COMMAND = "/merge/world_state", "/merge/episode_result", "/merge/jerk_command"
 
 
@@ -41,7 +39,7 @@ def main() -> int:
 
     from merge_recorder.episode_metrics import OUTCOMES, Tolerances, compare, recompute
     from merge_recorder.mcap_io import Decoders, RecordingError, load_recording
-    from sumo_bridge.config import from_dict
+    from sumo_bridge.config import from_dict, parse_yaml
     from sumo_bridge.kinematics import EgoLimits
     from sumo_bridge.scenario import ScenarioParams, load_scenario
 
@@ -67,7 +65,7 @@ def main() -> int:
         print("skipped (unknown message types): " + "; ".join(f"{k}: {v}" for k, v in dec.skipped.items()))
     # the recorded configuration (the files as they were when recorded), else today's
     scen_text = rec.metadata.get("config_files", {}).get("config/scenario.yaml")
-    scen = from_dict(ScenarioParams, yaml.safe_load(scen_text), "scenario") if scen_text else load_scenario()
+    scen = from_dict(ScenarioParams, parse_yaml(scen_text), "scenario") if scen_text else load_scenario()
     bp = {k: json.loads(v) for k, v in rec.metadata.get("bridge_parameters", {}).items() if k != "node"}
     fallback, decel = bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0))
     limits = EgoLimits.from_params(scen.ego)

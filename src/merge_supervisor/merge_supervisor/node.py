@@ -25,7 +25,7 @@ from merge_interfaces.srv import PlanFromState
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from sumo_bridge.config import ConfigError, check, from_dict, repo_root
+from sumo_bridge.config import ConfigError, check, from_dict, parse_yaml, repo_root
 from sumo_bridge.geometry import route_geometry
 from sumo_bridge.kinematics import braking_jerk
 from sumo_bridge.network import build_network
@@ -102,7 +102,7 @@ def local_st_planner(param_file: str):
     from st_planner.planner import STPlanner
     path = Path(param_file) if Path(param_file).is_absolute() else repo_root() / param_file
     try:
-        params = yaml.safe_load(path.read_text())["st_planner"]["ros__parameters"]
+        params = parse_yaml(path.read_text())["st_planner"]["ros__parameters"]
     except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
         raise ConfigError(f"merge_supervisor.st_planner_params: cannot read the st_planner parameters from "
                           f"{path} ({exc!r})") from exc
