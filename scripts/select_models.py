@@ -8,7 +8,7 @@
     python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe   # runs of another recipe
     python scripts/select_models.py --traffic fast --eval-episodes 1000   # score on 1000 held-out seeds, not 200
     python scripts/select_models.py --runs R --new-recipe --eval-episodes 1000 --combined-episodes 200
-        # rank by Algorithm 1 over each candidate against ST on held-out seeds (the RL failure rate must be <= 1%)
+        # rank by the product's targets on held-out seeds, then by Algorithm 1 over each candidate against ST
 
 Candidates: finished runs runs/train/<traffic>-<algorithm>-s<seed>/ (run_summary.json, artefact/, final_eval.json),
 and the model shipped now in models/<traffic>/ (its run folder may be gone: runs/ is not kept in git), scored by the
@@ -21,6 +21,12 @@ here and cached in the run folder as selection_eval_n<N>.json: 200 episodes cann
        its crash rate, but a policy that avoids crashes by never merging must not win),
     2. crash rate,
     3. mean time to merge (merged episodes), 4. mean |jerk|, 5. lower seed.
+With --combined-episodes M (the policy ships inside the combined agent), ranked instead by
+    1. the number of the product's targets missed on held-out seeds: the RL policy's failure rate <= 1%, its mean
+       |jerk| and time to merge below ST's on the same N seeds; Algorithm 1 over it with no failure, its mean |jerk|
+       and time to merge below ST's on the same M seeds (ST's episodes cached in --runs as st_reference_*.json),
+    2. the RL failure rate if above 1% (0 within it), 3. the combined failure rate,
+    4. combined mean |jerk| / ST's + combined time to merge / ST's, 5. lower seed.
 Copied into models/<traffic>/ (kept small, no checkpoints or replay buffers): actor.pt, metadata.json,
 config.yaml, train_episodes.csv, eval.csv, final_eval.json, final_eval_episodes.csv, learning_curve.png,
 run_summary.json, and selection.json (every candidate's score). models/README.md is regenerated.
@@ -77,25 +83,47 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, ag
     return out
 
 
-def st_reference(traffic: str, episodes: int, base: int, workers: int) -> dict:
+def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers: int) -> list[dict]:
+    """ST's episodes on the held-out seeds base..base + episodes - 1, cached in the runs folder per planner
+    configuration (a prefix of a longer cached evaluation serves too: episode k depends only on its seed)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from reproduce_paper import planner_hash
+    stem = f"st_reference_{traffic}_s{base}_p{planner_hash('st')}_n"
+    for f in sorted(runs_dir.glob(stem + "*.json"), key=lambda f: int(f.stem.rsplit("_n", 1)[1])):
+        if int(f.stem.rsplit("_n", 1)[1]) >= episodes:
+            return json.loads(f.read_text())[:episodes]
     from merge_supervisor.evaluation import evaluate
-    from sumo_bridge.metrics import summarize
-    return summarize(evaluate("st", traffic, episodes, base, workers))
+    rows = evaluate("st", traffic, episodes, base, workers)
+    (runs_dir / f"{stem}{episodes}.json").write_text(json.dumps(jsonable(rows)) + "\n")
+    return rows
 
 
-def combined_score(rl_failure: float, comb: dict, st: dict) -> list[float]:
-    """1. the RL policy's own failure rate if above the 1% target (0 within it), 2. the combined agent's failure
-    rate, 3. its mean |jerk| and time to merge relative to ST's on the same seeds, summed (lower: better)."""
-    failure = _num(comb.get("crash_rate")) + _num(comb.get("timeout_rate"), 0.0)
-    rel = _num(comb.get("mean_abs_jerk")) / _num(st.get("mean_abs_jerk")) + \
-        _num(comb.get("time_to_merge")) / _num(st.get("time_to_merge"))
-    return [rl_failure if rl_failure > 0.01 else 0.0, failure, rel]
+def _failure(s: dict) -> float:
+    return _num(s.get("crash_rate")) + _num(s.get("timeout_rate"), 0.0)
+
+
+def targets_missed(rl: dict, st_rl: dict, comb: dict, st_comb: dict) -> int:
+    """How many of the product's targets a candidate misses on held-out seeds (issues #4 and #5): RL alone with a
+    failure rate <= 1% and lower mean |jerk| and time to merge than ST on the same seeds; Algorithm 1 over it
+    with no failure and lower mean |jerk| and time to merge than ST on the same seeds."""
+    def not_better(s, st):
+        return sum(_num(s.get(k)) >= _num(st.get(k), -math.inf) for k in ("mean_abs_jerk", "time_to_merge"))
+    return int(_failure(rl) > 0.01) + not_better(rl, st_rl) + int(_failure(comb) > 0) + not_better(comb, st_comb)
+
+
+def combined_score(rl: dict, comb: dict, st_rl: dict, st_comb: dict) -> list[float]:
+    """1. the targets missed on held-out seeds (``targets_missed``), 2. the RL policy's own failure rate if above
+    the 1% target (0 within it), 3. the combined agent's failure rate, 4. its mean |jerk| and time to merge
+    relative to ST's on the same seeds, summed (lower: better)."""
+    rel = _num(comb.get("mean_abs_jerk")) / _num(st_comb.get("mean_abs_jerk")) + \
+        _num(comb.get("time_to_merge")) / _num(st_comb.get("time_to_merge"))
+    return [targets_missed(rl, st_rl, comb, st_comb), _failure(rl) if _failure(rl) > 0.01 else 0.0,
+            _failure(comb), rel]
 
 
 def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False,
                eval_episodes: int = 0, workers: int = 2, combined_episodes: int = 0) -> list[dict]:
     out = []
-    st_ref: dict | None = None
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
         if not (summary_path.is_file() and final_path.is_file() and (run / "artefact" / META_FILE).is_file()):
@@ -119,13 +147,16 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
                       int(meta.get("seed", 0))],
         })
         if combined_episodes:
+            from sumo_bridge.metrics import summarize
             comb = held_out_evaluation(run, traffic, combined_episodes, workers, "combined")
-            if st_ref is None:
-                st_ref = st_reference(traffic, combined_episodes, eval_seed_base(run), workers)
+            n_rl = int(final.get("episodes") or 0)
+            st_rows = st_reference(runs_dir, traffic, max(n_rl, combined_episodes), eval_seed_base(run), workers)
+            st_rl, st_comb = summarize(st_rows[:n_rl]), summarize(st_rows[:combined_episodes])
             out[-1].update({f"combined_{k}": comb.get(k) for k in ("episodes", "crash_rate", "timeout_rate",
                                                                   "mean_abs_jerk", "time_to_merge")})
-            out[-1].update({f"st_{k}": st_ref.get(k) for k in ("mean_abs_jerk", "time_to_merge")})
-            out[-1]["score"] = combined_score(crash + timeout, comb, st_ref) + [int(meta.get("seed", 0))]
+            out[-1].update({f"st_{k}": st_comb.get(k) for k in ("mean_abs_jerk", "time_to_merge")})
+            out[-1].update({f"st_rl_{k}": st_rl.get(k) for k in ("mean_abs_jerk", "time_to_merge")})
+            out[-1]["score"] = combined_score(final, comb, st_rl, st_comb) + [int(meta.get("seed", 0))]
     if not new_recipe:
         out += earlier_candidates(models_dir / traffic, {c["run"] for c in out})
     out.sort(key=lambda c: (not c.get("available", True), c["score"]))
@@ -172,9 +203,11 @@ def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0, com
                  if eval_episodes else "final_eval.json (held-out seeds eval_seed_base + k)")
     rule = ("min (crash_rate + timeout_rate, crash_rate, time_to_merge, mean_abs_jerk, seed) on " + scored_on
             if not combined_episodes else
-            f"min (RL failure rate if > 1% else 0, on {scored_on}; then on selection_combined_n{combined_episodes}"
-            f".json, Algorithm 1 over the candidate on {combined_episodes} held-out seeds: its failure rate, its "
-            f"mean |jerk| / ST's + its time to merge / ST's on the same seeds; seed)")
+            f"min (targets missed: RL failure rate <= 1% and RL mean |jerk| and time to merge below ST's on "
+            f"{scored_on}, Algorithm 1 over the candidate (selection_combined_n{combined_episodes}.json, "
+            f"{combined_episodes} held-out seeds) with no failure and mean |jerk| and time to merge below ST's on "
+            f"the same seeds; then the RL failure rate if > 1% else 0; the combined failure rate; combined mean "
+            f"|jerk| / ST's + combined time to merge / ST's; seed)")
     selection = {"rule": rule,
                  "chosen": best["run"], "candidates": ranked}
     (tmp / "selection.json").write_text(json.dumps(jsonable(selection), indent=2) + "\n")
@@ -211,7 +244,8 @@ This file is regenerated by `scripts/select_models.py`.
 
     python scripts/train.py --traffic <traffic> --seed <seed> --total_steps 150000 --reward_per_step 0.1
 
-and after every run `python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe --traffic
+Fast traffic also had candidates with w2 = 0.2 (`--reward_per_step 0.2`, 150k steps for seeds 0 and 1, 200k
+steps, `--total_steps 200000`, for seeds 2 and 3). After every run, `python scripts/select_models.py --runs runs/train/w2_0.1-150k --new-recipe --traffic
 <traffic>` (the per-run values are in the `steps` and `w2` columns below and in each `config.yaml`). Everything
 else is `config/ddpg_default.yaml` (the paper's DDPG implementation): stable-baselines3 DDPG, discount 0.98, Adam
 learning rate 2e-4 with cosine decay to 0 over the run, batch 100, polyak 0.005, replay 1e6, 5000 warm-up steps,
@@ -240,6 +274,14 @@ training scenarios are drawn at random from [0, 2^62), the paper tables use 1_00
 1. failure rate = crash rate + timeout rate (= 1 - merge rate; it is the paper's crash rate whenever nothing
    times out, but it keeps a policy that avoids crashes by never merging from winning),
 2. crash rate, 3. mean time to merge (merged episodes), 4. mean |jerk|, 5. the lower seed.
+
+The policy ships inside the combined agent, so the selection that shipped these models
+(`select_models.py --new-recipe --eval-episodes 1000 --combined-episodes 200`) ranks instead by the product's
+targets on held-out seeds: first the number missed of (RL failure rate <= 1%; RL mean |jerk| and time to merge
+below ST's on the same 1000 seeds; Algorithm 1 over the candidate with no failure and mean |jerk| and time to
+merge below ST's on the same 200 seeds), then the RL failure rate above 1%, the combined failure rate, and combined
+|jerk| / ST's + combined time to merge / ST's. Each `selection.json` states the rule it used (`rule`) and every
+candidate's figures and score.
 
 ## Results (held-out evaluation of the shipped actor; the `episodes` column says which)
 

@@ -98,7 +98,7 @@ def test_combined_episodes_ranks_by_algorithm1_against_st_within_the_rl_target(t
     sel = json.loads((models / "heavy" / "selection.json").read_text())
     c7 = next(c for c in sel["candidates"] if c["run"] == "heavy-ddpg-s7")
     assert c7["combined_episodes"] == 2 and c7["st_mean_abs_jerk"] > 0 and "Algorithm 1" in sel["rule"]
-    assert c7["score"][2] == pytest.approx(c7["combined_mean_abs_jerk"] / c7["st_mean_abs_jerk"]
+    assert c7["score"][0] == 0 and c7["score"][3] == pytest.approx(c7["combined_mean_abs_jerk"] / c7["st_mean_abs_jerk"]
                                            + c7["combined_time_to_merge"] / c7["st_time_to_merge"])
     assert sel["chosen"] == "heavy-ddpg-s7"          # the same actor twice: the lower seed
     # seed 7's combined agent now worse against ST (cache edited): seed 8 wins
@@ -111,5 +111,17 @@ def test_combined_episodes_ranks_by_algorithm1_against_st_within_the_rl_target(t
     ev.write_text(json.dumps({**json.loads(ev.read_text()), "crash_rate": 0.5}))
     assert select_models.main(args) == 0
     assert json.loads((models / "heavy" / "selection.json").read_text())["chosen"] == "heavy-ddpg-s7"
+    # a missed target outranks the balance: s7's combined agent is now far smoother than ST, but s7's policy
+    # alone merges later than ST; s8 (back within every target) wins
+    cache.write_text(json.dumps({**json.loads(cache.read_text()), "mean_abs_jerk": 0.01}))
+    ev.write_text(json.dumps({**json.loads(ev.read_text()), "crash_rate": 0.0}))
+    ev7 = runs / "heavy-ddpg-s7" / "selection_eval_n2.json"
+    ev7.write_text(json.dumps({**json.loads(ev7.read_text()), "time_to_merge": 99.0}))
+    assert select_models.main(args) == 0
+    sel = json.loads((models / "heavy" / "selection.json").read_text())
+    scores = {c["run"]: c["score"] for c in sel["candidates"]}
+    assert sel["chosen"] == "heavy-ddpg-s8" and scores["heavy-ddpg-s7"][0] == 1 and scores["heavy-ddpg-s8"][0] == 0
+    assert scores["heavy-ddpg-s7"][3] < scores["heavy-ddpg-s8"][3]
+    assert len(list(runs.glob("st_reference_heavy_*_n2.json"))) == 1   # ST evaluated once, then cached
     with pytest.raises(SystemExit):
         select_models.main([a for a in args if a != "--new-recipe"])
