@@ -1,7 +1,7 @@
 algorithm: ddpg
 traffic: fast
-total_steps: 150000
-seed: 2
+total_steps: 200000
+seed: 3
 discount: 0.98
 learning_rate: 0.0002
 lr_schedule: cosine
@@ -16,7 +16,7 @@ hidden_sizes:
 train_freq: 1
 gradient_steps: 1
 reward_success: 10.0
-reward_per_step: 0.1
+reward_per_step: 0.2
 reward_jerk: 0.02
 eval_every: 10000
 eval_episodes: 30
@@ -24,5 +24,5 @@ final_eval_episodes: 200
 eval_seed_base: 10000000
 checkpoint_every: 25000
 save_replay_buffer: false
-output_dir: runs/train/exp/fast-w2_0.1-150k-s2
+output_dir: runs/train/exp/fast-w2_0.2-200000-s3
 torch_threads: 1

@@ -1,7 +1,7 @@
 algorithm: ddpg
 traffic: medium
 total_steps: 150000
-seed: 0
+seed: 1
 discount: 0.98
 learning_rate: 0.0002
 lr_schedule: cosine
@@ -24,5 +24,5 @@ final_eval_episodes: 200
 eval_seed_base: 10000000
 checkpoint_every: 25000
 save_replay_buffer: false
-output_dir: runs/train/exp/medium-w2_0.1-150k-s0
+output_dir: runs/train/exp/medium-w2_0.1-150k-s1
 torch_threads: 1
