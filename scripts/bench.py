@@ -142,11 +142,13 @@ def bench_graph_variants(model_dir, episodes: int, rounds: int) -> dict:
 
 
 def bench_scaling(episodes: int, rounds: int) -> dict:
-    """Evaluation throughput of the ST agent from 1 to 2 worker processes, start-up included (spawn, imports, SUMO,
-    planner warm-up): efficiency = t(1 process) / (2 t(2 processes)), from the median walls of ``rounds``
-    alternated runs (this machine's speed drifts between runs a minute apart). Also the in-process run
-    (--workers 1, no process start-up) against 2 processes. Meaningful only on an otherwise idle machine."""
+    """Evaluation throughput of the ST agent from 1 to 2 worker processes, start-up included (fork from the
+    evaluation's forkserver, SUMO, planner warm-up): efficiency = t(1 process) / (2 t(2 processes)), from the median
+    walls of ``rounds`` alternated runs (this machine's speed drifts between runs a minute apart). Also the
+    in-process run (--workers 1, no process start-up) against 2 processes. Meaningful only on an otherwise idle
+    machine."""
     from merge_supervisor.evaluation import evaluate
+    evaluate("st", "heavy", 2, 0, 2)   # starts the forkserver (imports, once a process): no timed run pays for it
     walls: dict[str, list[float]] = {"in_process": [], "1_worker": [], "2_workers": []}
     for _ in range(rounds):
         for name, workers, in_process in (("in_process", 1, True), ("1_worker", 1, False), ("2_workers", 2, False)):

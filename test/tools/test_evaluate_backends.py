@@ -31,12 +31,17 @@ def test_a_worker_reuses_its_agent_with_the_same_results():
     assert pooled == fresh
 
 
-def test_workers_that_cannot_start_raise_instead_of_hanging():
-    """Spawned workers re-import the parent's __main__; from a script read on stdin they cannot (no such file), and
-    each dies at start-up. multiprocessing.Pool respawned them forever; the evaluation must fail, with a message."""
-    import subprocess
-    import sys
-    code = "from merge_supervisor.evaluation import evaluate\nevaluate('st', 'low', 4, 123, workers=2)\n"
-    out = subprocess.run([sys.executable, "-"], input=code, capture_output=True, text=True, timeout=120)
-    assert out.returncode != 0
-    assert "evaluation worker processes died or could not start" in out.stderr, out.stderr[-2000:]
+def test_workers_take_the_callers_environment_and_fail_loudly_when_they_cannot_start(tmp_path, monkeypatch):
+    """Workers fork from a forkserver started by an earlier evaluation, with that moment's environment; each must
+    use the environment of its own evaluate() call, as a spawned process would. Here the call's MERGE_CACHE_DIR is a
+    file, so every worker fails to build the network at start-up: the evaluation must raise, with a message
+    (multiprocessing.Pool respawned such workers forever)."""
+    import pytest
+    evaluate("st", "low", 2, 123, workers=2)   # the forkserver is up, with the test session's environment
+    not_a_dir = tmp_path / "cache"
+    not_a_dir.write_text("")
+    monkeypatch.setenv("MERGE_CACHE_DIR", str(not_a_dir))
+    with pytest.raises(RuntimeError, match="evaluation worker processes died or could not start"):
+        evaluate("st", "low", 2, 123, workers=2)
+    monkeypatch.undo()
+    assert len(evaluate("st", "low", 2, 123, workers=2)) == 2   # the next call's workers start again

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import sys
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -16,9 +17,28 @@ _POOL_AGENTS: dict = {}  # a pool worker's agents by (name, options): built once
 EPISODES_PER_JOB = 8     # small jobs keep both workers busy to the end; the agent cache makes them cheap
 
 
-def _init_pool_worker() -> None:
+# Pool workers fork from one forkserver that has imported these once (numba, OSQP, libsumo, torch: about 1.5 s a
+# process), so each evaluation's pool, every cell of a reproduction, starts its workers without importing again.
+# Imports only: no simulation, agent or thread exists in the server when it forks.
+PRELOAD = ["sumo_bridge.simulation", "sumo_bridge.episodes", "merge_supervisor.agents", "ddpg_policy.artefact"]
+
+
+def _pool_context():
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)
+    return ctx
+
+
+def _init_pool_worker(environ: dict, path: list) -> None:
+    """A forked worker takes the environment and sys.path of the evaluate() call (the forkserver has those of its
+    own start, possibly an earlier call's), as a spawned one would, and one thread for torch."""
     global _POOL_SIM
+    os.environ.clear()
+    os.environ.update(environ)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    sys.path[:] = path
+    if "torch" in sys.modules:   # preloaded: its thread pool size was read before this environment was set
+        sys.modules["torch"].set_num_threads(1)
     from sumo_bridge.simulation import MergeSimulation
     _POOL_SIM = MergeSimulation()
 
@@ -71,7 +91,8 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     else:
         # concurrent.futures, not multiprocessing.Pool: a worker that cannot start (or dies) raises
         # BrokenProcessPool here instead of being respawned forever
-        with ProcessPoolExecutor(max(1, workers), mp_context=mp.get_context("spawn"), initializer=_init_pool_worker) as pool:
+        with ProcessPoolExecutor(max(1, workers), mp_context=_pool_context(), initializer=_init_pool_worker,
+                                 initargs=(dict(os.environ), list(sys.path))) as pool:
             try:
                 results = [r for part in pool.map(_worker, jobs) for r in part]
             except BrokenProcessPool as exc:
