@@ -15,7 +15,10 @@ consecutive ticks, measured by this script's subscriber (present in both arms).
 
 Prints the median tick with and without recording, the per-pair ratio of total episode time (recording / not), its
 median and a bootstrap 95% interval of the mean (seeded), the same for the tick-median ratio, and how many world
-states the recording holds (every 'on' episode must be in it, none of the 'off' ones).
+states the recording holds (every 'on' episode must be in it, none of the 'off' ones). Also CPU: the graph's
+processes' CPU per tick in each arm (from /proc), the recorder's over the whole comparison per recorded tick, and
+what recording adds to the graph's CPU: (graph on + recorder - graph off) / graph off. Wall time on this shared
+2-core machine varies by tens of percent between two runs of one episode; CPU time does not.
 """
 from __future__ import annotations
 
@@ -34,6 +37,25 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 WORLD_TOPIC = "/merge/world_state"
+
+
+def tree_cpu_s(root: int) -> float:
+    """CPU seconds (user + system) used so far by process ``root`` and its live descendants, from /proc."""
+    procs = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = Path(f"/proc/{d}/stat").read_text()
+            except OSError:   # exited meanwhile
+                continue
+            f = stat[stat.rindex(")") + 2:].split()   # fields from the 3rd (state) on
+            procs[int(d)] = (int(f[1]), int(f[11]) + int(f[12]))
+    tree, grew = {root}, True
+    while grew:
+        more = {pid for pid, (ppid, _) in procs.items() if ppid in tree} - tree
+        tree |= more
+        grew = bool(more)
+    return sum(procs[pid][1] for pid in tree if pid in procs) / os.sysconf("SC_CLK_TCK")
 
 
 def recorded_episodes(path: Path) -> dict[int, int]:
@@ -123,6 +145,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
             if not spin_until(lambda: eid in finished, 120.0):
                 raise SystemExit(f"warm-up episode {eid} did not finish")
             recorded_ids.append(eid)
+        recorder_cpu0 = tree_cpu_s(recorder.pid)
         for p in range(pairs):
             episode_seed = seed + p
             arms = ("on", "off") if rng.random() < 0.5 else ("off", "on")
@@ -139,6 +162,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                     if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) == target, 10.0):
                         raise SystemExit("the recorder's subscriptions did not (dis)appear")
                     time.sleep(settle)   # matching of every topic, and the pause's last write
+                cpu0 = tree_cpu_s(graph_proc.pid)
                 r = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=episode_seed))
                 if not r.success:
                     raise SystemExit(f"reset: {r.message}")
@@ -148,12 +172,14 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                 spin_until(lambda: False, 0.1)   # the result can overtake the last world states (other topic)
                 ticks = sorted(arrivals.pop(eid, []))
                 t = np.array([x for _, x in ticks])
-                pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3}
+                pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3,
+                             "graph_cpu_s": tree_cpu_s(graph_proc.pid) - cpu0}
                 (recorded_ids if want else off_ids).append(eid)
             if pair["on"]["ticks"] != pair["off"]["ticks"]:
                 raise SystemExit(f"seed {episode_seed}: the two runs had different ticks ({len(pair['on']['ticks'])} vs "
                                  f"{len(pair['off']['ticks'])}): not the same episode")
             done.append(pair)
+        recorder_cpu = tree_cpu_s(recorder.pid) - recorder_cpu0   # both arms: what pausing leaves counts too
     finally:
         if recorder.poll() is None:
             recorder.send_signal(signal.SIGINT)
@@ -178,6 +204,10 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         boot = [float(np.mean(boot_rng.choice(x, x.size))) for _ in range(10000)]
         return [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)]
 
+    # CPU: far less noisy than wall time on this machine (a pair's two runs of one episode differ by up to +-40% in
+    # wall time); the graph's own CPU (the recorder's subscriptions cost its publishers) and the recorder's
+    graph_on = sum(p["on"]["graph_cpu_s"] for p in done)
+    graph_off = sum(p["off"]["graph_cpu_s"] for p in done)
     on = np.concatenate([p["on"]["periods_ms"] for p in done])
     off = np.concatenate([p["off"]["periods_ms"] for p in done])
     in_file = recorded_episodes(recording)
@@ -195,6 +225,10 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         "tick_median_ratios": median_ratio.tolist(),
         "overhead_tick_median_median_of_pairs": float(np.median(median_ratio) - 1),
         "overhead_tick_median_mean_ci95": ci(median_ratio),
+        "graph_cpu_ms_per_tick_off": 1e3 * graph_off / off.size, "graph_cpu_ms_per_tick_on": 1e3 * graph_on / on.size,
+        "recorder_cpu_ms_per_recorded_tick": 1e3 * recorder_cpu / on.size,
+        "overhead_cpu": (graph_on + recorder_cpu - graph_off) / graph_off,
+        "graph_cpu_ratios": [p["on"]["graph_cpu_s"] / p["off"]["graph_cpu_s"] for p in done],
         "recorded_episodes": len(recorded_ids), "recorded_episodes_missing": missing,
         "paused_episodes_in_file": leaked, "bootstrap_seed": seed,
     }
@@ -212,6 +246,9 @@ def report(res: dict) -> str:
         f"95% interval [{pct(res['overhead_episode_time_mean_ci95'][0])}, {pct(res['overhead_episode_time_mean_ci95'][1])}]",
         f"tick median, recording / paused: median of pairs {pct(res['overhead_tick_median_median_of_pairs'])}, mean "
         f"95% interval [{pct(res['overhead_tick_median_mean_ci95'][0])}, {pct(res['overhead_tick_median_mean_ci95'][1])}]",
+        f"CPU a tick: graph {res['graph_cpu_ms_per_tick_off']:.2f} ms paused, {res['graph_cpu_ms_per_tick_on']:.2f} ms "
+        f"recording, recorder {res['recorder_cpu_ms_per_recorded_tick']:.2f} ms: recording adds "
+        f"{pct(res['overhead_cpu'])} to the graph's CPU",
         f"recording: {res['recorded_episodes'] - len(res['recorded_episodes_missing'])} of {res['recorded_episodes']} "
         f"recorded episodes in the file, {len(res['paused_episodes_in_file'])} paused ones"])
 
