@@ -310,8 +310,10 @@ def write_readme(models_dir: Path) -> None:
             continue
         s = json.loads(sel.read_text())
         best = next(c for c in s["candidates"] if c["run"] == s["chosen"])
-        seeds = ", ".join(f"s{c['seed']}: crash {_f(c['crash_rate'], '.1%')}, ttm {_f(c['time_to_merge'], '.1f')}"
-                          for c in sorted(s["candidates"], key=lambda c: c["seed"]))
+        # a run by its name after "<traffic>-<algorithm>-" (s3-w2_0.2-200k): two runs can share a seed
+        seeds = ", ".join(f"{c['run'].split('-', 2)[-1]}: crash {_f(c['crash_rate'], '.1%')}, "
+                          f"ttm {_f(c['time_to_merge'], '.1f')}"
+                          for c in sorted(s["candidates"], key=lambda c: (c["seed"], c["run"])))
         lines.append(f"| {traffic} | {best['seed']} | {best['steps']} | {reward_per_step(models_dir / traffic)} | "
                      f"{best['eval_episodes']} | "
                      f"{_f(best['crash_rate'], '.1%')} | {_f(best['timeout_rate'], '.1%')} | "
