@@ -14,7 +14,7 @@ consecutive ticks, measured by this script's subscriber (present in both arms).
     source scripts/env.sh && python scripts/bench_recording.py [--pairs 60] [--traffic heavy] [--json PATH]
 
 Prints the median tick with and without recording, the per-pair ratio of total episode time (recording / not), its
-median and a bootstrap 95% interval of the mean (seeded), the same for the tick-median ratio, and how many world
+median with a bootstrap 95% interval (seeded; the JSON also has the mean's), the same for the tick-median ratio, and how many world
 states the recording holds (every 'on' episode must be in it, none of the 'off' ones). Also CPU: the graph's
 processes' CPU per tick in each arm (from /proc), the recorder's over the whole comparison per recorded tick, and
 what recording adds to the graph's CPU: (graph on + recorder - graph off) / graph off. Wall time on this shared
@@ -71,8 +71,9 @@ def recorded_episodes(path: Path) -> dict[int, int]:
 
 
 def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
-            settle: float = 0.3) -> dict:
-    """Run the paired-episode comparison (see the module doc) and return its figures."""
+            settle: float = 0.3, a_a: bool = False) -> dict:
+    """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
+    paused in both arms, so the "overhead" is the design's noise floor on this machine."""
     import rclpy
     import yaml
     from merge_interfaces.msg import EpisodeResult, WorldState
@@ -152,7 +153,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
             order.append(arms[0])
             pair = {}
             for arm in arms:
-                want = arm == "on"
+                want = arm == "on" and not a_a
                 if want != recording_now:
                     r = call(resume if want else pause, Trigger.Request())
                     if not r.success:
@@ -200,8 +201,8 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     median_ratio = np.array([np.median(p["on"]["periods_ms"]) / np.median(p["off"]["periods_ms"]) for p in done])
     boot_rng = np.random.default_rng(seed)
 
-    def ci(x):
-        boot = [float(np.mean(boot_rng.choice(x, x.size))) for _ in range(10000)]
+    def ci(x, stat=np.mean):
+        boot = [float(stat(boot_rng.choice(x, x.size))) for _ in range(10000)]
         return [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)]
 
     # CPU: far less noisy than wall time on this machine (a pair's two runs of one episode differ by up to +-40% in
@@ -214,7 +215,8 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     missing = [e for e in recorded_ids if in_file.get(e, 0) == 0]
     leaked = [e for e in off_ids if in_file.get(e, 0) > 0]
     res = {
-        "design": "paired episodes: each seed run once recording and once with the recorder paused",
+        "design": "paired episodes: each seed run once recording and once with the recorder paused" if not a_a else
+                  "A/A: paired episodes, the recorder paused in both arms (the noise floor)",
         "traffic": traffic, "pairs": len(done), "first_seed": seed, "first_arm": order,
         "ticks_per_arm": int(on.size),
         "median_tick_off_ms": float(np.median(off)), "median_tick_on_ms": float(np.median(on)),
@@ -222,9 +224,11 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         "episode_time_ratios": total_ratio.tolist(),
         "overhead_episode_time_median_of_pairs": float(np.median(total_ratio) - 1),
         "overhead_episode_time_mean_ci95": ci(total_ratio),
+        "overhead_episode_time_median_ci95": ci(total_ratio, np.median),
         "tick_median_ratios": median_ratio.tolist(),
         "overhead_tick_median_median_of_pairs": float(np.median(median_ratio) - 1),
         "overhead_tick_median_mean_ci95": ci(median_ratio),
+        "overhead_tick_median_median_ci95": ci(median_ratio, np.median),
         "graph_cpu_ms_per_tick_off": 1e3 * graph_off / off.size, "graph_cpu_ms_per_tick_on": 1e3 * graph_on / on.size,
         "recorder_cpu_ms_per_recorded_tick": 1e3 * recorder_cpu / on.size,
         "overhead_cpu": (graph_on + recorder_cpu - graph_off) / graph_off,
@@ -238,14 +242,15 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
 def report(res: dict) -> str:
     """The figures of :func:`measure` as the lines this script prints."""
     pct = lambda x: f"{100 * x:+.1f}%"  # noqa: E731
-    return "\n".join([
+    return "\n".join(([res["design"]] if res["design"].startswith("A/A") else []) + [
         f"{res['pairs']} episode pairs ({res['traffic']}, seeds {res['first_seed']}..{res['first_seed'] + res['pairs'] - 1}), "
         f"{res['ticks_per_arm']} ticks per arm: median tick {res['median_tick_off_ms']:.2f} ms paused, "
         f"{res['median_tick_on_ms']:.2f} ms recording (p99 {res['p99_tick_off_ms']:.1f} / {res['p99_tick_on_ms']:.1f} ms)",
-        f"episode time, recording / paused: median of pairs {pct(res['overhead_episode_time_median_of_pairs'])}, mean "
-        f"95% interval [{pct(res['overhead_episode_time_mean_ci95'][0])}, {pct(res['overhead_episode_time_mean_ci95'][1])}]",
-        f"tick median, recording / paused: median of pairs {pct(res['overhead_tick_median_median_of_pairs'])}, mean "
-        f"95% interval [{pct(res['overhead_tick_median_mean_ci95'][0])}, {pct(res['overhead_tick_median_mean_ci95'][1])}]",
+        f"episode time, recording / paused: median of pairs {pct(res['overhead_episode_time_median_of_pairs'])} "
+        f"[{pct(res['overhead_episode_time_median_ci95'][0])}, {pct(res['overhead_episode_time_median_ci95'][1])}]",
+        f"tick median, recording / paused: median of pairs {pct(res['overhead_tick_median_median_of_pairs'])} "
+        f"[{pct(res['overhead_tick_median_median_ci95'][0])}, {pct(res['overhead_tick_median_median_ci95'][1])}] "
+        f"(bootstrap 95% intervals of the median of pairs)",
         f"CPU a tick: graph {res['graph_cpu_ms_per_tick_off']:.2f} ms paused, {res['graph_cpu_ms_per_tick_on']:.2f} ms "
         f"recording, recorder {res['recorder_cpu_ms_per_recorded_tick']:.2f} ms: recording adds "
         f"{pct(res['overhead_cpu'])} to the graph's CPU",
@@ -261,9 +266,11 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0, help="first episode seed; also orders the arms and the bootstrap")
     ap.add_argument("--warmup", type=int, default=2, help="episodes run first, not counted (first-call costs)")
     ap.add_argument("--settle", type=float, default=0.3, help="s after a pause/resume is seen, before the episode")
+    ap.add_argument("--a-a", action="store_true",
+                    help="A/A run: the recorder paused in both arms; what the design reports when nothing differs")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
-    res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle)
+    res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a)
     print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
