@@ -98,6 +98,11 @@ def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers
     return rows
 
 
+def crash_first_score(s: dict, seed: int) -> list[float]:
+    """The default ranking: failure rate, crash rate, time to merge, mean |jerk|, seed (lower: better)."""
+    return [_failure(s), _num(s.get("crash_rate")), _num(s.get("time_to_merge")), _num(s.get("mean_abs_jerk")), seed]
+
+
 def _failure(s: dict) -> float:
     return _num(s.get("crash_rate")) + _num(s.get("timeout_rate"), 0.0)
 
@@ -136,15 +141,13 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
         if eval_episodes:
             final = held_out_evaluation(run, traffic, eval_episodes, workers)
         meta = json.loads((run / "artefact" / META_FILE).read_text())
-        crash, timeout = _num(final.get("crash_rate")), _num(final.get("timeout_rate"), 0.0)
         out.append({
             "run": run.name, "path": repo_relative(run), "seed": int(meta.get("seed", -1)), "steps": summary.get("steps"),
             "train_steps_per_s": summary.get("train_steps_per_s"), "eval_episodes": final.get("episodes"),
             "merge_rate": final.get("merge_rate"), "crash_rate": final.get("crash_rate"),
             "timeout_rate": final.get("timeout_rate"), "time_to_merge": final.get("time_to_merge"),
             "mean_abs_jerk": final.get("mean_abs_jerk"), "return": final.get("return"),
-            "score": [crash + timeout, crash, _num(final.get("time_to_merge")), _num(final.get("mean_abs_jerk")),
-                      int(meta.get("seed", 0))],
+            "score": crash_first_score(final, int(meta.get("seed", 0))),
         })
         if combined_episodes:
             from sumo_bridge.metrics import summarize
@@ -174,7 +177,9 @@ def earlier_candidates(shipped: Path, present: set[str]) -> list[dict]:
     for c in prev.get("candidates", []):
         if c["run"] in present:
             continue
-        c = dict(c)
+        # scored again by this (crash-first) rule from its recorded figures: the record may hold another rule's
+        # scores (--combined-episodes), which do not compare with these
+        c = dict(c, score=crash_first_score(c, int(c.get("seed", 0))))
         if c["run"] == prev.get("chosen") and (shipped / META_FILE).is_file():
             c.update(path=repo_relative(shipped), available=True)
         else:
