@@ -16,8 +16,9 @@ consecutive ticks, measured by this script's subscriber (present in both arms).
 Prints the median tick with and without recording, the per-pair ratio of total episode time (recording / not), its
 median with a bootstrap 95% interval (seeded; the JSON also has the mean's), the same for the tick-median ratio, and how many world
 states the recording holds (every 'on' episode must be in it, none of the 'off' ones). Also CPU: the graph's
-processes' CPU per tick in each arm (from /proc), the recorder's over the whole comparison per recorded tick, and
-what recording adds to the graph's CPU: (graph on + recorder - graph off) / graph off. Wall time on this shared
+processes' CPU per tick in each arm (from /proc), the recorder's in each arm, and what recording adds to the graph's
+CPU: ((graph + recorder) recording - (graph + recorder) paused) / graph paused, over the episodes (pausing and
+resuming, a cost of this design and not of recording, is reported apart). Wall time on this shared
 2-core machine varies by tens of percent between two runs of one episode; CPU time does not.
 """
 from __future__ import annotations
@@ -163,7 +164,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                     if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) == target, 10.0):
                         raise SystemExit("the recorder's subscriptions did not (dis)appear")
                     time.sleep(settle)   # matching of every topic, and the pause's last write
-                cpu0 = tree_cpu_s(graph_proc.pid)
+                cpu0, rec0 = tree_cpu_s(graph_proc.pid), tree_cpu_s(recorder.pid)
                 r = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=episode_seed))
                 if not r.success:
                     raise SystemExit(f"reset: {r.message}")
@@ -174,13 +175,14 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                 ticks = sorted(arrivals.pop(eid, []))
                 t = np.array([x for _, x in ticks])
                 pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3,
-                             "graph_cpu_s": tree_cpu_s(graph_proc.pid) - cpu0}
+                             "graph_cpu_s": tree_cpu_s(graph_proc.pid) - cpu0,
+                             "recorder_cpu_s": tree_cpu_s(recorder.pid) - rec0}
                 (recorded_ids if want else off_ids).append(eid)
             if pair["on"]["ticks"] != pair["off"]["ticks"]:
                 raise SystemExit(f"seed {episode_seed}: the two runs had different ticks ({len(pair['on']['ticks'])} vs "
                                  f"{len(pair['off']['ticks'])}): not the same episode")
             done.append(pair)
-        recorder_cpu = tree_cpu_s(recorder.pid) - recorder_cpu0   # both arms: what pausing leaves counts too
+        recorder_cpu = tree_cpu_s(recorder.pid) - recorder_cpu0   # the whole comparison, pauses and resumes too
     finally:
         if recorder.poll() is None:
             recorder.send_signal(signal.SIGINT)
@@ -209,6 +211,10 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     # wall time); the graph's own CPU (the recorder's subscriptions cost its publishers) and the recorder's
     graph_on = sum(p["on"]["graph_cpu_s"] for p in done)
     graph_off = sum(p["off"]["graph_cpu_s"] for p in done)
+    # the recorder while it records an episode (its last take lands within the 0.1 s after the result), and what
+    # it spends outside the episodes: pausing, resuming (DDS matching of its readers) and idling while paused
+    rec_on = sum(p["on"]["recorder_cpu_s"] for p in done)
+    rec_off = sum(p["off"]["recorder_cpu_s"] for p in done)
     on = np.concatenate([p["on"]["periods_ms"] for p in done])
     off = np.concatenate([p["off"]["periods_ms"] for p in done])
     in_file = recorded_episodes(recording)
@@ -230,8 +236,10 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         "overhead_tick_median_mean_ci95": ci(median_ratio),
         "overhead_tick_median_median_ci95": ci(median_ratio, np.median),
         "graph_cpu_ms_per_tick_off": 1e3 * graph_off / off.size, "graph_cpu_ms_per_tick_on": 1e3 * graph_on / on.size,
-        "recorder_cpu_ms_per_recorded_tick": 1e3 * recorder_cpu / on.size,
-        "overhead_cpu": (graph_on + recorder_cpu - graph_off) / graph_off,
+        "recorder_cpu_ms_per_tick_recording": 1e3 * rec_on / on.size,
+        "recorder_cpu_ms_per_tick_paused": 1e3 * rec_off / off.size,
+        "recorder_cpu_s_outside_episodes": recorder_cpu - rec_on - rec_off,
+        "overhead_cpu": (graph_on + rec_on - graph_off - rec_off) / graph_off,
         "graph_cpu_ratios": [p["on"]["graph_cpu_s"] / p["off"]["graph_cpu_s"] for p in done],
         "recorded_episodes": len(recorded_ids), "recorded_episodes_missing": missing,
         "paused_episodes_in_file": leaked, "bootstrap_seed": seed,
@@ -252,8 +260,10 @@ def report(res: dict) -> str:
         f"[{pct(res['overhead_tick_median_median_ci95'][0])}, {pct(res['overhead_tick_median_median_ci95'][1])}] "
         f"(bootstrap 95% intervals of the median of pairs)",
         f"CPU a tick: graph {res['graph_cpu_ms_per_tick_off']:.2f} ms paused, {res['graph_cpu_ms_per_tick_on']:.2f} ms "
-        f"recording, recorder {res['recorder_cpu_ms_per_recorded_tick']:.2f} ms: recording adds "
-        f"{pct(res['overhead_cpu'])} to the graph's CPU",
+        f"recording; recorder {res['recorder_cpu_ms_per_tick_recording']:.2f} ms recording, "
+        f"{res['recorder_cpu_ms_per_tick_paused']:.2f} ms paused: recording adds {pct(res['overhead_cpu'])} to the "
+        f"graph's CPU (and {res['recorder_cpu_s_outside_episodes']:.1f} s of recorder CPU outside the episodes: "
+        f"pauses, resumes)",
         f"recording: {res['recorded_episodes'] - len(res['recorded_episodes_missing'])} of {res['recorded_episodes']} "
         f"recorded episodes in the file, {len(res['paused_episodes_in_file'])} paused ones"])
 
