@@ -31,14 +31,14 @@ def _pool_context():
 
 def _init_pool_worker(environ: dict, path: list) -> None:
     """A forked worker takes the environment and sys.path of the evaluate() call (the forkserver has those of its
-    own start, possibly an earlier call's), as a spawned one would, and one thread for torch."""
+    own start, possibly an earlier call's), as a spawned one would, and torch the call's OMP_NUM_THREADS (1 unless set)."""
     global _POOL_SIM
     os.environ.clear()
     os.environ.update(environ)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     sys.path[:] = path
-    if "torch" in sys.modules:   # preloaded: its thread pool size was read before this environment was set
-        sys.modules["torch"].set_num_threads(1)
+    if "torch" in sys.modules:   # preloaded: it read its thread count before this environment was set
+        sys.modules["torch"].set_num_threads(max(1, int(os.environ["OMP_NUM_THREADS"] or 1)))
     from sumo_bridge.simulation import MergeSimulation
     _POOL_SIM = MergeSimulation()
 
