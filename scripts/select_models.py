@@ -40,8 +40,10 @@ import shutil
 import sys
 from pathlib import Path
 
-from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy
-from sumo_bridge.config import repo_relative, repo_root
+sys.path.insert(0, str(Path(__file__).resolve().parent))   # scripts/: reproduce_paper's planner_hash
+
+from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy  # noqa: E402
+from sumo_bridge.config import repo_relative, repo_root  # noqa: E402
 
 TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
 RUN_FILES = ("config.yaml", "train_episodes.csv", "eval.csv", "final_eval.json", "final_eval_episodes.csv",
@@ -57,12 +59,17 @@ def _num(x, default=math.inf) -> float:
     return default if math.isnan(v) else v
 
 
-def eval_seed_base(run: Path) -> int:
-    import yaml
+def trained_with(folder: Path, field: str):
+    """A TrainConfig field of a run, from its resolved config.yaml (read with the project's YAML loader); a config
+    written before the field existed was trained with its default."""
     from ddpg_policy.train_config import TrainConfig
-    cfg = run / "config.yaml"
-    return int(((yaml.safe_load(cfg.read_text()) or {}) if cfg.is_file() else {}).get("eval_seed_base",
-                                                                                     TrainConfig.eval_seed_base))
+    from sumo_bridge.config import parse_yaml
+    cfg = folder / "config.yaml"
+    return ((parse_yaml(cfg.read_text()) or {}) if cfg.is_file() else {}).get(field, getattr(TrainConfig, field))
+
+
+def eval_seed_base(run: Path) -> int:
+    return int(trained_with(run, "eval_seed_base"))
 
 
 CACHE_NAMES = {"rl": "selection_eval_n{}.json", "combined": "selection_combined_n{}.json"}
@@ -86,7 +93,6 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, ag
 def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers: int) -> list[dict]:
     """ST's episodes on the held-out seeds base..base + episodes - 1, cached in the runs folder per planner
     configuration (a prefix of a longer cached evaluation serves too: episode k depends only on its seed)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
     from reproduce_paper import planner_hash
     stem = f"st_reference_{traffic}_s{base}_p{planner_hash('st')}_n"
     for f in sorted(runs_dir.glob(stem + "*.json"), key=lambda f: int(f.stem.rsplit("_n", 1)[1])):
@@ -129,6 +135,7 @@ def combined_score(rl: dict, comb: dict, st_rl: dict, st_comb: dict) -> list[flo
 def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, new_recipe: bool = False,
                eval_episodes: int = 0, workers: int = 2, combined_episodes: int = 0) -> list[dict]:
     out = []
+    st_refs: dict[tuple[int, int], tuple[dict, dict]] = {}   # (seed base, RL episodes) -> ST for RL, for combined
     for run in sorted(runs_dir.glob(f"{traffic}-{algorithm}-s*")):
         summary_path, final_path = run / "run_summary.json", run / "final_eval.json"
         if not (summary_path.is_file() and final_path.is_file() and (run / "artefact" / META_FILE).is_file()):
@@ -152,9 +159,11 @@ def candidates(runs_dir: Path, traffic: str, algorithm: str, models_dir: Path, n
         if combined_episodes:
             from sumo_bridge.metrics import summarize
             comb = held_out_evaluation(run, traffic, combined_episodes, workers, "combined")
-            n_rl = int(final.get("episodes") or 0)
-            st_rows = st_reference(runs_dir, traffic, max(n_rl, combined_episodes), eval_seed_base(run), workers)
-            st_rl, st_comb = summarize(st_rows[:n_rl]), summarize(st_rows[:combined_episodes])
+            n_rl, base = int(final.get("episodes") or 0), eval_seed_base(run)
+            if (base, n_rl) not in st_refs:   # one read and summary per seed base, not one per candidate
+                st_rows = st_reference(runs_dir, traffic, max(n_rl, combined_episodes), base, workers)
+                st_refs[base, n_rl] = summarize(st_rows[:n_rl]), summarize(st_rows[:combined_episodes])
+            st_rl, st_comb = st_refs[base, n_rl]
             out[-1].update({f"combined_{k}": comb.get(k) for k in ("episodes", "crash_rate", "timeout_rate",
                                                                   "mean_abs_jerk", "time_to_merge")})
             out[-1].update({f"st_{k}": st_comb.get(k) for k in ("mean_abs_jerk", "time_to_merge")})
@@ -297,13 +306,7 @@ candidate's figures and score.
 
 def reward_per_step(folder: Path) -> str:
     """w2 of the shipped model, from its resolved training config."""
-    import yaml
-    cfg = folder / "config.yaml"
-    from ddpg_policy.train_config import TrainConfig
-    if not cfg.is_file():
-        return "-"
-    # a config written before the field existed was trained with its default, the paper's
-    return f"{(yaml.safe_load(cfg.read_text()) or {}).get('reward_per_step', TrainConfig.reward_per_step):g}"
+    return f"{trained_with(folder, 'reward_per_step'):g}" if (folder / "config.yaml").is_file() else "-"
 
 
 def write_readme(models_dir: Path) -> None:
