@@ -72,9 +72,12 @@ def recorded_episodes(path: Path) -> dict[int, int]:
 
 
 def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
-            settle: float = 0.3, a_a: bool = False) -> dict:
+            settle: float = 0.3, a_a: bool = False, priority: str | None = None,
+            recorder_params: tuple[str, ...] = ()) -> dict:
     """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
-    paused in both arms, so the "overhead" is the design's noise floor on this machine."""
+    paused in both arms, so the "overhead" is the design's noise floor on this machine. ``priority``: the recorder's
+    (run_graph.py --record-priority; default run_graph's), ``recorder_params``: "name:=value" overrides of its
+    parameters."""
     import rclpy
     import yaml
     from merge_interfaces.msg import EpisodeResult, WorldState
@@ -82,6 +85,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from std_srvs.srv import Trigger
     from run_graph import DEFAULT_RECORD_PRIORITY, lower_priority, node_command
+    priority = priority or DEFAULT_RECORD_PRIORITY
 
     model = model or ROOT / "models" / traffic
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
@@ -108,9 +112,9 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     recorder = subprocess.Popen(
         node_command(graph, "recorder", [f"output:={recording}", f"traffic_model:={traffic}", f"seed:={seed}",
-                                         "agent:=combined"]),
+                                         "agent:=combined", *recorder_params]),
         stdout=open(tmp / "recorder.log", "w"), stderr=subprocess.STDOUT,
-        preexec_fn=lower_priority(DEFAULT_RECORD_PRIORITY), env=env)
+        preexec_fn=lower_priority(priority), env=env)
 
     def spin_until(pred, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -223,6 +227,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     res = {
         "design": "paired episodes: each seed run once recording and once with the recorder paused" if not a_a else
                   "A/A: paired episodes, the recorder paused in both arms (the noise floor)",
+        "recorder_priority": priority, "recorder_params": list(recorder_params),
         "traffic": traffic, "pairs": len(done), "first_seed": seed, "first_arm": order,
         "ticks_per_arm": int(on.size),
         "median_tick_off_ms": float(np.median(off)), "median_tick_on_ms": float(np.median(on)),
@@ -269,6 +274,7 @@ def report(res: dict) -> str:
 
 
 def main() -> int:
+    from run_graph import record_priority
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--pairs", type=int, default=60, help="episode seeds, each run once per arm")
     ap.add_argument("--traffic", default="heavy")
@@ -278,9 +284,17 @@ def main() -> int:
     ap.add_argument("--settle", type=float, default=0.3, help="s after a pause/resume is seen, before the episode")
     ap.add_argument("--a-a", action="store_true",
                     help="A/A run: the recorder paused in both arms; what the design reports when nothing differs")
+    ap.add_argument("--record-priority", type=record_priority, default=None, metavar="idle|nice:N|normal",
+                    help="the recorder's CPU priority (default: run_graph.py --record's)")
+    ap.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="override one of the recorder's parameters (repeatable)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
-    res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a)
+    bad = [p for p in a.recorder_param if ":=" not in p]
+    if bad:
+        ap.error(f"--recorder-param expects NAME:=VALUE, got {', '.join(bad)}")
+    res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a, a.record_priority,
+                  tuple(a.recorder_param))
     print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)

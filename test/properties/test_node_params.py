@@ -20,6 +20,14 @@ def test_recorder_names_an_unknown_key():
         from_dict(RecorderParams, {"drain_quite": 0.3}, "recorder")
 
 
+@pytest.mark.parametrize("key,value,message", [("zstd_level", 0, "zstd_level must be 1..22"),
+                                               ("zstd_level", 23, "zstd_level must be 1..22"),
+                                               ("reliability", "reliable", "reliability must be match or best_effort")])
+def test_recorder_names_a_bad_compression_level_or_reliability(key, value, message):
+    with pytest.raises(ConfigError, match=message):
+        from_dict(RecorderParams, {key: value}, "recorder")
+
+
 def test_relay_names_a_negative_reader_count_and_an_unknown_key():
     with pytest.raises(ConfigError, match="min_output_readers must be >= 0"):
         from_dict(RelayParams, {"min_output_readers": -1}, "fault_relay")

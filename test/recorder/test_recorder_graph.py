@@ -81,6 +81,8 @@ def test_recording_has_every_topic_decodable_schemas_and_metadata(recording):
     assert json.loads(md["bridge_parameters"]["traffic_model"]) == "low"
     skipped = json.loads(md["recorder"]["skipped_topics"])
     assert any(k.startswith("/recorder_test/bogus") for k in skipped), skipped
+    assert json.loads(md["recorder"]["lost_messages"]) == {}
+    assert "/merge/world_state" not in json.loads(md["recorder"]["loss_unchecked_topics"])   # one publisher
 
 
 def rec_decode(rec, topic):
@@ -324,3 +326,30 @@ def test_pause_unsubscribes_and_resume_records_again(ros, tmp_path):
     assert set(range(resumed_at + 3, last - 3)) <= ticks    # after the resume, once matched
     pauses = json.loads(r.metadata["recorder"]["pauses"])
     assert len(pauses) == 1 and pauses[0][0] < pauses[0][1]
+    assert json.loads(r.metadata["recorder"]["lost_messages"]) == {}   # what went by while paused is not lost
+
+
+def test_messages_the_recorder_could_not_keep_are_counted_as_lost(ros, tmp_path):
+    """A burst larger than the recorder's queue (depth 5, taken every 0.5 s): DDS keeps the newest 5, and the gap in
+    the publisher's sequence numbers is reported: recorded + lost = published."""
+    from std_msgs.msg import String
+    out = tmp_path / "burst.mcap"
+    topic = "/recorder_test/burst"
+    pub = ros.create_publisher(String, topic, QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+    rec = start_recorder(ros, out, topics=json.dumps([f"{topic}:std_msgs/msg/String", f"{WORLD}:merge_interfaces/msg/WorldState"]),
+                         depth=5, take_period=0.5, log_name="rec_burst")
+    try:
+        assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 10.0)
+        pub.publish(String(data="first"))
+        spin_until(ros, lambda: False, 1.2)            # taken
+        for k in range(100):
+            pub.publish(String(data=f"burst {k}"))
+        spin_until(ros, lambda: False, 1.2)
+    finally:
+        assert stop(rec) == 0
+        ros.destroy_publisher(pub)
+    r = load_recording(out)
+    recorded = r.counts().get(topic, 0)
+    lost = json.loads(r.metadata["recorder"]["lost_messages"]).get(topic, 0)
+    assert recorded < 101 and lost > 0, (recorded, lost)
+    assert recorded + lost == 101

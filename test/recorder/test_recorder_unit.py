@@ -72,6 +72,49 @@ def test_complete_file_reads_back(tmp_path):
     assert [m.sequence for m in rec.messages] == list(range(60))
 
 
+@pytest.mark.parametrize("level", [1, 9])
+def test_chunks_are_compressed_at_the_chosen_zstd_level(tmp_path, monkeypatch, level):
+    import mcap.writer
+    import zstandard
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    from merge_recorder.mcap_io import use_zstd_level
+    monkeypatch.setattr(mcap.writer, "zstandard", mcap.writer.zstandard)   # undone after the test
+    use_zstd_level(level)
+    path = tmp_path / "z.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=1 << 16, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema(TYPES[0], "ros2msg", message_definition(TYPES[0]).encode())
+        cid = w.register_channel("/merge/world_state", "cdr", sid)
+        for k in range(400):
+            w.add_message(cid, log_time=k, data=serialize_message(world(k, n=12)), publish_time=k, sequence=k)
+        w.finish()
+    chunks = [r for r in StreamReader(str(path), emit_chunks=True).records if isinstance(r, Chunk)]
+    assert len(chunks) > 1 and all(c.compression == "zstd" for c in chunks)
+    for c in chunks:
+        raw = zstandard.decompress(c.data)
+        assert len(raw) == c.uncompressed_size
+        assert c.data == zstandard.ZstdCompressor(level=level).compress(raw)
+        assert c.data != zstandard.ZstdCompressor(level=19).compress(raw)
+    assert len(load_recording(path).messages) == 400
+
+
+def test_sequence_gaps_count_lost_messages_of_a_single_publisher():
+    from merge_recorder.recorder_node import SequenceGaps
+    g = SequenceGaps()
+    assert g.update("/a", 1, [1, 2, 3]) == 0
+    assert g.update("/a", 1, [4, 7, 8]) == 2          # 5 and 6 never arrived
+    assert g.update("/a", 1, [10]) == 1               # across batches too
+    assert g.update("/a", 1, [1, 2]) == 0             # a restarted publisher numbers from 1 again
+    assert g.update("/b", 2, [5, 1, 6, 2]) == 0       # two publishers interleave: not checked
+    g.forget()                                        # paused: what was published meanwhile is not lost
+    assert g.update("/a", 1, [50, 51]) == 0
+    assert g.update("/c", 1, [None]) == 0             # an RMW without sequence numbers
+    assert g.lost == {"/a": 3} and g.unchecked == {"/b", "/c"}
+
+
 def test_truncated_file_reports_what_is_readable_and_repair_recovers_it(tmp_path):
     full = tmp_path / "full.mcap"
     write_file(full, finish=False)   # as after a kill -9: no chunk in progress, no summary, no footer

@@ -297,6 +297,21 @@ def iter_decoded(rec: Recording, topics: Iterable[str], decoders: Decoders | Non
 
 
 # ---------------------------------------------------------------------------------------------------- writing
+def use_zstd_level(level: int) -> None:
+    """Make every mcap Writer of this process compress its zstd chunks at ``level``, with one reused compressor.
+
+    mcap's Writer (1.x) has no level parameter: it calls ``zstandard.compress(chunk)`` through its module's name
+    ``zstandard`` (zstd's default level 3, a new compressor for every chunk). Not thread-safe: one writing thread."""
+    import types
+
+    import mcap.writer
+    import zstandard
+    if not hasattr(mcap.writer, "zstandard"):
+        raise RuntimeError("mcap.writer no longer compresses through its 'zstandard' name; use_zstd_level needs "
+                           "updating for this mcap version")
+    mcap.writer.zstandard = types.SimpleNamespace(compress=zstandard.ZstdCompressor(level=level).compress)
+
+
 def write_recording(rec: Recording, dst: str | Path, extra: Iterable[RecordedMessage] = (), library: str = "",
                     metadata: dict[str, dict[str, str]] | None = None) -> int:
     """Write ``rec`` (schemas, channels, messages, metadata) and the ``extra`` messages, merged in log-time order, to

@@ -7,9 +7,22 @@ its publishers (best effort / transient local where every publisher is), depth `
 
 Batch takes: the subscriptions belong to a second node that no executor spins, so a message does not wake the
 recorder's Python thread (a lockstep graph publishes ~7 messages a tick, ~100 ticks a second, and each wake-up on a
-2-core machine delays the graph's own hops); every ``take_period`` s a timer takes everything queued on every
-subscription, orders the batch by receive time and writes it. Log time = the DDS receive timestamp, publish time =
-the writer's source timestamp (both wall clock, from the message info of each take).
+2-core machine delays the graph's own hops); every ``take_period`` s one timer takes everything queued on every
+subscription, orders the batch by receive time and writes it (and, when due, discovers topics and writes the chunk).
+Log time = the DDS receive timestamp, publish time = the writer's source timestamp (both wall clock, from the message
+info of each take).
+
+Reliability (``reliability``): "best_effort" (the default) subscribes every volatile topic best effort, so the
+recorder never acknowledges a sample: a reliable reader costs each publisher's process an ACKNACK wake-up per
+heartbeat and the recorder a timer event (scripts/bench_recording.py --compare-param reliability:=match measures
+both in one run). Over shared memory on one host a best-effort sample is lost only when the recorder's receive
+queue overflows, and a reliable one then too, once the publisher's depth-10 history has moved on. A topic whose
+publishers all offer transient local (latched) stays reliable and transient local. "match" subscribes reliable unless
+a publisher is best effort (rosbag2's rule).
+
+Losses are counted, not silent: on a topic with one publisher, a gap in the publisher's sequence numbers is that many
+messages lost (logged, and listed in the "recorder" metadata record); topics taken while they had several publishers
+cannot be checked that way and are listed as unchecked.
 
 A topic whose type has no .msg definition under the ament prefixes or no Python class is skipped, logged once and
 listed in the "recorder" metadata record at close; the recorder never takes the graph down (every callback catches).
@@ -60,7 +73,7 @@ from sumo_bridge.config import ConfigError, from_dict, repo_root
 from sumo_bridge.ros_io import all_params, make_executor, stop_on_signals
 
 from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
-    message_definition
+    message_definition, use_zstd_level
 
 DEFAULT_TOPICS = [
     "/merge/world_state:merge_interfaces/msg/WorldState",
@@ -99,6 +112,9 @@ class RecorderParams:
     chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
     flush_period: float = 1.0        # s (wall): a chunk is written at least this often (bounds kill -9 loss)
     compression: str = "zstd"        # zstd | lz4 | none
+    zstd_level: int = 1              # 1..22; level 1 compresses a chunk in about half the time of zstd's default 3,
+                                     # for ~4% more bytes (the recorder's CPU is what the graph pays for)
+    reliability: str = "best_effort"  # best_effort (volatile topics; latched ones stay reliable) | match (see doc)
     # what the run was; written into the "run" metadata record (the bridge's own parameters are read as well)
     scenario: str = ""               # scenario file (default config/scenario.yaml)
     traffic_model: str = ""
@@ -118,6 +134,10 @@ class RecorderParams:
     def __post_init__(self) -> None:
         if self.compression not in ("zstd", "lz4", "none"):
             raise ConfigError(f"recorder.compression must be zstd, lz4 or none, got {self.compression!r}")
+        if not 1 <= self.zstd_level <= 22:
+            raise ConfigError(f"recorder.zstd_level must be 1..22, got {self.zstd_level}")
+        if self.reliability not in ("match", "best_effort"):
+            raise ConfigError(f"recorder.reliability must be match or best_effort, got {self.reliability!r}")
         bad = [f"{k} = {getattr(self, k)!r}" for k in ("chunk_size", "flush_period", "discovery_period", "depth",
                                                         "drain_quiet", "drain_timeout", "take_period") if getattr(self, k) <= 0]
         if bad:
@@ -141,6 +161,39 @@ def code_revision(root: Path) -> str:
         return f"unknown ({exc})"
 
 
+class SequenceGaps:
+    """Messages lost per topic, from the publication sequence numbers DDS gives every take: a publisher numbers its
+    messages 1, 2, 3, ..., so on a topic with one publisher a jump from n to n + k means k - 1 messages never arrived.
+    A smaller number than the last is a new publisher (restarted): counting starts again. Batches taken while the
+    topic had several matched publishers (their numbers interleave) are not checked; those topics are listed."""
+
+    def __init__(self) -> None:
+        self.last: dict[str, int] = {}      # topic -> last sequence number taken
+        self.lost: dict[str, int] = {}      # topic -> messages missing
+        self.unchecked: set[str] = set()
+
+    def update(self, topic: str, publishers: int, sequence: list) -> int:
+        """Account one batch of ``topic`` (sequence numbers in take order; None where the RMW gives none) taken
+        while ``publishers`` publishers were matched; returns the messages found missing."""
+        if publishers > 1 or not sequence or sequence[0] is None:
+            self.last.pop(topic, None)
+            self.unchecked.add(topic)
+            return 0
+        last, missing = self.last.get(topic), 0
+        for seq in sequence:
+            if last is not None and seq > last + 1:
+                missing += seq - last - 1
+            last = seq
+        self.last[topic] = last
+        if missing:
+            self.lost[topic] = self.lost.get(topic, 0) + missing
+        return missing
+
+    def forget(self) -> None:
+        """Nothing taken for a while on purpose (paused): the next numbers start afresh."""
+        self.last.clear()
+
+
 class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder", automatically_declare_parameters_from_overrides=True)
@@ -149,6 +202,7 @@ class Recorder(Node):
         self.path = Path(self.p.output) if self.p.output else default_output()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.file = open(self.path, "wb")
+        use_zstd_level(self.p.zstd_level)
         comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
         self.writer = Writer(self.file, chunk_size=self.p.chunk_size, compression=comp[self.p.compression])
         self.writer.start(profile="ros2", library="merge_recorder")
@@ -162,6 +216,7 @@ class Recorder(Node):
         self.readers = rclpy.create_node("recorder_readers", context=self.context)   # never spun: see the module doc
         self.types: dict[str, str] = {}          # topic -> type
         self.counts: dict[str, int] = {}
+        self.gaps = SequenceGaps()
         self.skipped: dict[str, str] = {}        # "topic (type)" -> why
         self.errors = 0
         self.unflushed = 0
@@ -180,9 +235,9 @@ class Recorder(Node):
                 self.gated = type_name
             elif topic and type_name:
                 self.subscribe(topic, type_name)
-        self.create_timer(self.p.discovery_period, self.safe(self.discover))
-        self.create_timer(min(0.25, self.p.flush_period), self.safe(self.maybe_flush))
-        self.create_timer(self.p.take_period, self.safe(self.take_all))
+        self.next_discovery = time.monotonic() + self.p.discovery_period
+        # one timer for takes, discovery and flushes: every wake-up of this process costs the graph a core
+        self.tick_timer = self.create_timer(self.p.take_period, self.safe(self.on_timer))
         self.create_service(Trigger, "~/pause", self.answering(self.pause))
         self.create_service(Trigger, "~/resume", self.answering(self.resume))
         self.discover()
@@ -221,6 +276,8 @@ class Recorder(Node):
                 qos.reliability = ReliabilityPolicy.BEST_EFFORT
             if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
                 qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        if self.p.reliability == "best_effort" and qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
         return qos
 
     # ------------------------------------------------------------------ topics
@@ -265,18 +322,30 @@ class Recorder(Node):
             self.subscribe(topic, types[0])
         self.maybe_fetch_bridge_params()
 
+    def on_timer(self) -> None:
+        self.take_all()
+        now = time.monotonic()
+        if now >= self.next_discovery:
+            self.next_discovery = now + self.p.discovery_period
+            self.discover()
+        self.maybe_flush()
+
     def take_all(self) -> int:
         """Take every queued message of every subscription, write them in receive-time order; returns how many."""
         batch = []
         for topic, sub in list(self.subs.items()):
+            start = len(batch)
             with sub.handle:
                 while (got := sub.handle.take_message(sub.msg_type, True)) is not None:
                     data, info = got
-                    batch.append((info["received_timestamp"], info["source_timestamp"], topic, data))
+                    batch.append((info["received_timestamp"], info["source_timestamp"], topic, data,
+                                  info.get("publication_sequence_number")))
+            if len(batch) > start:
+                self.check_sequence(topic, sub, batch[start:])
         batch.sort(key=lambda b: b[0])
         if batch:
             self.newest_source_ns = max(self.newest_source_ns, max(b[1] for b in batch))
-        for received, source, topic, data in batch:
+        for received, source, topic, data, _ in batch:
             try:
                 cid = self.channels.get(topic)
                 if cid is None:
@@ -293,6 +362,12 @@ class Recorder(Node):
         if batch:
             self.last_message = time.monotonic()
         return len(batch)
+
+    def check_sequence(self, topic: str, sub, taken: list) -> None:
+        missing = self.gaps.update(topic, sub.get_publisher_count(), [t[4] for t in taken])
+        if missing:
+            self.get_logger().warning(f"{topic}: {missing} messages lost (gap in the publisher's sequence numbers; "
+                                      f"{self.gaps.lost[topic]} so far)", throttle_duration_sec=2.0)
 
     def answering(self, fn):
         """A Trigger service callback over ``fn() -> message``: a refusal (ValueError) or a failure is the answer,
@@ -317,6 +392,8 @@ class Recorder(Node):
             for sub in self.subs.values():
                 self.readers.destroy_subscription(sub)
             self.subs.clear()
+            self.gaps.forget()              # what is published while paused is not a loss
+            self.tick_timer.cancel()        # nothing to take: a paused recorder does not wake
             self.pauses.append([time.time_ns(), None])
         self.flush()
         return f"paused: {len(self.paused_topics)} topics unsubscribed"
@@ -326,6 +403,7 @@ class Recorder(Node):
             raise ValueError("not paused")
         topics, self.paused_topics = self.paused_topics, None
         self.pauses[-1][1] = time.time_ns()
+        self.tick_timer.reset()
         for topic, type_name in topics.items():
             self.subscribe(topic, type_name)
         self.discover()
@@ -433,6 +511,8 @@ class Recorder(Node):
             "duration_s": f"{(stop_ns - self.started_ns) * 1e-9:.3f}",
             "message_counts": json.dumps(self.counts, sort_keys=True),
             "skipped_topics": json.dumps(self.skipped, sort_keys=True),
+            "lost_messages": json.dumps(self.gaps.lost, sort_keys=True),
+            "loss_unchecked_topics": json.dumps(sorted(self.gaps.unchecked)),
             "callback_errors": str(self.errors),
             "pauses": json.dumps(self.pauses),
             "bridge_parameters": self.bridge_params_state,
