@@ -59,25 +59,27 @@ def tree_cpu_s(root: int) -> float:
     return sum(procs[pid][1] for pid in tree if pid in procs) / os.sysconf("SC_CLK_TCK")
 
 
-def recorded_episodes(path: Path) -> dict[int, int]:
-    """episode_id -> world states recorded."""
+def recorded_episodes(path: Path) -> tuple[dict[int, int], dict[str, int]]:
+    """episode_id -> world states recorded, and the recorder's count of lost messages per topic."""
     from merge_interfaces.msg import WorldState
     from merge_recorder.mcap_io import load_recording
     from rclpy.serialization import deserialize_message
+    rec = load_recording(path)
     out: dict[int, int] = {}
-    for m in load_recording(path).on(WORLD_TOPIC):
+    for m in rec.on(WORLD_TOPIC):
         e = deserialize_message(m.data, WorldState).episode_id
         out[e] = out.get(e, 0) + 1
-    return out
+    return out, json.loads(rec.metadata.get("recorder", {}).get("lost_messages", "{}"))
 
 
 def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
             settle: float = 0.3, a_a: bool = False, priority: str | None = None,
-            recorder_params: tuple[str, ...] = ()) -> dict:
+            recorder_params: tuple[str, ...] = (), compare_params: tuple[str, ...] = ()) -> dict:
     """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
     paused in both arms, so the "overhead" is the design's noise floor on this machine. ``priority``: the recorder's
     (run_graph.py --record-priority; default run_graph's), ``recorder_params``: "name:=value" overrides of its
-    parameters."""
+    parameters. ``compare_params``: a second recorder (namespace /compare) with these overrides on top, and a third
+    arm per seed in which it records instead: two recorder designs measured against the same paused episodes."""
     import rclpy
     import yaml
     from merge_interfaces.msg import EpisodeResult, WorldState
@@ -101,28 +103,34 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                              qos)
     node.create_subscription(EpisodeResult, "/merge/episode_result", lambda m: finished.add(m.episode_id), qos)
     reset = node.create_client(ResetEpisode, "/merge/reset")
-    pause = node.create_client(Trigger, "/recorder/pause")
-    resume = node.create_client(Trigger, "/recorder/resume")
     tmp = Path(tempfile.mkdtemp(prefix="bench_recording_"))
-    recording = tmp / "paired.mcap"
+    # recorder "on" (/recorder) and, with compare_params, "on_b" (/compare/recorder); each arm records with one
+    recorder_arms = {"on": ("/recorder", list(recorder_params))}
+    if compare_params:
+        recorder_arms["on_b"] = ("/compare/recorder", list(recorder_params) + list(compare_params))
     graph_proc = subprocess.Popen(
         [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined", "--episodes", "1000000",
          "--traffic", traffic, "--no-record", "--param", f"ddpg_policy:model_dir:={model}",
          "--param", "sumo_bridge:episodes:=0"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    recorder = subprocess.Popen(
-        node_command(graph, "recorder", [f"output:={recording}", f"traffic_model:={traffic}", f"seed:={seed}",
-                                         "agent:=combined", *recorder_params]),
-        stdout=open(tmp / "recorder.log", "w"), stderr=subprocess.STDOUT,
-        preexec_fn=lower_priority(priority), env=env)
+    recorders, files, services = {}, {}, {}
+    for arm, (name, params) in recorder_arms.items():
+        files[arm] = tmp / f"paired_{arm}.mcap"
+        remaps = ["__ns:=/compare"] if name.startswith("/compare/") else []
+        recorders[arm] = subprocess.Popen(
+            node_command(graph, "recorder", [f"output:={files[arm]}", f"traffic_model:={traffic}", f"seed:={seed}",
+                                             "agent:=combined", *params], remaps),
+            stdout=open(tmp / f"recorder_{arm}.log", "w"), stderr=subprocess.STDOUT,
+            preexec_fn=lower_priority(priority), env=env)
+        services[arm] = (node.create_client(Trigger, f"{name}/pause"), node.create_client(Trigger, f"{name}/resume"))
 
     def spin_until(pred, timeout: float) -> bool:
         end = time.monotonic() + timeout
         while time.monotonic() < end:
             if pred():
                 return True
-            if graph_proc.poll() is not None or recorder.poll() is not None:
-                raise SystemExit("the graph or the recorder stopped; see log/graph/ and " + str(tmp))
+            if graph_proc.poll() is not None or any(r.poll() is not None for r in recorders.values()):
+                raise SystemExit("the graph or a recorder stopped; see log/graph/ and " + str(tmp))
             rclpy.spin_once(node, timeout_sec=0.02)
         return pred()
 
@@ -134,41 +142,60 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
             raise SystemExit(f"{cli.srv_name} did not answer")
         return fut.result()
 
+    def recorders_cpu() -> dict[str, float]:
+        return {arm: tree_cpu_s(r.pid) for arm, r in recorders.items()}
+
     rng = np.random.default_rng(seed)
-    done = []   # per seed: {"on": {...}, "off": {...}}
+    done = []   # per seed: {arm: {...}} for "off", "on" (and "on_b")
     order = []
-    recorded_ids: list[int] = []
-    off_ids: list[int] = []
+    recorded_ids: dict[str, list[int]] = {arm: [] for arm in recorders}
+    active = set(recorders)   # recorders not paused
     try:
-        # the recorder, the planners and the supervisor subscribed (and this script)
-        if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph["agents"]["combined"]) + 2
-                          and node.count_publishers("/merge/jerk_command") > 0, 60.0):
+        # the recorders, the planners and the supervisor subscribed (and this script)
+        if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph["agents"]["combined"]) + 1
+                          + len(recorders) and node.count_publishers("/merge/jerk_command") > 0, 60.0):
             raise SystemExit("the graph did not come up")
-        recording_now = True
-        n_on = node.count_subscribers(WORLD_TOPIC)
-        for k in range(warmup):
-            eid = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=seed + pairs + k)).episode_id
-            if not spin_until(lambda: eid in finished, 120.0):
-                raise SystemExit(f"warm-up episode {eid} did not finish")
-            recorded_ids.append(eid)
-        recorder_cpu0 = tree_cpu_s(recorder.pid)
+        n_graph = node.count_subscribers(WORLD_TOPIC) - len(recorders)   # without any recorder
+
+        def record_with(arm: str | None) -> None:
+            """Pause every recorder but ``arm``'s, resume that one; wait until the subscriptions show it."""
+            changed = False
+            for other in sorted(active - {arm}):
+                r = call(services[other][0], Trigger.Request())
+                if not r.success:
+                    raise SystemExit(f"{other} recorder: {r.message}")
+                active.discard(other)
+                changed = True
+            if arm is not None and arm not in active:
+                r = call(services[arm][1], Trigger.Request())
+                if not r.success:
+                    raise SystemExit(f"{arm} recorder: {r.message}")
+                active.add(arm)
+                changed = True
+            target = n_graph + len(active)
+            if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) == target, 10.0):
+                raise SystemExit("the recorders' subscriptions did not (dis)appear")
+            if changed:
+                time.sleep(settle)   # matching of every topic, and the pause's last write
+
+        for arm in recorders:   # first-call costs of each recorder (and of the graph)
+            record_with(arm)
+            for k in range(warmup):
+                eid = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=seed + pairs + k)).episode_id
+                if not spin_until(lambda: eid in finished, 120.0):
+                    raise SystemExit(f"warm-up episode {eid} did not finish")
+                recorded_ids[arm].append(eid)
+        cpu_start = recorders_cpu()
+        arm_names = ["off"] + list(recorders)
         for p in range(pairs):
             episode_seed = seed + p
-            arms = ("on", "off") if rng.random() < 0.5 else ("off", "on")
-            order.append(arms[0])
+            arms = [arm_names[i] for i in rng.permutation(len(arm_names))]
+            order.append(arms[0] if len(arms) == 2 else "".join(a[-1] for a in arms))
             pair = {}
             for arm in arms:
-                want = arm == "on" and not a_a
-                if want != recording_now:
-                    r = call(resume if want else pause, Trigger.Request())
-                    if not r.success:
-                        raise SystemExit(f"recorder: {r.message}")
-                    recording_now = want
-                    target = n_on if want else n_on - 1
-                    if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) == target, 10.0):
-                        raise SystemExit("the recorder's subscriptions did not (dis)appear")
-                    time.sleep(settle)   # matching of every topic, and the pause's last write
-                cpu0, rec0 = tree_cpu_s(graph_proc.pid), tree_cpu_s(recorder.pid)
+                rec_arm = None if arm == "off" or a_a else arm
+                record_with(rec_arm)
+                cpu0, rec0 = tree_cpu_s(graph_proc.pid), recorders_cpu()
                 r = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=episode_seed))
                 if not r.success:
                     raise SystemExit(f"reset: {r.message}")
@@ -178,22 +205,29 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                 spin_until(lambda: False, 0.1)   # the result can overtake the last world states (other topic)
                 ticks = sorted(arrivals.pop(eid, []))
                 t = np.array([x for _, x in ticks])
+                rec1 = recorders_cpu()
                 pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3,
                              "graph_cpu_s": tree_cpu_s(graph_proc.pid) - cpu0,
-                             "recorder_cpu_s": tree_cpu_s(recorder.pid) - rec0}
-                (recorded_ids if want else off_ids).append(eid)
-            if pair["on"]["ticks"] != pair["off"]["ticks"]:
-                raise SystemExit(f"seed {episode_seed}: the two runs had different ticks ({len(pair['on']['ticks'])} vs "
-                                 f"{len(pair['off']['ticks'])}): not the same episode")
+                             "recorder_cpu_s": sum(rec1[a] - rec0[a] for a in rec1),
+                             "recording_recorder_cpu_s": rec1[rec_arm] - rec0[rec_arm] if rec_arm else 0.0}
+                if rec_arm is not None:
+                    recorded_ids[rec_arm].append(eid)
+            lengths = {arm: len(pair[arm]["ticks"]) for arm in pair}
+            if any(pair[arm]["ticks"] != pair["off"]["ticks"] for arm in pair):
+                raise SystemExit(f"seed {episode_seed}: the runs had different ticks ({lengths}): not the same "
+                                 "episode")
             done.append(pair)
-        recorder_cpu = tree_cpu_s(recorder.pid) - recorder_cpu0   # the whole comparison, pauses and resumes too
+        cpu_end = recorders_cpu()
+        recorder_cpu = sum(cpu_end[a] - cpu_start[a] for a in cpu_end)   # the whole comparison, pauses too
     finally:
-        if recorder.poll() is None:
-            recorder.send_signal(signal.SIGINT)
+        for r in recorders.values():
+            if r.poll() is None:
+                r.send_signal(signal.SIGINT)
+        for r in recorders.values():
             try:
-                recorder.wait(timeout=30)
+                r.wait(timeout=30)
             except subprocess.TimeoutExpired:
-                recorder.kill()
+                r.kill()
         if graph_proc.poll() is None:
             os.killpg(graph_proc.pid, signal.SIGINT)
             try:
@@ -203,74 +237,116 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
         node.destroy_node()
         rclpy.try_shutdown()
 
-    total_ratio = np.array([p["on"]["periods_ms"].sum() / p["off"]["periods_ms"].sum() for p in done])
-    median_ratio = np.array([np.median(p["on"]["periods_ms"]) / np.median(p["off"]["periods_ms"]) for p in done])
     boot_rng = np.random.default_rng(seed)
-
-    def ci(x, stat=np.mean):
-        boot = [float(stat(boot_rng.choice(x, x.size))) for _ in range(10000)]
-        return [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)]
-
-    # CPU: far less noisy than wall time on this machine (a pair's two runs of one episode differ by up to +-40% in
-    # wall time); the graph's own CPU (the recorder's subscriptions cost its publishers) and the recorder's
-    graph_on = sum(p["on"]["graph_cpu_s"] for p in done)
-    graph_off = sum(p["off"]["graph_cpu_s"] for p in done)
-    # the recorder while it records an episode (its last take lands within the 0.1 s after the result), and what
-    # it spends outside the episodes: pausing, resuming (DDS matching of its readers) and idling while paused
-    rec_on = sum(p["on"]["recorder_cpu_s"] for p in done)
-    rec_off = sum(p["off"]["recorder_cpu_s"] for p in done)
-    on = np.concatenate([p["on"]["periods_ms"] for p in done])
     off = np.concatenate([p["off"]["periods_ms"] for p in done])
-    in_file = recorded_episodes(recording)
-    missing = [e for e in recorded_ids if in_file.get(e, 0) == 0]
-    leaked = [e for e in off_ids if in_file.get(e, 0) > 0]
     res = {
         "design": "paired episodes: each seed run once recording and once with the recorder paused" if not a_a else
                   "A/A: paired episodes, the recorder paused in both arms (the noise floor)",
         "recorder_priority": priority, "recorder_params": list(recorder_params),
         "traffic": traffic, "pairs": len(done), "first_seed": seed, "first_arm": order,
-        "ticks_per_arm": int(on.size),
-        "median_tick_off_ms": float(np.median(off)), "median_tick_on_ms": float(np.median(on)),
-        "p99_tick_off_ms": float(np.percentile(off, 99)), "p99_tick_on_ms": float(np.percentile(on, 99)),
+        "ticks_per_arm": int(off.size),
+        "median_tick_off_ms": float(np.median(off)), "p99_tick_off_ms": float(np.percentile(off, 99)),
+        "graph_cpu_ms_per_tick_off": 1e3 * sum(p["off"]["graph_cpu_s"] for p in done) / off.size,
+        "recorder_cpu_ms_per_tick_paused": 1e3 * sum(p["off"]["recorder_cpu_s"] for p in done) / off.size,
+        **arm_figures(done, "on", boot_rng),
+        "bootstrap_seed": seed,
+    }
+    res["recorder_cpu_s_outside_episodes"] = recorder_cpu - sum(p[a]["recorder_cpu_s"] for p in done for a in p)
+    read = {arm: recorded_episodes(path) for arm, path in files.items()}
+    in_files = {arm: r[0] for arm, r in read.items()}
+    all_ids = {e for p in done for a in p for e in [p[a]["episode_id"]]} | {e for ids in recorded_ids.values()
+                                                                             for e in ids}
+    check = {arm: {"recorded": recorded_ids[arm],
+                   "missing": [e for e in recorded_ids[arm] if in_files[arm].get(e, 0) == 0],
+                   "leaked": sorted(e for e in all_ids - set(recorded_ids[arm]) if in_files[arm].get(e, 0) > 0)}
+             for arm in files}
+    res.update(recorded_episodes=len(check["on"]["recorded"]), recorded_episodes_missing=check["on"]["missing"],
+               paused_episodes_in_file=check["on"]["leaked"], lost_messages=read["on"][1])
+    if compare_params:
+        b = arm_figures(done, "on_b", boot_rng)
+        ratio = np.array([p["on_b"]["periods_ms"].sum() / p["on"]["periods_ms"].sum() for p in done])
+        res["compare"] = {
+            "recorder_params": list(recorder_params) + list(compare_params), **b,
+            "episode_time_b_over_a_median_of_pairs": float(np.median(ratio) - 1),
+            "episode_time_b_over_a_median_ci95": bootstrap_ci(ratio, np.median, boot_rng),
+            "recorded_episodes": len(check["on_b"]["recorded"]),
+            "recorded_episodes_missing": check["on_b"]["missing"],
+            "paused_episodes_in_file": check["on_b"]["leaked"], "lost_messages": read["on_b"][1]}
+    return res
+
+
+def bootstrap_ci(x: np.ndarray, stat, rng) -> list[float]:
+    """95% bootstrap interval of ``stat`` of the ratios ``x``, as overheads (ratio - 1)."""
+    boot = [float(stat(rng.choice(x, x.size))) for _ in range(10000)]
+    return [float(np.percentile(boot, 2.5) - 1), float(np.percentile(boot, 97.5) - 1)]
+
+
+def arm_figures(done: list[dict], arm: str, rng) -> dict:
+    """What recording in ``arm`` adds against the paused runs of the same seeds: wall time (per-pair ratios of the
+    episode time and of the tick median) and CPU (the graph's processes and the recorders', from /proc). CPU is far
+    less noisy than wall time on this machine (a pair's runs of one episode differ by up to +-40% in wall time)."""
+    total_ratio = np.array([p[arm]["periods_ms"].sum() / p["off"]["periods_ms"].sum() for p in done])
+    median_ratio = np.array([np.median(p[arm]["periods_ms"]) / np.median(p["off"]["periods_ms"]) for p in done])
+    on = np.concatenate([p[arm]["periods_ms"] for p in done])
+    graph_on = sum(p[arm]["graph_cpu_s"] for p in done)
+    graph_off = sum(p["off"]["graph_cpu_s"] for p in done)
+    # the recorders while one records an episode (its last take lands within the 0.1 s after the result)
+    rec_on = sum(p[arm]["recorder_cpu_s"] for p in done)
+    rec_off = sum(p["off"]["recorder_cpu_s"] for p in done)
+    return {
+        "median_tick_on_ms": float(np.median(on)), "p99_tick_on_ms": float(np.percentile(on, 99)),
         "episode_time_ratios": total_ratio.tolist(),
         "overhead_episode_time_median_of_pairs": float(np.median(total_ratio) - 1),
-        "overhead_episode_time_mean_ci95": ci(total_ratio),
-        "overhead_episode_time_median_ci95": ci(total_ratio, np.median),
+        "overhead_episode_time_mean_ci95": bootstrap_ci(total_ratio, np.mean, rng),
+        "overhead_episode_time_median_ci95": bootstrap_ci(total_ratio, np.median, rng),
         "tick_median_ratios": median_ratio.tolist(),
         "overhead_tick_median_median_of_pairs": float(np.median(median_ratio) - 1),
-        "overhead_tick_median_mean_ci95": ci(median_ratio),
-        "overhead_tick_median_median_ci95": ci(median_ratio, np.median),
-        "graph_cpu_ms_per_tick_off": 1e3 * graph_off / off.size, "graph_cpu_ms_per_tick_on": 1e3 * graph_on / on.size,
+        "overhead_tick_median_mean_ci95": bootstrap_ci(median_ratio, np.mean, rng),
+        "overhead_tick_median_median_ci95": bootstrap_ci(median_ratio, np.median, rng),
+        "graph_cpu_ms_per_tick_on": 1e3 * graph_on / on.size,
         "recorder_cpu_ms_per_tick_recording": 1e3 * rec_on / on.size,
-        "recorder_cpu_ms_per_tick_paused": 1e3 * rec_off / off.size,
-        "recorder_cpu_s_outside_episodes": recorder_cpu - rec_on - rec_off,
         "overhead_cpu": (graph_on + rec_on - graph_off - rec_off) / graph_off,
-        "graph_cpu_ratios": [p["on"]["graph_cpu_s"] / p["off"]["graph_cpu_s"] for p in done],
-        "recorded_episodes": len(recorded_ids), "recorded_episodes_missing": missing,
-        "paused_episodes_in_file": leaked, "bootstrap_seed": seed,
+        # against no recorder at all: the recording recorder's whole CPU (its idle share too), the paused ones' none
+        "overhead_cpu_vs_no_recorder": (graph_on + sum(p[arm]["recording_recorder_cpu_s"] for p in done)
+                                        - graph_off) / graph_off,
+        "graph_cpu_ratios": [p[arm]["graph_cpu_s"] / p["off"]["graph_cpu_s"] for p in done],
     }
-    return res
 
 
 def report(res: dict) -> str:
     """The figures of :func:`measure` as the lines this script prints."""
     pct = lambda x: f"{100 * x:+.1f}%"  # noqa: E731
-    return "\n".join(([res["design"]] if res["design"].startswith("A/A") else []) + [
-        f"{res['pairs']} episode pairs ({res['traffic']}, seeds {res['first_seed']}..{res['first_seed'] + res['pairs'] - 1}), "
-        f"{res['ticks_per_arm']} ticks per arm: median tick {res['median_tick_off_ms']:.2f} ms paused, "
-        f"{res['median_tick_on_ms']:.2f} ms recording (p99 {res['p99_tick_off_ms']:.1f} / {res['p99_tick_on_ms']:.1f} ms)",
-        f"episode time, recording / paused: median of pairs {pct(res['overhead_episode_time_median_of_pairs'])} "
-        f"[{pct(res['overhead_episode_time_median_ci95'][0])}, {pct(res['overhead_episode_time_median_ci95'][1])}]",
-        f"tick median, recording / paused: median of pairs {pct(res['overhead_tick_median_median_of_pairs'])} "
-        f"[{pct(res['overhead_tick_median_median_ci95'][0])}, {pct(res['overhead_tick_median_median_ci95'][1])}] "
-        f"(bootstrap 95% intervals of the median of pairs)",
-        f"CPU a tick: graph {res['graph_cpu_ms_per_tick_off']:.2f} ms paused, {res['graph_cpu_ms_per_tick_on']:.2f} ms "
-        f"recording; recorder {res['recorder_cpu_ms_per_tick_recording']:.2f} ms recording, "
-        f"{res['recorder_cpu_ms_per_tick_paused']:.2f} ms paused: recording adds {pct(res['overhead_cpu'])} to the "
-        f"graph's CPU (and {res['recorder_cpu_s_outside_episodes']:.1f} s of recorder CPU outside the episodes: "
-        f"pauses, resumes)",
-        f"recording: {res['recorded_episodes'] - len(res['recorded_episodes_missing'])} of {res['recorded_episodes']} "
-        f"recorded episodes in the file, {len(res['paused_episodes_in_file'])} paused ones"])
+
+    def arm_lines(f: dict, label: str) -> list[str]:
+        return [
+            f"{label}: median tick {res['median_tick_off_ms']:.2f} ms paused, {f['median_tick_on_ms']:.2f} ms "
+            f"recording (p99 {res['p99_tick_off_ms']:.1f} / {f['p99_tick_on_ms']:.1f} ms)",
+            f"  episode time, recording / paused: median of pairs {pct(f['overhead_episode_time_median_of_pairs'])} "
+            f"[{pct(f['overhead_episode_time_median_ci95'][0])}, {pct(f['overhead_episode_time_median_ci95'][1])}]",
+            f"  tick median, recording / paused: median of pairs {pct(f['overhead_tick_median_median_of_pairs'])} "
+            f"[{pct(f['overhead_tick_median_median_ci95'][0])}, {pct(f['overhead_tick_median_median_ci95'][1])}] "
+            f"(bootstrap 95% intervals of the median of pairs)",
+            f"  CPU a tick: graph {res['graph_cpu_ms_per_tick_off']:.2f} ms paused, {f['graph_cpu_ms_per_tick_on']:.2f}"
+            f" ms recording; recorder {f['recorder_cpu_ms_per_tick_recording']:.2f} ms recording, "
+            f"{res['recorder_cpu_ms_per_tick_paused']:.2f} ms paused: recording adds {pct(f['overhead_cpu'])} to the "
+            f"graph's CPU against a paused recorder, {pct(f['overhead_cpu_vs_no_recorder'])} against none",
+            f"  recording: {f['recorded_episodes'] - len(f['recorded_episodes_missing'])} of {f['recorded_episodes']} "
+            f"recorded episodes in the file, {len(f['paused_episodes_in_file'])} others; messages lost "
+            f"{sum(f['lost_messages'].values())} {f['lost_messages'] or ''}"]
+    lines = [res["design"]] if res["design"].startswith("A/A") else []
+    lines.append(f"{res['pairs']} episode seeds ({res['traffic']}, {res['first_seed']}.."
+                 f"{res['first_seed'] + res['pairs'] - 1}), {res['ticks_per_arm']} ticks per arm; recorder priority "
+                 f"{res['recorder_priority']}; {res['recorder_cpu_s_outside_episodes']:.1f} s of recorder CPU outside "
+                 "the episodes (pauses, resumes)")
+    lines += arm_lines(res, "recorder " + (" ".join(res["recorder_params"]) or "(defaults)"))
+    if "compare" in res:
+        c = res["compare"]
+        lines += arm_lines(c, "recorder " + " ".join(c["recorder_params"]))
+        lines.append(f"  episode time, this recorder / the first: median of pairs "
+                     f"{pct(c['episode_time_b_over_a_median_of_pairs'])} "
+                     f"[{pct(c['episode_time_b_over_a_median_ci95'][0])}, "
+                     f"{pct(c['episode_time_b_over_a_median_ci95'][1])}]")
+    return "\n".join(lines)
 
 
 def main() -> int:
@@ -288,18 +364,22 @@ def main() -> int:
                     help="the recorder's CPU priority (default: run_graph.py --record's)")
     ap.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="override one of the recorder's parameters (repeatable)")
+    ap.add_argument("--compare-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="a second recorder with this override (repeatable) records in a third arm of every seed")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
-    bad = [p for p in a.recorder_param if ":=" not in p]
+    bad = [p for p in a.recorder_param + a.compare_param if ":=" not in p]
     if bad:
-        ap.error(f"--recorder-param expects NAME:=VALUE, got {', '.join(bad)}")
+        ap.error(f"--recorder-param and --compare-param expect NAME:=VALUE, got {', '.join(bad)}")
     res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a, a.record_priority,
-                  tuple(a.recorder_param))
+                  tuple(a.recorder_param), tuple(a.compare_param))
     print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=2))
-    return 1 if res["recorded_episodes_missing"] or res["paused_episodes_in_file"] else 0
+    arms = [res] + ([res["compare"]] if "compare" in res else [])
+    return 1 if any(f["recorded_episodes_missing"] or f["paused_episodes_in_file"] or f["lost_messages"]
+                    for f in arms) else 0
 
 
 if __name__ == "__main__":

@@ -43,8 +43,8 @@ it, no wake-ups); resuming subscribes the same topics again (discovery goes on t
 not recorded; the intervals are listed in the "recorder" metadata record ("pauses", ns since the epoch).
 
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
-and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period s is in
-complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
+and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period + take_period
+s (1.2 s by default) is in complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
 came for ``drain_quiet`` s (run_graph.py runs the recorder at a lower priority than the graph, so it may be behind)
 or, when the graph goes on without it, until it has taken a message published after the signal (it has caught up
 with the moment it was stopped); then the "recorder" metadata and the summary/footer are written, exit 0.
@@ -104,7 +104,8 @@ class RecorderParams:
     topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
-    take_period: float = 0.05        # s (wall) between batch takes of every subscription's queue
+    take_period: float = 0.2         # s (wall) between batch takes of every subscription's queue: each take wakes
+                                     # the process and visits every subscription (~0.2 ms), so fewer, larger ones
     depth: int = 1000                # subscription queue depth (keep last): ~10 s of a lockstep graph, for a
                                      # recorder at a lower priority than the graph, behind while the graph is busy
     drain_quiet: float = 0.3         # s (wall): at SIGINT/SIGTERM, take messages until none came for this long
