@@ -35,3 +35,22 @@ def test_tree_cpu_counts_live_descendants_and_nothing_else():
         os.killpg(middle.pid, signal.SIGKILL)   # the grandchild too
         idle.wait()
         middle.wait()
+
+
+def test_arm_figures_compare_each_recording_arm_with_the_paused_runs_of_the_same_seeds():
+    import numpy as np
+    rng = np.random.default_rng(0)
+
+    def run(period_ms, graph_cpu, recorders_cpu, recording_cpu):
+        return {"periods_ms": np.full(100, period_ms), "graph_cpu_s": graph_cpu, "recorder_cpu_s": recorders_cpu,
+                "recording_recorder_cpu_s": recording_cpu}
+    # every seed: paused 10 ms ticks; recording 10.4 ms (+4%); the graph's CPU 1.00 -> 1.01 s, the recorders'
+    # 0.01 s paused (both idle) and 0.05 s recording (0.045 s the recording one's)
+    done = [{"off": run(10.0, 1.0, 0.01, 0.0), "on": run(10.4, 1.01, 0.05, 0.045)} for _ in range(5)]
+    f = bench_recording.arm_figures(done, "on", rng)
+    assert abs(f["overhead_episode_time_median_of_pairs"] - 0.04) < 1e-9
+    assert abs(f["overhead_tick_median_median_of_pairs"] - 0.04) < 1e-9
+    assert abs(f["overhead_cpu"] - (1.01 + 0.05 - 1.0 - 0.01)) < 1e-9            # against the paused recorders
+    assert abs(f["overhead_cpu_vs_no_recorder"] - (1.01 + 0.045 - 1.0)) < 1e-9   # the recording one's whole CPU
+    assert abs(f["recorder_cpu_ms_per_tick_recording"] - 1e3 * 5 * 0.05 / 500) < 1e-9
+    assert f["overhead_episode_time_median_ci95"] == [f["overhead_episode_time_median_of_pairs"]] * 2  # no spread
