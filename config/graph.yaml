@@ -10,8 +10,9 @@ nodes:
   # a different planner behind the same contract (docs/interface.md): publishes /merge/st_plan, serves the service
   gap_planner:    {package: gap_planner, executable: gap_planner_node, params: config/gap_planner.param.yaml}
   ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: config/ddpg_policy.param.yaml}
+  # node_class: the node's rclpy class, for run_graph.py --record-in (the recorder in its process)
   supervisor:     {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml}
+                   params: config/merge_supervisor.param.yaml, node_class: "merge_supervisor.node:MergeSupervisor"}
   # Algorithm 1 over whatever planner serves st_plan_service (the terminal-state plan by DDS, not in-process)
   supervisor_via_service: {package: merge_supervisor, executable: merge_supervisor_node,
                            params: config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"]}

@@ -74,12 +74,14 @@ def recorded_episodes(path: Path) -> tuple[dict[int, int], dict[str, int]]:
 
 def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
             settle: float = 0.3, a_a: bool = False, priority: str | None = None,
-            recorder_params: tuple[str, ...] = (), compare_params: tuple[str, ...] = ()) -> dict:
+            recorder_params: tuple[str, ...] = (), compare_params: tuple[str, ...] = (), record_in: str = "") -> dict:
     """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
     paused in both arms, so the "overhead" is the design's noise floor on this machine. ``priority``: the recorder's
     (run_graph.py --record-priority; default run_graph's), ``recorder_params``: "name:=value" overrides of its
     parameters. ``compare_params``: a second recorder (namespace /compare) with these overrides on top, and a third
-    arm per seed in which it records instead: two recorder designs measured against the same paused episodes."""
+    arm per seed in which it records instead: two recorder designs measured against the same paused episodes.
+    ``record_in``: the first recorder runs inside that graph node's process (run_graph.py --record-in); its CPU is
+    then part of the graph's."""
     import rclpy
     import yaml
     from merge_interfaces.msg import EpisodeResult, WorldState
@@ -108,21 +110,26 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     recorder_arms = {"on": ("/recorder", list(recorder_params))}
     if compare_params:
         recorder_arms["on_b"] = ("/compare/recorder", list(recorder_params) + list(compare_params))
+    files = {arm: tmp / f"paired_{arm}.mcap" for arm in recorder_arms}
+    recording = (["--record", str(files["on"]), "--record-in", record_in, "--markers", "none",
+                  *[a for p in recorder_params for a in ("--param", f"recorder:{p}")]] if record_in else
+                 ["--no-record"])
     graph_proc = subprocess.Popen(
         [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined", "--episodes", "1000000",
-         "--traffic", traffic, "--no-record", "--param", f"ddpg_policy:model_dir:={model}",
+         "--traffic", traffic, *recording, "--param", f"ddpg_policy:model_dir:={model}",
          "--param", "sumo_bridge:episodes:=0"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    recorders, files, services = {}, {}, {}
+    recorders, services = {}, {}   # recorder processes (not an embedded one); every recorder's pause/resume
     for arm, (name, params) in recorder_arms.items():
-        files[arm] = tmp / f"paired_{arm}.mcap"
+        services[arm] = (node.create_client(Trigger, f"{name}/pause"), node.create_client(Trigger, f"{name}/resume"))
+        if arm == "on" and record_in:
+            continue
         remaps = ["__ns:=/compare"] if name.startswith("/compare/") else []
         recorders[arm] = subprocess.Popen(
             node_command(graph, "recorder", [f"output:={files[arm]}", f"traffic_model:={traffic}", f"seed:={seed}",
                                              "agent:=combined", *params], remaps),
             stdout=open(tmp / f"recorder_{arm}.log", "w"), stderr=subprocess.STDOUT,
             preexec_fn=lower_priority(priority), env=env)
-        services[arm] = (node.create_client(Trigger, f"{name}/pause"), node.create_client(Trigger, f"{name}/resume"))
 
     def spin_until(pred, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -148,14 +155,14 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     rng = np.random.default_rng(seed)
     done = []   # per seed: {arm: {...}} for "off", "on" (and "on_b")
     order = []
-    recorded_ids: dict[str, list[int]] = {arm: [] for arm in recorders}
-    active = set(recorders)   # recorders not paused
+    recorded_ids: dict[str, list[int]] = {arm: [] for arm in services}
+    active = set(services)   # recorders not paused
     try:
         # the recorders, the planners and the supervisor subscribed (and this script)
         if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph["agents"]["combined"]) + 1
-                          + len(recorders) and node.count_publishers("/merge/jerk_command") > 0, 60.0):
+                          + len(services) and node.count_publishers("/merge/jerk_command") > 0, 60.0):
             raise SystemExit("the graph did not come up")
-        n_graph = node.count_subscribers(WORLD_TOPIC) - len(recorders)   # without any recorder
+        n_graph = node.count_subscribers(WORLD_TOPIC) - len(services)   # without any recorder
 
         def record_with(arm: str | None) -> None:
             """Pause every recorder but ``arm``'s, resume that one; wait until the subscriptions show it."""
@@ -178,7 +185,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
             if changed:
                 time.sleep(settle)   # matching of every topic, and the pause's last write
 
-        for arm in recorders:   # first-call costs of each recorder (and of the graph)
+        for arm in services:   # first-call costs of each recorder (and of the graph)
             record_with(arm)
             for k in range(warmup):
                 eid = call(reset, ResetEpisode.Request(traffic_model=traffic, seed=seed + pairs + k)).episode_id
@@ -186,7 +193,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                     raise SystemExit(f"warm-up episode {eid} did not finish")
                 recorded_ids[arm].append(eid)
         cpu_start = recorders_cpu()
-        arm_names = ["off"] + list(recorders)
+        arm_names = ["off"] + list(services)
         for p in range(pairs):
             episode_seed = seed + p
             arms = [arm_names[i] for i in rng.permutation(len(arm_names))]
@@ -209,7 +216,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
                 pair[arm] = {"episode_id": eid, "ticks": [k for k, _ in ticks], "periods_ms": np.diff(t) * 1e3,
                              "graph_cpu_s": tree_cpu_s(graph_proc.pid) - cpu0,
                              "recorder_cpu_s": sum(rec1[a] - rec0[a] for a in rec1),
-                             "recording_recorder_cpu_s": rec1[rec_arm] - rec0[rec_arm] if rec_arm else 0.0}
+                             "recording_recorder_cpu_s": rec1[rec_arm] - rec0[rec_arm] if rec_arm in rec1 else 0.0}
                 if rec_arm is not None:
                     recorded_ids[rec_arm].append(eid)
             lengths = {arm: len(pair[arm]["ticks"]) for arm in pair}
@@ -242,7 +249,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     res = {
         "design": "paired episodes: each seed run once recording and once with the recorder paused" if not a_a else
                   "A/A: paired episodes, the recorder paused in both arms (the noise floor)",
-        "recorder_priority": priority, "recorder_params": list(recorder_params),
+        "recorder_priority": priority, "recorder_params": list(recorder_params), "record_in": record_in,
         "traffic": traffic, "pairs": len(done), "first_seed": seed, "first_arm": order,
         "ticks_per_arm": int(off.size),
         "median_tick_off_ms": float(np.median(off)), "p99_tick_off_ms": float(np.percentile(off, 99)),
@@ -338,7 +345,8 @@ def report(res: dict) -> str:
                  f"{res['first_seed'] + res['pairs'] - 1}), {res['ticks_per_arm']} ticks per arm; recorder priority "
                  f"{res['recorder_priority']}; {res['recorder_cpu_s_outside_episodes']:.1f} s of recorder CPU outside "
                  "the episodes (pauses, resumes)")
-    lines += arm_lines(res, "recorder " + (" ".join(res["recorder_params"]) or "(defaults)"))
+    lines += arm_lines(res, "recorder " + (" ".join(res["recorder_params"]) or "(defaults)")
+                       + (f" in {res['record_in']}'s process" if res["record_in"] else ""))
     if "compare" in res:
         c = res["compare"]
         lines += arm_lines(c, "recorder " + " ".join(c["recorder_params"]))
@@ -366,13 +374,15 @@ def main() -> int:
                     help="override one of the recorder's parameters (repeatable)")
     ap.add_argument("--compare-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="a second recorder with this override (repeatable) records in a third arm of every seed")
+    ap.add_argument("--record-in", default="", metavar="NODE",
+                    help="the (first) recorder inside this graph node's process (run_graph.py --record-in)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     bad = [p for p in a.recorder_param + a.compare_param if ":=" not in p]
     if bad:
         ap.error(f"--recorder-param and --compare-param expect NAME:=VALUE, got {', '.join(bad)}")
     res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a, a.record_priority,
-                  tuple(a.recorder_param), tuple(a.compare_param))
+                  tuple(a.recorder_param), tuple(a.compare_param), a.record_in)
     print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)

@@ -60,6 +60,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
                          "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
                          "the recorder and loses the recording), or normal (as the graph)")
+    ap.add_argument("--record-in", default="", metavar="NODE",
+                    help="run the recorder inside NODE's process (recording_container; NODE needs a node_class in "
+                         "config/graph.yaml), sharing its DDS participant: no recorder process to wake per message")
     ap.add_argument("--markers", choices=("offline", "live", "none"), default="offline",
                     help="Foxglove scene markers (/merge/markers) in the recording: offline (default) draws them "
                          "from the recorded world states and plans once the file is closed, at no cost to the "
@@ -70,6 +73,13 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="route a node's topic through a lossy/delaying fault_relay (drop, delay, jitter, seed)")
     args = ap.parse_args(argv)
     args.graph = graph
+    if args.record_in:
+        if args.record_in not in graph["agents"][args.agent]:
+            ap.error(f"--record-in {args.record_in}: not a node of agent {args.agent} "
+                     f"({', '.join(graph['agents'][args.agent])})")
+        if not graph["nodes"][args.record_in].get("node_class"):
+            ap.error(f"--record-in {args.record_in}: config/graph.yaml gives it no node_class to host the recorder")
+    args.recorder_in_host: list[str] = []   # the embedded recorder's parameters, set by start_recording
     args.faults = [parse_fault(f, ap) for f in args.fault]
     args.relays = [parse_relay(r, ap) for r in args.relay]
     return args
@@ -110,6 +120,17 @@ def node_command(graph: dict, name: str, overrides: list[str], remaps: list[str]
     for r in remaps:
         cmd += ["-r", r]
     return cmd
+
+
+def container_command(graph: dict, name: str, recorder_params: list[str], overrides: list[str],
+                      remaps: list[str] = ()) -> list[str]:
+    """Node ``name`` and the recorder in one process: recording_container HOST_CLASS recorder params --ros-args
+    <the node's own ROS arguments>."""
+    exe = ROOT / "install" / "merge_recorder" / "lib" / "merge_recorder" / "recording_container"
+    if not exe.exists():
+        sys.exit(f"{exe} not built (run scripts/setup.sh)")
+    host = node_command(graph, name, overrides, remaps)
+    return [str(exe), graph["nodes"][name]["node_class"], *recorder_params, *host[1:]]
 
 
 def relay_commands(args) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
@@ -163,10 +184,14 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
+        if args.record_in and name == "recorder":
+            args.recorder_in_host = params    # started with its host: container_command
+            continue
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
                                        preexec_fn=lower_priority(args.record_priority))
-    print(f"recording to {path} ({', '.join(names)}, priority {args.record_priority})", flush=True)
+    where = f"the recorder in {args.record_in}'s process" if args.record_in else f"priority {args.record_priority}"
+    print(f"recording to {path} ({', '.join(names)}, {where})", flush=True)
     return path
 
 
@@ -182,7 +207,7 @@ def stop_recording(markers: str, procs: dict, path: Path | None) -> None:
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
-    if procs and markers == "offline" and path is not None:
+    if markers == "offline" and path is not None:
         from merge_recorder.mcap_io import RecordingError
         from merge_recorder.offline_markers import add_scene_markers
         try:
@@ -276,8 +301,11 @@ def main(argv=None) -> int:
         for name, cmd in relay_cmds.items():
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         for name in names:
-            commands[name] = node_command(args.graph, name, (bridge_params if name == "sumo_bridge" else [])
-                                          + extra.get(name, []), remaps.get(name, []))
+            overrides = (bridge_params if name == "sumo_bridge" else []) + extra.get(name, [])
+            commands[name] = (container_command(args.graph, name, args.recorder_in_host, overrides,
+                                                remaps.get(name, []))
+                              if rec_path is not None and name == args.record_in else
+                              node_command(args.graph, name, overrides, remaps.get(name, [])))
             procs[name] = subprocess.Popen(commands[name], stdout=open(log_dir / f"{name}.log", "w"),
                                            stderr=subprocess.STDOUT)
         print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",
@@ -319,7 +347,7 @@ def main(argv=None) -> int:
                 p.send_signal(signal.SIGINT)
         for name, p in procs.items():
             try:
-                p.wait(timeout=5)
+                p.wait(timeout=10 if name == args.record_in else 5)   # a host drains and closes the recording
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()

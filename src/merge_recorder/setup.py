@@ -14,5 +14,6 @@ setup(
     description="MCAP recorder and Foxglove scene markers of the merge graph.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["recorder_node = merge_recorder.recorder_node:main",
-                                      "scene_markers_node = merge_recorder.scene_markers_node:main"]},
+                                      "scene_markers_node = merge_recorder.scene_markers_node:main",
+                                      "recording_container = merge_recorder.recording_container:main"]},
 )

@@ -196,8 +196,10 @@ class SequenceGaps:
 
 
 class Recorder(Node):
-    def __init__(self) -> None:
-        super().__init__("recorder", automatically_declare_parameters_from_overrides=True)
+    def __init__(self, **node_kwargs) -> None:
+        """``node_kwargs`` go to rclpy's Node: recording_container.py gives the recorder its own ``cli_args`` and
+        ``use_global_arguments=False``, so that the host node's parameters do not reach it."""
+        super().__init__("recorder", automatically_declare_parameters_from_overrides=True, **node_kwargs)
         self.p = from_dict(RecorderParams, all_params(self), "recorder")
         from mcap.writer import CompressionType, Writer
         self.path = Path(self.p.output) if self.p.output else default_output()
@@ -214,7 +216,8 @@ class Recorder(Node):
         self.schemas: dict[str, int] = {}        # type -> schema id
         self.channels: dict[str, int] = {}       # topic -> channel id (registered at the first message)
         self.subs: dict[str, object] = {}        # topic -> subscription (on self.readers)
-        self.readers = rclpy.create_node("recorder_readers", context=self.context)   # never spun: see the module doc
+        self.readers = rclpy.create_node("recorder_readers", context=self.context,   # never spun: see the module doc
+                                         use_global_arguments=node_kwargs.get("use_global_arguments", True))
         self.types: dict[str, str] = {}          # topic -> type
         self.counts: dict[str, int] = {}
         self.gaps = SequenceGaps()
@@ -502,6 +505,23 @@ class Recorder(Node):
             self._param_timer.cancel()
 
     # ------------------------------------------------------------------ close
+    def drain(self) -> None:
+        """Take what is queued before closing: a recorder at a lower priority can be behind the graph by thousands of
+        messages; a graph that goes on never falls quiet, so stop once a message published after this call was
+        taken (or none came for ``drain_quiet`` s, or after ``drain_timeout`` s)."""
+        stop_ns = time.time_ns()
+        end = time.monotonic() + self.p.drain_timeout
+        self.last_message = time.monotonic()
+        while time.monotonic() < end and time.monotonic() - self.last_message < self.p.drain_quiet \
+                and self.newest_source_ns < stop_ns:
+            try:
+                taken = self.take_all()
+            except Exception as exc:  # noqa: BLE001 - close the file with what was taken
+                print(f"recorder: draining stopped: {type(exc).__name__}: {exc}", file=sys.stderr)
+                break
+            if not taken:
+                time.sleep(0.02)
+
     def close(self) -> None:
         if self.closed:
             return
@@ -546,20 +566,7 @@ def main(args=None) -> int:
         executor.add_node(node)
         while not signals["stop"] and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-        # drain what is queued: a recorder at a lower priority can be behind the graph by thousands of messages;
-        # a graph that goes on never falls quiet, so stop once a message published after the signal was taken
-        stop_ns = time.time_ns()
-        end = time.monotonic() + node.p.drain_timeout
-        node.last_message = time.monotonic()
-        while time.monotonic() < end and time.monotonic() - node.last_message < node.p.drain_quiet \
-                and node.newest_source_ns < stop_ns:
-            try:
-                taken = node.take_all()
-            except Exception as exc:  # noqa: BLE001 - close the file with what was taken
-                print(f"recorder: draining stopped: {type(exc).__name__}: {exc}", file=sys.stderr)
-                break
-            if not taken:
-                time.sleep(0.02)
+        node.drain()
     except ConfigError as exc:
         print(f"configuration error: {exc}", file=sys.stderr)
         code = 2
