@@ -15,11 +15,14 @@ nodes:
                    params: config/merge_supervisor.param.yaml, node_class: "merge_supervisor.node:MergeSupervisor"}
   # Algorithm 1 over whatever planner serves st_plan_service (the terminal-state plan by DDS, not in-process)
   supervisor_via_service: {package: merge_supervisor, executable: merge_supervisor_node,
-                           params: config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"]}
+                           params: config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"],
+                             node_class: "merge_supervisor.node:MergeSupervisor"}
   supervisor_st:  {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"]}
+                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"],
+                   node_class: "merge_supervisor.node:MergeSupervisor"}
   supervisor_rl:  {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=rl"]}
+                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=rl"],
+                   node_class: "merge_supervisor.node:MergeSupervisor"}
   # recording (merge_recorder): started by `run_graph.py --record [PATH]` before the rest of the graph
   recorder:       {package: merge_recorder, executable: recorder_node}   # parameters: see recorder_node.py
   scene_markers:  {package: merge_recorder, executable: scene_markers_node}

@@ -74,14 +74,16 @@ def recorded_episodes(path: Path) -> tuple[dict[int, int], dict[str, int]]:
 
 def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, seed: int = 0, warmup: int = 2,
             settle: float = 0.3, a_a: bool = False, priority: str | None = None,
-            recorder_params: tuple[str, ...] = (), compare_params: tuple[str, ...] = (), record_in: str = "") -> dict:
+            recorder_params: tuple[str, ...] = (), compare_params: tuple[str, ...] = (), record_in: str = "supervisor",
+            compare: bool = False) -> dict:
     """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
     paused in both arms, so the "overhead" is the design's noise floor on this machine. ``priority``: the recorder's
     (run_graph.py --record-priority; default run_graph's), ``recorder_params``: "name:=value" overrides of its
-    parameters. ``compare_params``: a second recorder (namespace /compare) with these overrides on top, and a third
-    arm per seed in which it records instead: two recorder designs measured against the same paused episodes.
-    ``record_in``: the first recorder runs inside that graph node's process (run_graph.py --record-in); its CPU is
-    then part of the graph's."""
+    parameters. ``record_in``: the graph node in whose process the first recorder runs (run_graph.py --record-in,
+    whose default for the combined agent is the supervisor; its CPU is then the graph's), "" for its own process.
+    ``compare`` (or ``compare_params``): a second recorder in its own process (namespace /compare) with these
+    overrides on top, and a third arm per seed in which it records instead: two recorder designs measured against
+    the same paused episodes."""
     import rclpy
     import yaml
     from merge_interfaces.msg import EpisodeResult, WorldState
@@ -108,7 +110,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     tmp = Path(tempfile.mkdtemp(prefix="bench_recording_"))
     # recorder "on" (/recorder) and, with compare_params, "on_b" (/compare/recorder); each arm records with one
     recorder_arms = {"on": ("/recorder", list(recorder_params))}
-    if compare_params:
+    if compare or compare_params:
         recorder_arms["on_b"] = ("/compare/recorder", list(recorder_params) + list(compare_params))
     files = {arm: tmp / f"paired_{arm}.mcap" for arm in recorder_arms}
     recording = (["--record", str(files["on"]), "--record-in", record_in, "--markers", "none",
@@ -269,11 +271,11 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
              for arm in files}
     res.update(recorded_episodes=len(check["on"]["recorded"]), recorded_episodes_missing=check["on"]["missing"],
                paused_episodes_in_file=check["on"]["leaked"], lost_messages=read["on"][1])
-    if compare_params:
+    if "on_b" in recorder_arms:
         b = arm_figures(done, "on_b", boot_rng)
         ratio = np.array([p["on_b"]["periods_ms"].sum() / p["on"]["periods_ms"].sum() for p in done])
         res["compare"] = {
-            "recorder_params": list(recorder_params) + list(compare_params), **b,
+            "recorder_params": list(recorder_params) + list(compare_params), "record_in": "", **b,
             "episode_time_b_over_a_median_of_pairs": float(np.median(ratio) - 1),
             "episode_time_b_over_a_median_ci95": bootstrap_ci(ratio, np.median, boot_rng),
             "recorded_episodes": len(check["on_b"]["recorded"]),
@@ -349,7 +351,7 @@ def report(res: dict) -> str:
                        + (f" in {res['record_in']}'s process" if res["record_in"] else ""))
     if "compare" in res:
         c = res["compare"]
-        lines += arm_lines(c, "recorder " + " ".join(c["recorder_params"]))
+        lines += arm_lines(c, "recorder " + (" ".join(c["recorder_params"]) or "(defaults)") + " in its own process")
         lines.append(f"  episode time, this recorder / the first: median of pairs "
                      f"{pct(c['episode_time_b_over_a_median_of_pairs'])} "
                      f"[{pct(c['episode_time_b_over_a_median_ci95'][0])}, "
@@ -374,15 +376,20 @@ def main() -> int:
                     help="override one of the recorder's parameters (repeatable)")
     ap.add_argument("--compare-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="a second recorder with this override (repeatable) records in a third arm of every seed")
-    ap.add_argument("--record-in", default="", metavar="NODE",
-                    help="the (first) recorder inside this graph node's process (run_graph.py --record-in)")
+    ap.add_argument("--record-in", default="supervisor", metavar="NODE|process",
+                    help="the graph node in whose process the recorder runs (run_graph.py --record-in; default "
+                         "supervisor, run_graph's for the combined agent), or process: its own")
+    ap.add_argument("--compare-process", action="store_true",
+                    help="a second recorder in its own process (with --compare-param's overrides) records in a "
+                         "third arm of every seed")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args()
     bad = [p for p in a.recorder_param + a.compare_param if ":=" not in p]
     if bad:
         ap.error(f"--recorder-param and --compare-param expect NAME:=VALUE, got {', '.join(bad)}")
     res = measure(a.pairs, a.traffic, a.model, a.seed, a.warmup, a.settle, a.a_a, a.record_priority,
-                  tuple(a.recorder_param), tuple(a.compare_param), a.record_in)
+                  tuple(a.recorder_param), tuple(a.compare_param), "" if a.record_in == "process" else a.record_in,
+                  a.compare_process)
     print(report(res))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)

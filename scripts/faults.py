@@ -131,7 +131,8 @@ SCENARIOS = {
     "policy_lost": (["--fault", "kill:ddpg_policy@20"], check_policy_lost),
     "st_lost": (["--fault", "kill:st_planner@20", "--fault", "restart:st_planner@45"], check_st_lost),
     "supervisor_lost": (["--fault", "kill:supervisor@20", "--fault", "restart:supervisor@40"], check_supervisor_lost),
-    "recorder_lost": (["--fault", "kill:recorder@60", "--param", "recorder:flush_period:=0.2"], check_recorder_lost),
+    "recorder_lost": (["--fault", "kill:recorder@60", "--record-in", "process", "--param",
+                       "recorder:flush_period:=0.2"], check_recorder_lost),
     "rl_plan_drop": (["--relay", "ddpg_policy:out:/merge/rl_plan:drop=0.3,seed=1"], check_rl_plan_drop),
     "world_delay": (["--relay", "st_planner:in:/merge/world_state:delay=0.05", *GENEROUS], check_world_delay),
 }

@@ -60,9 +60,11 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
                          "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
                          "the recorder and loses the recording), or normal (as the graph)")
-    ap.add_argument("--record-in", default="", metavar="NODE",
-                    help="run the recorder inside NODE's process (recording_container; NODE needs a node_class in "
-                         "config/graph.yaml), sharing its DDS participant: no recorder process to wake per message")
+    ap.add_argument("--record-in", default="auto", metavar="auto|process|NODE",
+                    help="where the recorder runs: inside NODE's process (recording_container; NODE needs a "
+                         "node_class in config/graph.yaml), sharing its DDS participant, so no recorder process is "
+                         "woken per message; auto (default): the agent's first such node (the supervisor), else its "
+                         "own process; process: its own process, at --record-priority")
     ap.add_argument("--markers", choices=("offline", "live", "none"), default="offline",
                     help="Foxglove scene markers (/merge/markers) in the recording: offline (default) draws them "
                          "from the recorded world states and plans once the file is closed, at no cost to the "
@@ -73,7 +75,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="route a node's topic through a lossy/delaying fault_relay (drop, delay, jitter, seed)")
     args = ap.parse_args(argv)
     args.graph = graph
-    if args.record_in:
+    hosts = [n for n in graph["agents"][args.agent] if graph["nodes"][n].get("node_class")]
+    if args.record_in in ("auto", "process"):   # with faults, a separate recorder records the faulty nodes' end
+        args.record_in = hosts[0] if args.record_in == "auto" and hosts and not args.fault else ""
+    elif args.record_in:
         if args.record_in not in graph["agents"][args.agent]:
             ap.error(f"--record-in {args.record_in}: not a node of agent {args.agent} "
                      f"({', '.join(graph['agents'][args.agent])})")
@@ -302,12 +307,12 @@ def main(argv=None) -> int:
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         for name in names:
             overrides = (bridge_params if name == "sumo_bridge" else []) + extra.get(name, [])
-            commands[name] = (container_command(args.graph, name, args.recorder_in_host, overrides,
-                                                remaps.get(name, []))
-                              if rec_path is not None and name == args.record_in else
-                              node_command(args.graph, name, overrides, remaps.get(name, [])))
-            procs[name] = subprocess.Popen(commands[name], stdout=open(log_dir / f"{name}.log", "w"),
-                                           stderr=subprocess.STDOUT)
+            # commands: what a fault restarts; a restarted host comes back without the recorder (it would open
+            # the recording afresh and lose what was written)
+            commands[name] = node_command(args.graph, name, overrides, remaps.get(name, []))
+            cmd = (container_command(args.graph, name, args.recorder_in_host, overrides, remaps.get(name, []))
+                   if rec_path is not None and name == args.record_in else commands[name])
+            procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",
               flush=True)
         while len(results) < args.episodes:

@@ -353,3 +353,36 @@ def test_messages_the_recorder_could_not_keep_are_counted_as_lost(ros, tmp_path)
     lost = json.loads(r.metadata["recorder"]["lost_messages"]).get(topic, 0)
     assert recorded < 101 and lost > 0, (recorded, lost)
     assert recorded + lost == 101
+
+
+def test_the_recorder_inside_the_supervisor_process_records_every_tick(tmp_path):
+    """run_graph.py --record-in supervisor: no recorder process; the supervisor's process (recording_container)
+    records every topic of the graph at every tick, with the run's metadata, and closes the file."""
+    from graph_helpers import ROOT
+    rec, out = tmp_path / "embedded.mcap", tmp_path / "embedded.json"
+    cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--traffic", "low", "--episodes", "1", "--seed", "3",
+           "--json", str(out), "--timeout", "150", "--record", str(rec), "--record-in", "supervisor",
+           "--markers", "none"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=200)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    assert "the recorder in supervisor's process" in proc.stdout
+    ticks = json.loads(out.read_text())["episodes"][0]["ticks"]
+    r = load_recording(rec)
+    assert r.complete
+    counts = r.counts()
+    for topic in ("/merge/world_state", "/merge/st_plan", "/merge/rl_plan", "/merge/decision", "/merge/jerk_command"):
+        assert counts.get(topic) == ticks, (topic, counts, ticks)
+    assert counts["/merge/episode_result"] == 1 and counts["/clock"] >= ticks
+    md = r.metadata
+    assert json.loads(md["recorder"]["lost_messages"]) == {}
+    assert md["run"]["seed"] == "3" and json.loads(md["bridge_parameters"]["seed"]) == 3
+
+
+def test_record_in_names_a_node_that_cannot_host_the_recorder():
+    from graph_helpers import ROOT
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--record-in", "st_planner",
+                           "--episodes", "1"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "st_planner: config/graph.yaml gives it no node_class" in proc.stderr
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--record-in", "gap_planner",
+                           "--episodes", "1"], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and "gap_planner: not a node of agent combined" in proc.stderr

@@ -115,6 +115,20 @@ def test_sequence_gaps_count_lost_messages_of_a_single_publisher():
     assert g.lost == {"/a": 3} and g.unchecked == {"/b", "/c"}
 
 
+def test_recording_container_names_bad_arguments_and_an_unloadable_host():
+    from merge_recorder.recording_container import load_node_class, parse
+    from sumo_bridge.config import ConfigError
+    host, params = parse(["rc", "merge_supervisor.node:MergeSupervisor", "output:=a.mcap", "seed:=3",
+                          "--ros-args", "-p", "mode:=st"])
+    assert host == "merge_supervisor.node:MergeSupervisor" and params == ["output:=a.mcap", "seed:=3"]
+    with pytest.raises(ConfigError, match="MODULE:CLASS"):
+        parse(["rc", "output:=a.mcap"])
+    with pytest.raises(ConfigError, match="NAME:=VALUE, got seed"):
+        parse(["rc", "merge_supervisor.node:MergeSupervisor", "seed"])
+    with pytest.raises(ConfigError, match="cannot load the host node merge_supervisor.node:NoSuchNode"):
+        load_node_class("merge_supervisor.node:NoSuchNode")
+
+
 def test_truncated_file_reports_what_is_readable_and_repair_recovers_it(tmp_path):
     full = tmp_path / "full.mcap"
     write_file(full, finish=False)   # as after a kill -9: no chunk in progress, no summary, no footer
