@@ -3,9 +3,11 @@
 
 The tick time of a lockstep graph depends on what the planners see (heavy traffic with many cars costs more than an
 empty road), and on this 2-core machine it drifts by more than the 5% target over tens of seconds. So the two arms
-run the *same* episodes: one long combined-agent graph (run_graph.py, no recording of its own, the bridge started
-with episodes:=0 so that this script chooses every episode through /merge/reset) and one recorder process, started
-as run_graph.py --record starts it (same node, parameters and priority). For each pair this script runs episode seed
+run the *same* episodes: one long combined-agent graph (run_graph.py, the bridge started with episodes:=0 so that
+this script chooses every episode through /merge/reset) with its recorder where run_graph.py --record puts it (in
+the supervisor's process; --record-in process: a process of its own, started as run_graph.py starts it, same
+parameters and priority). With --compare-process a second recorder in its own process (namespace /compare, with
+--compare-param's overrides) records in a third arm of every seed. For each pair this script runs episode seed
 s twice, once with the recorder paused (``~/pause``: it unsubscribes everything, so the graph pays nothing for it)
 and once recording (``~/resume``), in an order drawn from ``--seed``. The lockstep graph is deterministic, so both
 runs have the same ticks with the same cars; a tick's time is the wall time between the world states of two

@@ -1,4 +1,4 @@
-"""scripts/bench_recording.py's CPU accounting: a process tree's CPU time from /proc."""
+"""scripts/bench_recording.py's accounting: a process tree's CPU time from /proc, and the per-arm figures."""
 from __future__ import annotations
 
 import importlib.util

@@ -12,6 +12,10 @@ subscription, orders the batch by receive time and writes it (and, when due, dis
 Log time = the DDS receive timestamp, publish time = the writer's source timestamp (both wall clock, from the message
 info of each take).
 
+Where it runs: this module's main() is the recorder in a process of its own; recording_container.py runs it in the
+process of a graph node (run_graph.py's default: the supervisor), where its readers share that node's DDS participant
+and are not woken per message.
+
 Reliability (``reliability``): "best_effort" (the default) subscribes every volatile topic best effort, so the
 recorder never acknowledges a sample: a reliable reader costs each publisher's process an ACKNACK wake-up per
 heartbeat and the recorder a timer event (scripts/bench_recording.py --compare-param reliability:=match measures
@@ -45,7 +49,7 @@ not recorded; the intervals are listed in the "recorder" metadata record ("pause
 Durability: a chunk is closed and written whenever it reaches ``chunk_size`` bytes or is ``flush_period`` s old,
 and the file is flushed after every chunk, so after a kill -9 everything but the last <= flush_period + take_period
 s (1.2 s by default) is in complete chunks (scripts/repair_mcap.py recovers them). SIGINT/SIGTERM: the queued messages are taken until none
-came for ``drain_quiet`` s (run_graph.py runs the recorder at a lower priority than the graph, so it may be behind)
+came for ``drain_quiet`` s (a recorder in its own process runs at a lower priority than the graph: it may be behind)
 or, when the graph goes on without it, until it has taken a message published after the signal (it has caught up
 with the moment it was stopped); then the "recorder" metadata and the summary/footer are written, exit 0.
 """
