@@ -340,6 +340,9 @@ def test_messages_the_recorder_could_not_keep_are_counted_as_lost(ros, tmp_path)
                          depth=5, take_period=0.5, log_name="rec_burst")
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() > 0, 10.0)
+        # the recorder's best-effort reader drops what comes before it has matched this writer in turn (a race of
+        # discovery, not a loss it could see: the first message it takes starts the count)
+        spin_until(ros, lambda: False, 1.0)
         pub.publish(String(data="first"))
         spin_until(ros, lambda: False, 1.2)            # taken
         for k in range(100):
