@@ -52,7 +52,8 @@ def rss_and_name(pid: int) -> tuple[float, str] | None:
         cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
     except (OSError, IndexError, ValueError):
         return None
-    exe = next((Path(c.decode()).name for c in cmd if c.endswith(b"_node")), Path(cmd[0].decode()).name)
+    exe = next((Path(c.decode()).name for c in cmd if c.endswith((b"_node", b"/recording_container"))),
+               Path(cmd[0].decode()).name)
     return rss_kb / 1024, exe
 
 
@@ -96,7 +97,7 @@ def main() -> int:
             rss = {}
             for pid in children(runner.pid):
                 info = rss_and_name(pid)
-                if info and info[1].endswith("_node"):
+                if info and info[1].endswith(("_node", "recording_container")):   # a node's process
                     pids.add(pid)
                     rss[f"{info[1]}[{pid}]"] = info[0]
             samples.append({"t": time.monotonic() - t0, "episodes": episodes_done, "rss": rss})

@@ -548,6 +548,18 @@ class Recorder(Node):
         self.get_logger().info(f"closed {self.path}: {total} messages on {len(self.counts)} topics"
                                + (f"; skipped {', '.join(sorted(self.skipped))}" if self.skipped else ""))
 
+    def close_and_destroy(self) -> bool:
+        """Close the file (or say why it could not be) and destroy both nodes; False when closing failed."""
+        ok = True
+        try:
+            self.close()
+        except Exception as exc:  # noqa: BLE001 - the nodes go anyway
+            print(f"recorder: closing the file failed: {exc}", file=sys.stderr)
+            ok = False
+        self.readers.destroy_node()
+        self.destroy_node()
+        return ok
+
 
 def param_value(v):
     """rcl_interfaces/ParameterValue -> Python value."""
@@ -578,15 +590,10 @@ def main(args=None) -> int:
         pass
     finally:
         if node is not None:
-            try:
-                node.close()
-            except Exception as exc:  # noqa: BLE001
-                print(f"recorder: closing the file failed: {exc}", file=sys.stderr)
-                code = code or 1
             if executor is not None:
                 executor.remove_node(node)
-            node.readers.destroy_node()
-            node.destroy_node()
+            if not node.close_and_destroy():
+                code = code or 1
         rclpy.try_shutdown()
     return code
 

@@ -82,14 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         if host is not None:
             code = getattr(host, "exit_code", code) or code
             host.destroy_node()
-        if recorder is not None:
-            try:
-                recorder.close()
-            except Exception as exc:  # noqa: BLE001
-                print(f"recorder: closing the file failed: {exc}", file=sys.stderr)
-                code = code or 1
-            recorder.readers.destroy_node()
-            recorder.destroy_node()
+        if recorder is not None and not recorder.close_and_destroy():
+            code = code or 1
         rclpy.try_shutdown()
     return code
 
