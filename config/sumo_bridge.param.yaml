@@ -11,4 +11,5 @@ sumo_bridge:
     fallback_decel: 2.0      # m/s^2
     start_timeout: 20.0      # s wall to wait for a command publisher before the first episode
     min_subscribers: 1       # world-state subscribers to wait for before the first episode (run.sh sets the graph's)
+    min_result_subscribers: 0  # episode-result subscribers to wait for too (run.sh: 1, its own)
     start_delay: 0.5         # s wall after they appear, for the rest of the graph's discovery

@@ -264,7 +264,8 @@ def main(argv=None) -> int:
     procs: dict[str, subprocess.Popen] = {}
     bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
                      f"command_deadline:={args.deadline}",
-                     f"min_subscribers:={len(names) - 1 + len(recording_nodes(args))}"]
+                     f"min_subscribers:={len(names) - 1 + len(recording_nodes(args))}",
+                     "min_result_subscribers:=1"]   # this script: it must see every episode's result
     results: list[dict] = []
     rclpy.init(args=[])  # our own argv is not ROS arguments
     node = rclpy.create_node("merge_run")

@@ -19,7 +19,6 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
-from rclpy.utilities import remove_ros_args
 
 from sumo_bridge.config import ConfigError
 from sumo_bridge.ros_io import make_executor, stop_on_signals
@@ -31,7 +30,8 @@ USAGE = "usage: recording_container MODULE:CLASS [NAME:=VALUE ...] [--ros-args .
 
 def parse(argv: list[str]) -> tuple[str, list[str]]:
     """(host class spec, recorder parameter assignments) from the arguments before --ros-args."""
-    own = remove_ros_args(argv)[1:]
+    # split by hand: rclpy's remove_ros_args has rcl parse the recorder's name:=value too, and warn about them
+    own = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
     if not own or ":=" in own[0] or own[0].count(":") != 1:
         raise ConfigError(f"the first argument must be the host node's MODULE:CLASS; {USAGE}")
     bad = [a for a in own[1:] if ":=" not in a]

@@ -49,6 +49,8 @@ class BridgeParams:
     fallback_decel: float = 2.0      # m/s^2, the deceleration the brake fallback moves towards
     start_timeout: float = 20.0      # s (wall) to wait for the graph before the first episode
     min_subscribers: int = 1         # world-state subscribers to wait for before the first episode
+    min_result_subscribers: int = 0  # episode-result subscribers to wait for too (run_graph.py: itself, so that a
+                                     # short first episode's result cannot go out before it is discovered)
     start_delay: float = 0.5         # s (wall) after they appear, for the rest of the graph's discovery
     scenario_file: str = ""          # default: config/scenario.yaml
     traffic_file: str = ""           # default: config/traffic_models.yaml
@@ -193,7 +195,8 @@ class SumoBridge(Node):
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 now = time.monotonic()
                 ready = (self.count_publishers(COMMAND_TOPIC) > 0
-                         and self.count_subscribers(WORLD_TOPIC) >= self.p.min_subscribers)
+                         and self.count_subscribers(WORLD_TOPIC) >= self.p.min_subscribers
+                         and self.count_subscribers(RESULT_TOPIC) >= self.p.min_result_subscribers)
                 if ready and self.ready_since is None:
                     self.ready_since = now
                 if (ready and now - self.ready_since >= self.p.start_delay) or now - self.started_at > self.p.start_timeout:
