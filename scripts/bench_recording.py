@@ -265,8 +265,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     res["recorder_cpu_s_outside_episodes"] = recorder_cpu - sum(p[a]["recorder_cpu_s"] for p in done for a in p)
     read = {arm: recorded_episodes(path) for arm, path in files.items()}
     in_files = {arm: r[0] for arm, r in read.items()}
-    all_ids = {e for p in done for a in p for e in [p[a]["episode_id"]]} | {e for ids in recorded_ids.values()
-                                                                             for e in ids}
+    all_ids = {p[a]["episode_id"] for p in done for a in p} | {e for ids in recorded_ids.values() for e in ids}
     check = {arm: {"recorded": recorded_ids[arm],
                    "missing": [e for e in recorded_ids[arm] if in_files[arm].get(e, 0) == 0],
                    "leaked": sorted(e for e in all_ids - set(recorded_ids[arm]) if in_files[arm].get(e, 0) > 0)}

@@ -57,9 +57,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     rec.add_argument("--no-record", dest="record", action="store_const", const=None, help="do not record")
     ap.add_argument("--record-priority", default=DEFAULT_RECORD_PRIORITY, metavar="idle|nice:N|normal",
                     type=record_priority,
-                    help="CPU priority of the recording nodes: nice:N (default nice:10), idle (SCHED_IDLE: only CPU "
-                         "time nothing else wants; the least overhead on the graph, but a saturated machine starves "
-                         "the recorder and loses the recording), or normal (as the graph)")
+                    help="CPU priority of recording nodes in their own processes: nice:N (default nice:10), idle "
+                         "(SCHED_IDLE: only CPU time nothing else wants; measured costlier here, and a saturated "
+                         "machine starves the recorder and loses the recording), or normal (as the graph)")
     ap.add_argument("--record-in", default="auto", metavar="auto|process|NODE",
                     help="where the recorder runs: inside NODE's process (recording_container; NODE needs a "
                          "node_class in config/graph.yaml), sharing its DDS participant, so no recorder process is "
@@ -84,7 +84,6 @@ def parse_args(argv=None) -> argparse.Namespace:
                      f"({', '.join(graph['agents'][args.agent])})")
         if not graph["nodes"][args.record_in].get("node_class"):
             ap.error(f"--record-in {args.record_in}: config/graph.yaml gives it no node_class to host the recorder")
-    args.recorder_in_host: list[str] = []   # the embedded recorder's parameters, set by start_recording
     args.faults = [parse_fault(f, ap) for f in args.fault]
     args.relays = [parse_relay(r, ap) for r in args.relay]
     return args
@@ -174,30 +173,33 @@ def recording_nodes(args) -> list[str]:
     return list(args.graph.get("recording", ["recorder"])) + (["scene_markers"] if args.markers == "live" else [])
 
 
-def start_recording(args, n_agents: int, log_dir: Path, extra: dict, procs: dict) -> Path | None:
+def start_recording(args, n_agents: int, log_dir: Path, extra: dict,
+                    procs: dict) -> tuple[Path | None, list[str]]:
     """Start the recording nodes before the graph. The bridge waits for min_subscribers, which counts them; the
     recorder subscribes the world state only once it sees the agents and the other recording nodes
-    (wait_for_graph), so it has discovered every publisher of the graph before tick 0."""
+    (wait_for_graph), so it has discovered every publisher of the graph before tick 0. Returns the recording's path
+    and, with --record-in, the parameters of the recorder its host starts (container_command)."""
     names = recording_nodes(args)
     if not names:
-        return None
+        return None, []
     import datetime
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
     run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
+    in_host: list[str] = []
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
         params = (run_info if args.graph["nodes"][name]["executable"] == "recorder_node" else []) + extra.get(name, [])
         if args.record_in and name == "recorder":
-            args.recorder_in_host = params    # started with its host: container_command
+            in_host = params    # started with its host: container_command
             continue
         procs[name] = subprocess.Popen(node_command(args.graph, name, params),
                                        stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
                                        preexec_fn=lower_priority(args.record_priority))
     where = f"the recorder in {args.record_in}'s process" if args.record_in else f"priority {args.record_priority}"
     print(f"recording to {path} ({', '.join(names)}, {where})", flush=True)
-    return path
+    return path, in_host
 
 
 def stop_recording(markers: str, procs: dict, path: Path | None) -> None:
@@ -303,7 +305,7 @@ def main(argv=None) -> int:
     rec_procs: dict[str, subprocess.Popen] = {}
     rec_path: Path | None = None
     try:
-        rec_path = start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
+        rec_path, recorder_in_host = start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
         for name, cmd in relay_cmds.items():
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         for name in names:
@@ -311,7 +313,7 @@ def main(argv=None) -> int:
             # commands: what a fault restarts; a restarted host comes back without the recorder (it would open
             # the recording afresh and lose what was written)
             commands[name] = node_command(args.graph, name, overrides, remaps.get(name, []))
-            cmd = (container_command(args.graph, name, args.recorder_in_host, overrides, remaps.get(name, []))
+            cmd = (container_command(args.graph, name, recorder_in_host, overrides, remaps.get(name, []))
                    if rec_path is not None and name == args.record_in else commands[name])
             procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
         print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",

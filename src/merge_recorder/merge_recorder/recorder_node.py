@@ -180,7 +180,7 @@ class SequenceGaps:
     def update(self, topic: str, publishers: int, sequence: list) -> int:
         """Account one batch of ``topic`` (sequence numbers in take order; None where the RMW gives none) taken
         while ``publishers`` publishers were matched; returns the messages found missing."""
-        if publishers > 1 or not sequence or sequence[0] is None:
+        if publishers > 1 or sequence[0] is None:
             self.last.pop(topic, None)
             self.unchecked.add(topic)
             return 0
