@@ -109,7 +109,7 @@ class RecorderParams:
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
     take_period: float = 0.2         # s (wall) between batch takes of every subscription's queue: each take wakes
-                                     # the process and visits every subscription (~0.2 ms), so fewer, larger ones
+                                     # the process and visits every subscription, so fewer, larger ones
     depth: int = 1000                # subscription queue depth (keep last): ~10 s of a lockstep graph, for a
                                      # recorder at a lower priority than the graph, behind while the graph is busy
     drain_quiet: float = 0.3         # s (wall): at SIGINT/SIGTERM, take messages until none came for this long
@@ -117,8 +117,8 @@ class RecorderParams:
     chunk_size: int = 1 << 20        # bytes (uncompressed) per chunk
     flush_period: float = 1.0        # s (wall): a chunk is written at least this often (bounds kill -9 loss)
     compression: str = "zstd"        # zstd | lz4 | none
-    zstd_level: int = 1              # 1..22; level 1 compresses a chunk in about half the time of zstd's default 3,
-                                     # for ~4% more bytes (the recorder's CPU is what the graph pays for)
+    zstd_level: int = 1              # 1..22; level 1 is cheaper than zstd's default 3 for slightly larger chunks
+                                     # (the recorder's CPU is what the graph pays for)
     reliability: str = "best_effort"  # best_effort (volatile topics; latched ones stay reliable) | match (see doc)
     # what the run was; written into the "run" metadata record (the bridge's own parameters are read as well)
     scenario: str = ""               # scenario file (default config/scenario.yaml)
