@@ -1,27 +1,28 @@
-# The node graph scripts/run.sh starts. A node is a console script of a colcon package plus its parameter file and
-# overrides; an agent is the list of nodes that, with the bridge, close the loop. Put another planner in place of
+# The node graph scripts/run.sh starts. A node is a console script of a colcon package plus its parameter file
+# (package://PKG/PATH: in the package's installed share/, as ROS names package resources) and overrides; an agent is
+# the list of nodes that, with the bridge, close the loop. Put another planner in place of
 # ours by adding a node here and naming it in an agent: the bridge and the supervisor need no change (the supervisor
 # reads its plan topics and service names from its parameters; the supervisor of an agent with another planner must
 # take the terminal-state plan from that planner's service: supervisor_via_service).
 nodes:
-  sumo_bridge:    {package: sumo_bridge, executable: sumo_bridge_node, params: config/sumo_bridge.param.yaml}
-  gap_seeking:    {package: sumo_bridge, executable: gap_seeking_node}
-  st_planner:     {package: st_planner, executable: st_planner_node, params: config/st_planner.param.yaml}
+  sumo_bridge:    {package: sumo_bridge, executable: sumo_bridge_node, params: package://sumo_bridge/config/sumo_bridge.param.yaml}
+  gap_seeking:    {package: gap_planner, executable: gap_seeking_node}
+  st_planner:     {package: st_planner, executable: st_planner_node, params: package://st_planner/config/st_planner.param.yaml}
   # a different planner behind the same contract (docs/interface.md): publishes /merge/st_plan, serves the service
-  gap_planner:    {package: gap_planner, executable: gap_planner_node, params: config/gap_planner.param.yaml}
-  ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: config/ddpg_policy.param.yaml}
+  gap_planner:    {package: gap_planner, executable: gap_planner_node, params: package://gap_planner/config/gap_planner.param.yaml}
+  ddpg_policy:    {package: ddpg_policy, executable: ddpg_policy_node, params: package://ddpg_policy/config/ddpg_policy.param.yaml}
   # node_class: the node's rclpy class, for run_graph.py --record-in (the recorder in its process)
   supervisor:     {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml, node_class: "merge_supervisor.node:MergeSupervisor"}
+                   params: package://merge_supervisor/config/merge_supervisor.param.yaml, node_class: "merge_supervisor.node:MergeSupervisor"}
   # Algorithm 1 over whatever planner serves st_plan_service (the terminal-state plan by DDS, not in-process)
   supervisor_via_service: {package: merge_supervisor, executable: merge_supervisor_node,
-                           params: config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"],
+                           params: package://merge_supervisor/config/merge_supervisor.param.yaml, overrides: ["terminal_plan:=service"],
                              node_class: "merge_supervisor.node:MergeSupervisor"}
   supervisor_st:  {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=st"],
+                   params: package://merge_supervisor/config/merge_supervisor.param.yaml, overrides: ["mode:=st"],
                    node_class: "merge_supervisor.node:MergeSupervisor"}
   supervisor_rl:  {package: merge_supervisor, executable: merge_supervisor_node,
-                   params: config/merge_supervisor.param.yaml, overrides: ["mode:=rl"],
+                   params: package://merge_supervisor/config/merge_supervisor.param.yaml, overrides: ["mode:=rl"],
                    node_class: "merge_supervisor.node:MergeSupervisor"}
   # recording (merge_recorder): started by `run_graph.py --record [PATH]` before the rest of the graph
   recorder:       {package: merge_recorder, executable: recorder_node}   # parameters: see recorder_node.py

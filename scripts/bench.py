@@ -35,7 +35,7 @@ def pct(x) -> dict:
 
 
 def bench_planning(instances, model_dir) -> dict:
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from merge_supervisor.algorithm1 import decide
     from st_planner.planner import STPlanner
     planner = STPlanner()
@@ -56,7 +56,7 @@ def bench_planning(instances, model_dir) -> dict:
 
 
 def bench_episodes(model_dir, episodes: int) -> dict:
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
     sim = MergeSimulation()
@@ -147,7 +147,7 @@ def bench_scaling(episodes: int, rounds: int) -> dict:
     walls of ``rounds`` alternated runs (this machine's speed drifts between runs a minute apart). Also the
     in-process run (--workers 1, no process start-up) against 2 processes. Meaningful only on an otherwise idle
     machine."""
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.evaluation import evaluate
     evaluate("st", "heavy", 2, 0, 2)   # starts the forkserver (imports, once a process): no timed run pays for it
     walls: dict[str, list[float]] = {"in_process": [], "1_worker": [], "2_workers": []}
     for _ in range(rounds):
@@ -164,8 +164,8 @@ def bench_scaling(episodes: int, rounds: int) -> dict:
 
 
 def bench_training(steps: int) -> dict:
-    from ddpg_policy.train_config import load_train_config
-    from ddpg_policy.training import build_model, make_env
+    from merge_offline.train_config import load_train_config
+    from merge_offline.training import build_model, make_env
     cfg = load_train_config(overrides={"learning_starts": 200, "total_steps": steps + 200})
     model = build_model(cfg, make_env(cfg))
     model.learn(total_timesteps=200)

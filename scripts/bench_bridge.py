@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT / "test" / "graph"))
 
 
 def in_process(episodes: int, traffic: str) -> dict:
-    from sumo_bridge.controllers import gap_seeking_jerk
+    from gap_planner.gap_seeking import gap_seeking_jerk
     from sumo_bridge.simulation import MergeSimulation
     sim = MergeSimulation()
     sim.reset(traffic, 0)  # warm-up
@@ -49,8 +49,8 @@ def lockstep(ticks: int) -> dict:
     from merge_interfaces.msg import JerkCommand, WorldState
     from merge_interfaces.srv import ResetEpisode
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sumo_bridge.controllers import gap_seeking_jerk
-    from sumo_bridge.ros_io import msg_to_snapshot
+    from gap_planner.gap_seeking import gap_seeking_jerk
+    from merge_world.ros_io import msg_to_snapshot
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     proc = start_node("sumo_bridge", "sumo_bridge_node", {"command_deadline": 1.0},
                       params_file="config/sumo_bridge.param.yaml", log_name="bench_bridge")

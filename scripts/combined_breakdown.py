@@ -14,7 +14,7 @@ from pathlib import Path
 
 
 def breakdown(model: Path, traffic: str, episodes: int, seed: int, strictly_better: bool) -> dict:
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from merge_supervisor.algorithm1 import SupervisorConfig, decide
     from sumo_bridge.simulation import MergeSimulation
     agent = make_agent("combined", model_dir=model, supervisor_config=SupervisorConfig(strictly_better=strictly_better))

@@ -28,8 +28,8 @@ def code_revision() -> str:
 
 
 def main() -> int:
-    from merge_supervisor.agents import AGENTS
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.agents import AGENTS
+    from merge_offline.evaluation import evaluate
     from sumo_bridge.metrics import format_summary, summarize
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--agent", default="st", choices=AGENTS + ("all",),

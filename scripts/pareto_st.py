@@ -34,7 +34,7 @@ GRID = {  # the paper's configuration is w3 0.5, w4 10, w5 10, d_c 5, v* 30
 def _eval_config(job):
     overrides, traffic, seeds = job
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from merge_supervisor.agents import STAgent
+    from merge_offline.agents import STAgent
     from st_planner.config import STPlannerConfig
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.metrics import summarize
@@ -74,7 +74,7 @@ def main() -> int:
     with mp.get_context("spawn").Pool(a.workers) as pool:
         rows = list(pool.imap(_eval_config, jobs))
     # the DDPG agents on the same episodes
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.evaluation import evaluate
     from sumo_bridge.metrics import summarize
     rl_dirs = [Path(p) for p in a.rl_models] if a.rl_models is not None else sorted(
         p for p in (ROOT / "models").iterdir() if (p / "actor.pt").is_file())

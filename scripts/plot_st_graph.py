@@ -24,7 +24,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs/st_graph.png"))
     a = ap.parse_args()
     from st_planner.planner import STPlanner
-    from st_planner.prediction import predict_obstacles
+    from merge_world.prediction import predict_obstacles
     from sumo_bridge.simulation import MergeSimulation
     sim, planner = MergeSimulation(), STPlanner()
     snap = sim.reset(a.traffic, a.seed)

@@ -39,8 +39,9 @@ def main() -> int:
 
     from merge_recorder.episode_metrics import OUTCOMES, Tolerances, compare, recompute
     from merge_recorder.mcap_io import Decoders, RecordingError, load_recording
-    from sumo_bridge.config import from_dict, parse_yaml
-    from sumo_bridge.kinematics import EgoLimits
+    from merge_world.config import from_dict, parse_yaml
+    from merge_world.kinematics import EgoLimits
+    from merge_world.vehicle import VehicleModel, load_vehicle_model
     from sumo_bridge.scenario import ScenarioParams, load_scenario
 
     try:
@@ -63,12 +64,20 @@ def main() -> int:
                 {WORLD: states, RESULT: results, COMMAND: commands}[m.topic].append(msg)
     if dec.skipped:
         print("skipped (unknown message types): " + "; ".join(f"{k}: {v}" for k, v in dec.skipped.items()))
-    # the recorded configuration (the files as they were when recorded), else today's
-    scen_text = rec.metadata.get("config_files", {}).get("config/scenario.yaml")
-    scen = from_dict(ScenarioParams, parse_yaml(scen_text), "scenario") if scen_text else load_scenario()
+    # the recorded configuration (the files as they were when recorded), else today's; recordings made before
+    # 2026-12-17 (the vehicle model) kept the ego's limits in config/scenario.yaml's ego section
+    files = rec.metadata.get("config_files", {})
+    scen_text = files.get("package://sumo_bridge/config/scenario.yaml") or files.get("config/scenario.yaml")
+    vehicle_text = files.get("package://merge_world/config/vehicle_model.yaml")
+    scen_data = parse_yaml(scen_text) if scen_text else None
+    old_limits = {k: scen_data["ego"].pop(k) for k in ("speed_max", "accel_min", "accel_max", "jerk_min", "jerk_max")
+                  if scen_data and k in scen_data.get("ego", {})}
+    scen = from_dict(ScenarioParams, scen_data, "scenario") if scen_data else load_scenario()
+    vehicle = from_dict(VehicleModel, parse_yaml(vehicle_text), "vehicle_model") if vehicle_text else \
+        VehicleModel(limits=from_dict(EgoLimits, old_limits, "scenario.ego")) if old_limits else load_vehicle_model()
     bp = {k: json.loads(v) for k, v in rec.metadata.get("bridge_parameters", {}).items() if k != "node"}
     fallback, decel = bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0))
-    limits = EgoLimits.from_params(scen.ego)
+    limits = vehicle.limits
     tol = Tolerances(time=a.time_tol, jerk=a.jerk_tol, gap=a.gap_tol)
 
     by_ep: dict[int, list] = {}

@@ -68,7 +68,7 @@ def planner_hash(agent: str) -> str:
 
 def main() -> int:
     from evaluate import code_revision
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.evaluation import evaluate
     from sumo_bridge.metrics import summarize
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=4000, help="episodes per cell (the paper: 4000)")

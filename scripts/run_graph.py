@@ -111,14 +111,28 @@ def parse_relay(spec: str, ap) -> dict:
     return {"node": parts[0], "direction": parts[1], "topic": parts[2], "params": params}
 
 
-def node_command(graph: dict, name: str, overrides: list[str], remaps: list[str] = ()) -> list[str]:
-    spec = graph["nodes"][name]
-    exe = ROOT / "install" / spec["package"] / "lib" / spec["package"] / spec["executable"]
+def executable(package: str, name: str) -> Path:
+    """A package's node executable, found as ros2 run finds it: <prefix>/lib/<package>/<name> (ament index)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+    try:
+        exe = Path(get_package_prefix(package)) / "lib" / package / name
+    except PackageNotFoundError:
+        sys.exit(f"package {package} is not installed (run scripts/setup.sh, source install/setup.bash)")
     if not exe.exists():
-        sys.exit(f"node {name}: executable {exe} not built (run scripts/setup.sh)")
-    cmd = [str(exe), "--ros-args"]
+        sys.exit(f"{package}: executable {exe} not built (run scripts/setup.sh)")
+    return exe
+
+
+def node_command(graph: dict, name: str, overrides: list[str], remaps: list[str] = ()) -> list[str]:
+    from merge_world.config import ConfigError, resolve_path
+    spec = graph["nodes"][name]
+    cmd = [str(executable(spec["package"], spec["executable"])), "--ros-args"]
     if spec.get("params"):
-        cmd += ["--params-file", str(ROOT / spec["params"])]
+        try:
+            params = resolve_path(spec["params"], f"config/graph.yaml: nodes.{name}.params")
+        except ConfigError as exc:
+            sys.exit(str(exc))
+        cmd += ["--params-file", str(params)]
     for o in list(spec.get("overrides", [])) + overrides:
         cmd += ["-p", o]
     for r in remaps:
@@ -130,9 +144,7 @@ def container_command(graph: dict, name: str, recorder_params: list[str], overri
                       remaps: list[str] = ()) -> list[str]:
     """Node ``name`` and the recorder in one process: recording_container HOST_CLASS recorder params --ros-args
     <the node's own ROS arguments>."""
-    exe = ROOT / "install" / "merge_recorder" / "lib" / "merge_recorder" / "recording_container"
-    if not exe.exists():
-        sys.exit(f"{exe} not built (run scripts/setup.sh)")
+    exe = executable("merge_recorder", "recording_container")
     host = node_command(graph, name, overrides, remaps)
     return [str(exe), graph["nodes"][name]["node_class"], *recorder_params, *host[1:]]
 
@@ -186,7 +198,7 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict,
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
-    run_info = [f"output:={path}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
+    run_info = [f"output:={path}", f"config_dir:={ROOT / 'config'}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     in_host: list[str] = []
     for name in names:   # registered in ``procs`` at once, so that any later failure still stops them
@@ -363,7 +375,6 @@ def main(argv=None) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
 
-    sys.path.insert(0, str(ROOT / "src" / "sumo_bridge"))
     from sumo_bridge.metrics import format_summary, summarize
     summary = summarize(results)
     print(format_summary(summary, f"{args.agent} on {args.traffic}, seeds {args.seed}..{args.seed + args.episodes - 1}"))

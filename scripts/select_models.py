@@ -43,7 +43,6 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))   # scripts/: reproduce_paper's planner_hash
 
 from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy  # noqa: E402
-from sumo_bridge.config import repo_relative, repo_root  # noqa: E402
 
 TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
 RUN_FILES = ("config.yaml", "train_episodes.csv", "eval.csv", "final_eval.json", "final_eval_episodes.csv",
@@ -62,8 +61,8 @@ def _num(x, default=math.inf) -> float:
 def trained_with(folder: Path, field: str):
     """A TrainConfig field of a run, from its resolved config.yaml (read with the project's YAML loader); a config
     written before the field existed was trained with its default."""
-    from ddpg_policy.train_config import TrainConfig
-    from sumo_bridge.config import parse_yaml
+    from merge_offline.train_config import TrainConfig
+    from merge_world.config import parse_yaml
     cfg = folder / "config.yaml"
     return ((parse_yaml(cfg.read_text()) or {}) if cfg.is_file() else {}).get(field, getattr(TrainConfig, field))
 
@@ -81,13 +80,26 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, ag
     cache = run / CACHE_NAMES[agent].format(episodes)
     if cache.is_file():
         return json.loads(cache.read_text())
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.evaluation import evaluate
     from sumo_bridge.metrics import summarize
     base = eval_seed_base(run)
     rows = evaluate(agent, traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
     out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
     cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
     return out
+
+
+ROOT = Path(__file__).resolve().parent.parent   # the checkout (these tools write into its runs/ and models/)
+
+
+def repo_root() -> Path:
+    return ROOT
+
+
+def repo_relative(path) -> str:
+    """``path`` relative to the checkout when it lies inside it (no machine paths in committed files)."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
 
 def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers: int) -> list[dict]:
@@ -98,7 +110,7 @@ def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers
     for f in sorted(runs_dir.glob(stem + "*.json"), key=lambda f: int(f.stem.rsplit("_n", 1)[1])):
         if int(f.stem.rsplit("_n", 1)[1]) >= episodes:
             return json.loads(f.read_text())[:episodes]
-    from merge_supervisor.evaluation import evaluate
+    from merge_offline.evaluation import evaluate
     rows = evaluate("st", traffic, episodes, base, workers)
     (runs_dir / f"{stem}{episodes}.json").write_text(json.dumps(jsonable(rows)) + "\n")
     return rows

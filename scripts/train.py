@@ -35,13 +35,26 @@ import torch  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from ddpg_policy.artefact import export_artefact, jsonable  # noqa: E402
-from ddpg_policy.evaluate_rl import eval_seeds, write_rows_csv  # noqa: E402
-from ddpg_policy.train_config import (add_override_arguments, load_train_config, overrides_from_args,  # noqa: E402
+from merge_offline.evaluate_rl import eval_seeds, write_rows_csv  # noqa: E402
+from merge_offline.train_config import (add_override_arguments, load_train_config, overrides_from_args,  # noqa: E402
                                       save_train_config)
-from ddpg_policy.training import (ALGORITHM_CLASSES, TrainingMonitor, build_model, evaluate_model,  # noqa: E402
+from merge_offline.training import (ALGORITHM_CLASSES, TrainingMonitor, build_model, evaluate_model,  # noqa: E402
                                   make_env, plot_learning_curve, truncate_csv)
-from sumo_bridge.config import ConfigError, repo_relative, repo_root  # noqa: E402
+from merge_world.config import ConfigError  # noqa: E402
 from sumo_bridge.scenario import traffic_model  # noqa: E402
+
+
+ROOT = Path(__file__).resolve().parent.parent   # the checkout (these tools write into its runs/ and models/)
+
+
+def repo_root() -> Path:
+    return ROOT
+
+
+def repo_relative(path) -> str:
+    """``path`` relative to the checkout when it lies inside it (no machine paths in committed files)."""
+    p = Path(path).resolve()
+    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
 
 
 def parse_args(argv=None):

@@ -2,14 +2,11 @@
 <package format="3">
   <name>ddpg_policy</name>
   <version>0.1.0</version>
-  <description>DDPG merge policy: training, deployable artefacts and the policy node.</description>
+  <description>The DDPG merge policy: the deployable torch artefact, the shipped models and the policy node.</description>
   <maintainer email="merge-stack@example.com">merge stack</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>merge_interfaces</exec_depend>
-  <exec_depend>sumo_bridge</exec_depend>
-  <exec_depend>st_planner</exec_depend>
+  <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <export><build_type>ament_python</build_type></export>
 </package>

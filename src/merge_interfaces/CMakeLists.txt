@@ -6,6 +6,7 @@ find_package(std_msgs REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/VehicleState.msg"
+  "msg/EgoRoute.msg"
   "msg/WorldState.msg"
   "msg/SpeedProfile.msg"
   "msg/JerkCommand.msg"

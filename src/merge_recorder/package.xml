@@ -7,7 +7,7 @@
   <maintainer email="merge-stack@example.com">merge stack</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>merge_interfaces</exec_depend>
-  <exec_depend>sumo_bridge</exec_depend>
+  <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -18,17 +18,17 @@ import pytest
 import torch
 import yaml
 
-from sumo_bridge.config import ConfigError
-from sumo_bridge.observation import PAPER_SPEC, ObservationSpec, build_observation
+from merge_world.config import ConfigError
+from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
 from sumo_bridge.reward import RewardWeights, reward
 from sumo_bridge.simulation import Outcome
-from sumo_bridge.world import VehicleState, WorldSnapshot
+from merge_world.world import VehicleState, WorldSnapshot
 
 from ddpg_policy.artefact import (ACTOR_FILE, META_FILE, ArtefactError, export_artefact, load_policy, sha256_file,
                                   write_artefact)
-from ddpg_policy.evaluate_rl import eval_seeds, run_episodes, summarize
+from merge_offline.evaluate_rl import eval_seeds, run_episodes, summarize
 from ddpg_policy.policy import JerkActor, TorchPolicy
-from ddpg_policy.train_config import CosineSchedule, TrainConfig, load_train_config
+from merge_offline.train_config import CosineSchedule, TrainConfig, load_train_config
 
 ROOT = Path(__file__).resolve().parents[2]
 torch.set_num_threads(1)
@@ -111,7 +111,7 @@ def test_env_reward_uses_clipped_jerk():
 
 
 def test_training_env_gets_the_configured_reward_weights():
-    from ddpg_policy.training import make_env
+    from merge_offline.training import make_env
     cfg = load_train_config(overrides={"reward_per_step": 0.1, "reward_jerk": 0.05, "traffic": "low"})
     env = make_env(cfg)
     assert env.unwrapped.weights == RewardWeights(success=10.0, per_step=0.1, jerk=0.05)
@@ -151,7 +151,7 @@ def test_cosine_schedule_and_cli_overrides():
     s = CosineSchedule(2e-4)
     assert s(1.0) == pytest.approx(2e-4) and s(0.5) == pytest.approx(1e-4) and s(0.0) == pytest.approx(0.0)
     import argparse
-    from ddpg_policy.train_config import add_override_arguments, overrides_from_args
+    from merge_offline.train_config import add_override_arguments, overrides_from_args
     ap = argparse.ArgumentParser()
     add_override_arguments(ap)
     ov = overrides_from_args(ap.parse_args(["--total_steps", "1000", "--traffic", "fast", "--hidden_sizes",
@@ -164,7 +164,7 @@ def test_cosine_schedule_and_cli_overrides():
 def test_exponent_floats_without_a_dot_are_numbers(tmp_path):
     """PyYAML (YAML 1.1) reads 2e-5 as a string; the CLI and the config files must read it as the number."""
     import argparse
-    from ddpg_policy.train_config import add_override_arguments, overrides_from_args
+    from merge_offline.train_config import add_override_arguments, overrides_from_args
     ap = argparse.ArgumentParser()
     add_override_arguments(ap)
     assert load_train_config(overrides=overrides_from_args(ap.parse_args(["--learning_rate", "2e-5"]))).learning_rate \
@@ -187,7 +187,7 @@ def short_config(algorithm: str) -> TrainConfig:
 @pytest.fixture(scope="module", params=["ddpg", "sac"])
 def trained(request, tmp_path_factory):
     """A few hundred steps of SB3 training, exported; plus real observations from the env."""
-    from ddpg_policy.training import build_model, make_env
+    from merge_offline.training import build_model, make_env
     cfg = short_config(request.param)
     env = make_env(cfg)
     model = build_model(cfg, env)

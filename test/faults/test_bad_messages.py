@@ -14,7 +14,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, spin_until, start_node, stop
 from merge_recorder.mcap_io import iter_decoded, load_recording
-from sumo_bridge.ros_io import snapshot_to_msg
+from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
 pytestmark = pytest.mark.graph

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gap_planner.planner import GapPlanner, GapPlannerConfig
-from sumo_bridge.config import ConfigError, from_dict
+from merge_world.config import ConfigError, from_dict
 from sumo_bridge.simulation import MergeSimulation
 
 

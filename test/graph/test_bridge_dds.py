@@ -9,8 +9,8 @@ from merge_interfaces.srv import ResetEpisode
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, call_service, spin_until, start_node, stop
-from sumo_bridge.controllers import gap_seeking_jerk
-from sumo_bridge.ros_io import msg_to_snapshot
+from gap_planner.gap_seeking import gap_seeking_jerk
+from merge_world.ros_io import msg_to_snapshot
 from sumo_bridge.simulation import MergeSimulation
 
 pytestmark = pytest.mark.graph

@@ -9,7 +9,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Int32
 
 from graph_helpers import spin_until, start_node, stop
-from sumo_bridge.ros_io import snapshot_to_msg
+from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
 pytestmark = pytest.mark.graph
@@ -81,7 +81,7 @@ def test_supervisor_waits_for_the_command_reader(ros):
 
 def test_planner_node_plans_once_before_it_subscribes(ros):
     """A planner's first call (lazy imports, JIT: 0.7 s for gap_planner) happens at start-up, not on tick 0."""
-    from st_planner.node import PlannerNode
+    from merge_world.planner_node import PlannerNode
 
     class CountingPlanner:
         calls = 0

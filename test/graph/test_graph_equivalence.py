@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from graph_helpers import ROOT
-from merge_supervisor.agents import make_agent
+from merge_offline.agents import make_agent
 from sumo_bridge.episodes import run_episode
 from sumo_bridge.simulation import MergeSimulation
 

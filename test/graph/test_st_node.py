@@ -11,8 +11,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import call_service, spin_until, start_node, stop
 from st_planner.planner import STPlanner
-from st_planner.scenes import make_snapshot
-from sumo_bridge.ros_io import snapshot_to_msg
+from merge_world.scenes import make_snapshot
+from merge_world.ros_io import snapshot_to_msg
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

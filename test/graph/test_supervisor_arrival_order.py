@@ -10,7 +10,7 @@ from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, World
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, spin_until, start_node, stop
-from sumo_bridge.ros_io import snapshot_to_msg
+from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
 pytestmark = pytest.mark.graph

@@ -5,7 +5,7 @@ import pytest
 
 from merge_supervisor.algorithm1 import SupervisorConfig, decide, is_unsafe, min_centre_clearance
 from st_planner.planner import STPlanner
-from st_planner.scenes import MERGE_S, make_snapshot
+from merge_world.scenes import MERGE_S, make_snapshot
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_the_planners_feasible_plans_pass_the_terminal_clearance():
     rejects ST plans that the planner itself calls feasible (with a 0.05 m corridor: 2-6 a medium episode)."""
     import numpy as np
 
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from merge_supervisor.algorithm1 import plan_min_centre_clearance
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation

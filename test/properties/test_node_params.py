@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from merge_recorder.recorder_node import RecorderParams
-from sumo_bridge.config import ConfigError, from_dict
+from merge_world.config import ConfigError, from_dict
 from sumo_bridge.fault_relay import RelayParams
 
 

@@ -8,9 +8,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from st_planner.planner import STPlanner
-from st_planner.scenes import MERGE_S, make_snapshot
-from sumo_bridge.ros_io import msg_to_snapshot, snapshot_to_msg
-from sumo_bridge.world import VehicleState, WorldSnapshot, validate_snapshot
+from merge_world.scenes import MERGE_S, make_snapshot
+from merge_world.ros_io import msg_to_snapshot, snapshot_to_msg
+from merge_world.world import VehicleState, WorldSnapshot, validate_snapshot
 
 any_float = st.floats(allow_nan=True, allow_infinity=True, width=64)
 FIELDS = ("x", "y", "s", "speed", "accel", "length")

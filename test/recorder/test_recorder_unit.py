@@ -117,7 +117,7 @@ def test_sequence_gaps_count_lost_messages_of_a_single_publisher():
 
 def test_recording_container_names_bad_arguments_and_an_unloadable_host():
     from merge_recorder.recording_container import load_node_class, parse
-    from sumo_bridge.config import ConfigError
+    from merge_world.config import ConfigError
     host, params = parse(["rc", "merge_supervisor.node:MergeSupervisor", "output:=a.mcap", "seed:=3",
                           "--ros-args", "-p", "mode:=st"])
     assert host == "merge_supervisor.node:MergeSupervisor" and params == ["output:=a.mcap", "seed:=3"]
@@ -185,8 +185,11 @@ def test_not_an_mcap_file(tmp_path):
 
 
 def test_scene_markers_draw_cars_and_plans():
-    from merge_recorder.scene_markers_node import GREEN, WHITE, ego_path, scene_markers
-    path = ego_path()
+    from merge_recorder.scene_markers_node import GREEN, WHITE, scene_markers
+    from sumo_bridge.simulation import MergeSimulation
+    sim = MergeSimulation()
+    path = sim.route().path   # the route the bridge publishes
+    sim.close()
     w = world(10)
     x, y = path.xy(w.ego.s)
     w.ego.x, w.ego.y = x, y
@@ -218,9 +221,9 @@ def test_scene_markers_draw_cars_and_plans():
 def test_metrics_from_world_states_equal_the_simulations(policy, traffic, seed, outcome):
     """What the bridge would publish (states 0..N-1 and commands), recomputed, equals the simulation's metrics."""
     from merge_recorder.episode_metrics import Tolerances, compare, recompute
-    from sumo_bridge.controllers import gap_seeking_jerk
-    from sumo_bridge.kinematics import EgoLimits, braking_jerk
-    from sumo_bridge.ros_io import snapshot_to_msg
+    from gap_planner.gap_seeking import gap_seeking_jerk
+    from merge_world.kinematics import braking_jerk
+    from merge_world.ros_io import snapshot_to_msg
     from sumo_bridge.simulation import MergeSimulation
     sim = MergeSimulation()
     snap = sim.reset(traffic, seed)
@@ -247,6 +250,6 @@ def test_metrics_from_world_states_equal_the_simulations(policy, traffic, seed, 
                         time_to_merge=float(m.time_to_merge), mean_abs_jerk=float(m.mean_abs_jerk),
                         min_gap=float(m.min_gap), max_highway_brake=float(m.max_highway_brake),
                         initial_speed=float(m.initial_speed))
-    r = recompute(states, commands, EgoLimits.from_params(sim.params.ego), sim.params.time_limit)
+    r = recompute(states, commands, sim.limits, sim.params.time_limit)
     assert compare(res, r, Tolerances()) == []
     assert r.ticks == m.ticks and r.mean_abs_jerk == pytest.approx(m.mean_abs_jerk, abs=1e-9)

@@ -2,10 +2,20 @@
 import numpy as np
 import pytest
 
-from sumo_bridge.world import EgoPath
-from st_planner.config import STPlannerConfig, PAPER_LIMITS
-from st_planner.prediction import ego_step, predict_obstacles, rollout_world, step_world
-from st_planner.scenes import make_snapshot
+from merge_world.world import EgoPath
+from st_planner.config import STPlannerConfig
+from merge_world.kinematics import EgoLimits, ego_step
+from merge_world.prediction import predict_obstacles, rollout_world, step_world
+from merge_world.vehicle import PAPER_MODEL, load_vehicle_model
+from merge_world.scenes import make_snapshot
+
+
+def test_the_shipped_vehicle_model_is_the_papers_and_the_planner_takes_it():
+    model = load_vehicle_model()
+    assert model == PAPER_MODEL
+    c = STPlannerConfig.from_dict({"warmup": False}, model)
+    assert (c.v_min, c.v_max, c.a_min, c.a_max, c.j_min, c.j_max) == (0.0, 30.0, -6.0, 4.5, -5.0, 5.0)
+    assert c.prediction == model.prediction
 
 
 def test_config_paper_values():
@@ -24,7 +34,7 @@ def test_config_from_dict():
         STPlannerConfig.from_dict({"ds": -1.0})
     with pytest.raises(ValueError, match="horizon"):
         STPlannerConfig.from_dict({"horizon": float("nan")})
-    with pytest.raises(ValueError, match="a_min"):
+    with pytest.raises(ValueError, match="a_min"):   # the limits are the vehicle model's, not planner keys
         STPlannerConfig.from_dict({"a_min": 1.0})
     with pytest.raises(ValueError, match="warmup"):
         STPlannerConfig.from_dict({"warmup": 1})
@@ -41,7 +51,7 @@ def test_config_from_dict():
     (0.0, 29.9, 2.0, 0.0, (0.0 + 30.0 * 0.2, 30.0, 0.5, -7.5)),              # speed clipped at 30
 ])
 def test_ego_step_clipping(s, v, a, u, exp):
-    got = ego_step(s, v, a, u, 0.2, PAPER_LIMITS)
+    got = ego_step(s, v, a, u, 0.2, EgoLimits())
     assert got == pytest.approx(exp, abs=1e-12)
 
 
@@ -137,7 +147,7 @@ def test_rollout_world_stops_at_the_first_state_stop_when_flags():
 
 def test_vehicle_of_floats_is_the_constructed_vehicle():
     from dataclasses import FrozenInstanceError
-    from sumo_bridge.world import VehicleState
+    from merge_world.world import VehicleState
     args = ("car_3", 12.5, -1.0, 140.25, 13.0, -0.5, 4.5)
     fast, built = VehicleState.of_floats(*args), VehicleState(*args)
     assert fast == built and hash(fast) == hash(built) and repr(fast) == repr(built)

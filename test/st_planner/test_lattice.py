@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from sumo_bridge.world import route_gap
+from merge_world.world import route_gap
 from st_planner.lattice import LatticeSpec, STLattice
 from st_planner.config import STPlannerConfig
 

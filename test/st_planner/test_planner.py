@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st, HealthCheck
 
-from sumo_bridge.world import EgoPath, route_gap
+from merge_world.world import EgoPath, route_gap
 from st_planner.planner import STPlanner, profile_min_gap, validate_snapshot
-from st_planner.prediction import ego_step, predict_obstacles, step_world
-from st_planner.scenes import make_snapshot, random_scene, MERGE_S
+from merge_world.kinematics import ego_step
+from merge_world.prediction import predict_obstacles, step_world
+from merge_world.scenes import make_snapshot, random_scene, MERGE_S
 
 TOL = 1e-6
 
@@ -77,7 +78,7 @@ def test_closed_loop_under_fhat_stays_safe(planner):
             p = planner.plan(snap)
             check_limits(p, cfg)
             was_feasible |= p.feasible
-            snap = step_world(snap, p.jerk_command, snap.dt, cfg)
+            snap = step_world(snap, p.jerk_command, snap.dt)
             if was_feasible:
                 for o in snap.others:
                     assert route_gap(snap.ego.s, snap.ego.length, o.s, o.length, snap.merge_s) >= -1e-9

@@ -9,7 +9,7 @@ import pytest
 from st_planner import smoother
 from st_planner.config import STPlannerConfig
 from st_planner.planner import STPlanner
-from st_planner.scenes import random_scene
+from merge_world.scenes import random_scene
 
 HARD_QP = json.loads((Path(__file__).parent / "data" / "qp_slow_under_fixed_rho.json").read_text())
 

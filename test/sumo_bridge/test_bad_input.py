@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from sumo_bridge.config import ConfigError
+from merge_world.config import ConfigError
 from sumo_bridge.scenario import TrafficModel, load_scenario, load_traffic_models, traffic_model
 from sumo_bridge.simulation import Outcome
 from sumo_helpers import metrics_key, snapshot_key

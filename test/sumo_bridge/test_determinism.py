@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sumo_bridge.controllers import gap_seeking_jerk
+from gap_planner.gap_seeking import gap_seeking_jerk
 from sumo_bridge.simulation import Outcome
 from sumo_helpers import highway_ids, metrics_key, snapshot_key
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sumo_bridge.kinematics import EgoLimits, ego_step
+from merge_world.kinematics import EgoLimits, ego_step
 from sumo_bridge.simulation import EGO, Outcome
 
 DT = 0.2

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from sumo_bridge.controllers import gap_seeking_jerk
+from gap_planner.gap_seeking import gap_seeking_jerk
 from sumo_bridge.gym_env import ENV_ID, MergeEnv
 from sumo_bridge.simulation import MergeSimulation
 

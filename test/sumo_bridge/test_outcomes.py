@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from sumo_bridge.controllers import gap_seeking_jerk
+from gap_planner.gap_seeking import gap_seeking_jerk
 from sumo_bridge.simulation import EGO, Outcome
 from sumo_helpers import highway_ids
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from merge_supervisor.evaluation import evaluate
+from merge_offline.evaluation import evaluate
 
 ROOT = Path(__file__).resolve().parents[2]
 

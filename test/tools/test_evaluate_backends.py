@@ -1,7 +1,7 @@
 """Evaluation results are identical whatever the backend (local processes, a local Ray instance) and worker count."""
 from __future__ import annotations
 
-from merge_supervisor.evaluation import evaluate
+from merge_offline.evaluation import evaluate
 
 
 def test_same_results_for_1_and_2_workers_and_on_ray():
@@ -18,7 +18,7 @@ def test_same_results_for_1_and_2_workers_and_on_ray():
 def test_a_worker_reuses_its_agent_with_the_same_results():
     """A worker process builds one agent and runs every job of its share with it (6 jobs on 2 workers here): the
     combined agent (RL + ST planner + Algorithm 1) must give what one agent per episode gives."""
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
     pooled = evaluate("combined", "heavy", 6, 40, workers=2, options={"trained_on": "heavy"})

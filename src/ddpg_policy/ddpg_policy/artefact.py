@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from sumo_bridge.observation import PAPER_SPEC, ObservationSpec
+from merge_world.observation import PAPER_SPEC, ObservationSpec
 
 from .policy import JerkActor, TorchPolicy
 
@@ -132,12 +132,8 @@ def write_artefact(actor: JerkActor, directory: str | os.PathLike, meta: dict | 
 
 
 def code_revision() -> str:
-    """``git rev-parse HEAD`` of the checkout this package lives in, else "unknown"."""
-    try:
-        from sumo_bridge.config import repo_root
-        cwd = repo_root()
-    except Exception:
-        cwd = Path(__file__).resolve().parent
+    """``git rev-parse HEAD`` of the checkout this package's source lives in (symlink install), else "unknown"."""
+    cwd = Path(__file__).resolve().parent
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5)
     except (OSError, subprocess.SubprocessError):

@@ -1,37 +1,41 @@
 """ddpg_policy node: the DDPG policy's jerk and its planned trajectory (rolled out n ticks through f-hat) per tick.
 
-In: /merge/world_state. Out: /merge/rl_plan (SpeedProfile, planner "rl", jerk_command = the policy's action for this
-tick); with publish_command also /merge/jerk_command (the RL agent alone). The artefact is loaded with torch alone;
-a missing or mismatched artefact stops start-up with a message that names the problem.
+In: world_topic (WorldState), route_topic (EgoRoute, latched: the rollout's predicted states need the route's
+(x, y), which the observation reads). Out: plan_topic (SpeedProfile, planner "rl", jerk_command = the policy's
+action for this tick); with publish_command also command_topic (the RL agent alone). The artefact is loaded with
+torch alone; a missing or mismatched artefact stops start-up with a message that names the problem.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from merge_world.config import ConfigError, check, resolve_path
+from merge_world.ros_io import RouteInput, load_params, msg_to_snapshot, param, run_node, speed_profile_msg, \
+    subscribe_when_connected
+from merge_world.rollout import policy_rollout
+from merge_world.scenes import warmup_snapshot
+from merge_world.topics import COMMAND_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
+from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from sumo_bridge.config import ConfigError, check, repo_root
-from sumo_bridge.geometry import route_geometry
-from sumo_bridge.network import build_network
-from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, speed_profile_msg, subscribe_when_read
-from sumo_bridge.scenario import load_scenario
-
 from .artefact import ArtefactError, load_policy
-from .rollout import rl_rollout
-
-RL_PLAN_TOPIC = "/merge/rl_plan"
 
 
 @dataclass(frozen=True)
 class PolicyNodeParams:
-    model_dir: str = "models/heavy"  # artefact folder (relative paths are relative to the checkout)
-    rollout_ticks: int = 5           # n of Algorithm 1
-    plan_topic: str = RL_PLAN_TOPIC
-    publish_command: bool = False    # true: the RL agent alone commands the ego
-    command_topic: str = COMMAND_TOPIC
+    model_dir: str = param("package://ddpg_policy/models/heavy",
+                           "the deployable artefact folder (actor.pt + metadata.json): package://PKG/PATH, an "
+                           "absolute path, or a path relative to the working directory")
+    rollout_ticks: int = param(5, "n of Algorithm 1: the planned trajectory's length in ticks", range=(1, 1000))
+    publish_command: bool = param(False, "also command the ego with the policy's jerk (the RL agent alone)")
+    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
+                                        "package://merge_world/config/vehicle_model.yaml")
+    world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
+    route_topic: str = param(ROUTE_TOPIC, "input, latched: the ego's route (EgoRoute)")
+    plan_topic: str = param(RL_PLAN_TOPIC, "output: the policy's rollout (SpeedProfile)")
+    command_topic: str = param(COMMAND_TOPIC, "output with publish_command: the jerk command (JerkCommand)")
 
     def __post_init__(self) -> None:
         check(self.rollout_ticks >= 1, "rollout_ticks must be >= 1")
@@ -39,25 +43,30 @@ class PolicyNodeParams:
 
 class PolicyNode(Node):
     def __init__(self) -> None:
-        super().__init__("ddpg_policy", automatically_declare_parameters_from_overrides=True)
+        super().__init__("ddpg_policy")
         self.p = load_params(self, PolicyNodeParams)
-        model_dir = repo_root() / self.p.model_dir if not self.p.model_dir.startswith("/") else self.p.model_dir
+        model_dir = resolve_path(self.p.model_dir, "ddpg_policy.model_dir")
         try:
             self.policy = load_policy(model_dir)
         except ArtefactError as exc:
             raise ConfigError(f"ddpg_policy.model_dir: {exc}") from exc
-        self.path = route_geometry(build_network(), load_scenario()).path
-        from st_planner.scenes import warmup_snapshot  # warm up (JIT caches) before subscribing
-        rl_rollout(warmup_snapshot(), self.policy, self.p.rollout_ticks)
+        self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
+        policy_rollout(warmup_snapshot(), self.policy, self.p.rollout_ticks, self.vehicle)  # JIT caches, first
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.route = RouteInput(self, self.p.route_topic)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, WORLD_TOPIC, self.on_world, qos)
+        outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
+        subscribe_when_connected(self, lambda: self.route.path is not None
+                                 and any(p.get_subscription_count() > 0 for p in outputs),
+                                 f"the route and a reader of {' or '.join(p.topic_name for p in outputs)}",
+                                 WorldState, self.p.world_topic, self.on_world, qos)
         self.get_logger().info(f"policy from {model_dir}")
 
     def on_world(self, msg: WorldState) -> None:
         try:
-            traj = rl_rollout(msg_to_snapshot(msg, self.path), self.policy, self.p.rollout_ticks)
+            traj = policy_rollout(msg_to_snapshot(msg, self.route.path), self.policy, self.p.rollout_ticks,
+                                  self.vehicle)
         except ValueError as exc:
             self.get_logger().error(f"ignoring world state {msg.episode_id}/{msg.tick}: {exc}",
                                     throttle_duration_sec=1.0)

@@ -17,8 +17,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from sumo_bridge.observation import PAPER_SPEC, ObservationSpec, build_observation
-from sumo_bridge.world import WorldSnapshot
+from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
+from merge_world.world import WorldSnapshot
 
 
 class JerkActor(nn.Module):

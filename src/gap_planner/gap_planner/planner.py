@@ -1,4 +1,4 @@
-"""The gap follower as a planner: the IDM-style gap-seeking controller (sumo_bridge.controllers) rolled out over a
+"""The gap follower as a planner: the IDM-style gap-seeking controller (gap_planner.gap_seeking) rolled out over a
 horizon through the prediction model f-hat, so it yields a whole speed profile like the ST planner's.
 
 The plan is feasible when no predicted state along it comes closer than d_min (centre distance, Algorithm 1's
@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ddpg_policy.rollout import RLTrajectory, rl_rollout as policy_rollout
-from merge_supervisor.algorithm1 import min_centre_clearance
-from sumo_bridge.config import check
-from sumo_bridge.controllers import GapSeekingParams, gap_seeking_jerk
-from sumo_bridge.world import WorldSnapshot
+from merge_world.config import check
+from merge_world.rollout import PolicyRollout, policy_rollout
+from merge_world.world import WorldSnapshot, min_centre_clearance
+
+from .gap_seeking import GapSeekingParams, gap_seeking_jerk
 
 
 @dataclass(frozen=True)
@@ -30,13 +30,15 @@ class GapPlannerConfig:
 
 
 class GapPlanner:
-    def __init__(self, config: GapPlannerConfig = GapPlannerConfig()) -> None:
+    def __init__(self, config: GapPlannerConfig = GapPlannerConfig(), vehicle=None) -> None:
         self.config = config
+        self.vehicle = vehicle    # the shared vehicle model (None: the paper's)
         self.ctrl = GapSeekingParams(desired_speed=config.desired_speed, time_gap=config.time_gap)
 
-    def plan(self, snap: WorldSnapshot) -> RLTrajectory:
+    def plan(self, snap: WorldSnapshot) -> PolicyRollout:
         """The controller's rollout (t, s, v, a, j, jerk_command), flagged infeasible when it comes too close."""
-        roll = policy_rollout(snap, lambda x: gap_seeking_jerk(x, self.ctrl), self.config.horizon_ticks)
+        roll = policy_rollout(snap, lambda x: gap_seeking_jerk(x, self.ctrl), self.config.horizon_ticks,
+                              self.vehicle)
         clearance = min(min_centre_clearance(x) for x in roll.states[1:])
         roll.feasible = clearance >= self.config.d_min
         roll.reason = "" if roll.feasible else f"predicted centre distance {clearance:.2f} m < d_min"

@@ -22,8 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from sumo_bridge.kinematics import EgoLimits, braking_jerk, ego_step
-from sumo_bridge.world import route_gap
+from merge_world.kinematics import EgoLimits, braking_jerk, ego_step
+from merge_world.world import route_gap
 
 OUTCOMES = {1: "merged", 2: "crashed", 3: "timed_out"}
 

@@ -19,14 +19,16 @@ from .mcap_io import RecordedMessage, RecordingError, iter_decoded, load_recordi
 MARKER_SCHEMA = "visualization_msgs/msg/MarkerArray"
 
 
-def add_scene_markers(path: str | Path, world_topic: str = "/merge/world_state",
+def add_scene_markers(path: str | Path, world_topic: str = "/merge/world_state", route_topic: str = "/merge/route",
                       plan_topics: tuple[str, ...] = ("/merge/st_plan", "/merge/rl_plan"),
                       marker_topic: str = "/merge/markers", max_plan_age_ticks: int = 5) -> dict:
     """Add ``marker_topic`` to the complete recording at ``path`` (in place). Returns counts and the time taken.
     A recording that already has the topic is left alone (``added`` = 0)."""
     from rclpy.serialization import serialize_message
 
-    from .scene_markers_node import ego_path, scene_markers
+    from merge_world.ros_io import path_from_route
+
+    from .scene_markers_node import scene_markers
     t0 = time.perf_counter()
     path = Path(path)
     rec = load_recording(path)   # RecordingError (with what is readable) for a truncated file: nothing is changed
@@ -35,7 +37,10 @@ def add_scene_markers(path: str | Path, world_topic: str = "/merge/world_state",
     plans: dict[tuple[str, int], dict[int, object]] = {}
     for m, msg in iter_decoded(rec, plan_topics):
         plans.setdefault((m.topic, msg.episode_id), {})[msg.tick] = msg
-    route = ego_path()
+    routes = [msg for _, msg in iter_decoded(rec, [route_topic])]
+    if not routes:
+        return {"added": 0, "seconds": time.perf_counter() - t0, "reason": f"no {route_topic} in the recording"}
+    route = path_from_route(routes[-1])
     extra = []
     for m, world in iter_decoded(rec, [world_topic]):
         drawn = {}

@@ -73,14 +73,15 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
-from sumo_bridge.config import ConfigError, from_dict, repo_root
-from sumo_bridge.ros_io import all_params, make_executor, stop_on_signals
+from merge_world.config import ConfigError, share_dir
+from merge_world.ros_io import declare_params, make_executor, reject_unknown_params, stop_on_signals
 
 from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
     message_definition, use_zstd_level
 
 DEFAULT_TOPICS = [
     "/merge/world_state:merge_interfaces/msg/WorldState",
+    "/merge/route:merge_interfaces/msg/EgoRoute",
     "/merge/jerk_command:merge_interfaces/msg/JerkCommand",
     "/merge/episode_result:merge_interfaces/msg/EpisodeResult",
     "/merge/st_plan:merge_interfaces/msg/SpeedProfile",
@@ -89,22 +90,33 @@ DEFAULT_TOPICS = [
     "/merge/markers:visualization_msgs/msg/MarkerArray",
     "/clock:rosgraph_msgs/msg/Clock",
 ]
+LATCHED_TOPICS = {"/merge/route"}   # published once, transient local: subscribed so even before its writer appears
 
 
-def merge_root() -> Path:
-    try:
-        return repo_root()
-    except ConfigError:
-        return Path.cwd()
+# the packages whose installed configuration (share/<pkg>/config/*.yaml) and shipped models a recording records
+STACK_PACKAGES = ("merge_world", "sumo_bridge", "st_planner", "ddpg_policy", "merge_supervisor", "gap_planner")
 
 
 def default_output() -> Path:
-    return merge_root() / "runs" / "recordings" / (dt.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
+    return Path.cwd() / "runs" / "recordings" / (dt.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
+
+
+def installed_config_files() -> dict[str, Path]:
+    """``package://PKG/config/NAME.yaml`` -> path, for every installed stack package (those not installed: none)."""
+    files = {}
+    for pkg in STACK_PACKAGES:
+        try:
+            folder = share_dir(pkg) / "config"
+        except ConfigError:
+            continue
+        for f in sorted(folder.glob("*.yaml")):
+            files[f"package://{pkg}/config/{f.name}"] = f
+    return files
 
 
 @dataclass(frozen=True)
 class RecorderParams:
-    output: str = ""                 # MCAP path; default runs/recordings/<timestamp>.mcap under $MERGE_ROOT
+    output: str = ""                 # MCAP path; default runs/recordings/<timestamp>.mcap under the working directory
     topics: list = field(default_factory=lambda: list(DEFAULT_TOPICS))  # "topic:pkg/msg/Type" subscribed at once
     exclude: list = field(default_factory=lambda: [""])  # fnmatch patterns of topics not to record ("" = none)
     discovery_period: float = 0.25   # s (wall) between topic discoveries
@@ -121,13 +133,13 @@ class RecorderParams:
                                      # (the recorder's CPU is what the graph pays for)
     reliability: str = "best_effort"  # best_effort (volatile topics; latched ones stay reliable) | match (see doc)
     # what the run was; written into the "run" metadata record (the bridge's own parameters are read as well)
-    scenario: str = ""               # scenario file (default config/scenario.yaml)
+    scenario: str = ""               # scenario file (default: the installed package://sumo_bridge/config/scenario.yaml)
     traffic_model: str = ""
     seed: int = -1
     episodes: int = -1
     agent: str = ""
-    config_dir: str = ""             # default $MERGE_ROOT/config
-    models_dir: str = ""             # default $MERGE_ROOT/models
+    config_dir: str = ""             # a folder whose *.yaml are recorded too (run_graph.py: the checkout's config/)
+    models_dir: str = ""             # a folder whose */actor.pt hashes are recorded (default: the installed models)
     bridge_node: str = "/sumo_bridge"
     # start-up gate: > 0 holds the world-state subscription back until this many other nodes subscribe the world
     # state and a command publisher exists (see the module doc); 0 subscribes at once
@@ -203,8 +215,9 @@ class Recorder(Node):
     def __init__(self, **node_kwargs) -> None:
         """``node_kwargs`` go to rclpy's Node: recording_container.py gives the recorder its own ``cli_args`` and
         ``use_global_arguments=False``, so that the host node's parameters do not reach it."""
-        super().__init__("recorder", automatically_declare_parameters_from_overrides=True, **node_kwargs)
-        self.p = from_dict(RecorderParams, all_params(self), "recorder")
+        super().__init__("recorder", **node_kwargs)
+        self.p = declare_params(self, RecorderParams)
+        reject_unknown_params(self)
         from mcap.writer import CompressionType, Writer
         self.path = Path(self.p.output) if self.p.output else default_output()
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -279,6 +292,8 @@ class Recorder(Node):
             infos = self.get_publishers_info_by_topic(topic)
         except Exception:  # noqa: BLE001
             infos = []
+        if topic in LATCHED_TOPICS and not infos:
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
         if infos:
             if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
                 qos.reliability = ReliabilityPolicy.BEST_EFFORT
@@ -428,9 +443,9 @@ class Recorder(Node):
 
     # ------------------------------------------------------------------ metadata
     def write_start_metadata(self) -> None:
-        root = merge_root()
-        cfg = Path(self.p.config_dir) if self.p.config_dir else root / "config"
-        scenario = Path(self.p.scenario) if self.p.scenario else cfg / "scenario.yaml"
+        installed = installed_config_files()
+        scenario = Path(self.p.scenario) if self.p.scenario else \
+            installed.get("package://sumo_bridge/config/scenario.yaml", Path("scenario.yaml"))
         run = {
             "scenario_file": str(scenario),
             "scenario": scenario.read_text() if scenario.is_file() else "",
@@ -440,7 +455,7 @@ class Recorder(Node):
             "seeds": (f"{self.p.seed}..{self.p.seed + self.p.episodes - 1}"
                       if self.p.seed >= 0 and self.p.episodes > 0 else ""),
             "agent": self.p.agent,
-            "code_revision": code_revision(root),
+            "code_revision": code_revision(Path(__file__).resolve().parent),
             "recorder_start_time": dt.datetime.fromtimestamp(self.started_ns * 1e-9, tz=dt.timezone.utc).isoformat(),
             "recorder_start_time_ns": str(self.started_ns),
             "host": socket.gethostname(),
@@ -449,20 +464,28 @@ class Recorder(Node):
             "output": str(self.path),
         }
         self.writer.add_metadata("run", run)
+        sources = dict(installed)
+        if self.p.config_dir and Path(self.p.config_dir).is_dir():
+            sources.update({str(f): f for f in sorted(Path(self.p.config_dir).glob("*.yaml"))})
         files = {}
-        if cfg.is_dir():
-            for f in sorted(cfg.glob("*.yaml")):
-                try:
-                    files[str(f.relative_to(root)) if f.is_relative_to(root) else str(f)] = f.read_text()
-                except OSError as exc:
-                    files[str(f)] = f"<unreadable: {exc}>"
+        for key, f in sources.items():
+            try:
+                files[key] = f.read_text()
+            except OSError as exc:
+                files[key] = f"<unreadable: {exc}>"
         self.writer.add_metadata("config_files", files)
-        models_dir = Path(self.p.models_dir) if self.p.models_dir else root / "models"
         models = {}
-        if models_dir.is_dir():
-            for f in sorted(models_dir.rglob("actor.pt")):
-                key = str(f.relative_to(root)) if f.is_relative_to(root) else str(f)
-                models[key] = sha256_file(f)
+        if self.p.models_dir:
+            roots = [("", Path(self.p.models_dir))]
+        else:
+            try:
+                roots = [("package://ddpg_policy/models/", share_dir("ddpg_policy") / "models")]
+            except ConfigError:
+                roots = []
+        for prefix, folder in roots:
+            if folder.is_dir():
+                for f in sorted(folder.rglob("actor.pt")):
+                    models[prefix + str(f.relative_to(folder)) if prefix else str(f)] = sha256_file(f)
         self.writer.add_metadata("models", models)
         self.file.flush()
 

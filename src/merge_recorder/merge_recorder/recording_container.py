@@ -20,8 +20,8 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
-from sumo_bridge.config import ConfigError
-from sumo_bridge.ros_io import make_executor, stop_on_signals
+from merge_world.config import ConfigError
+from merge_world.ros_io import make_executor, stop_on_signals
 
 from .recorder_node import Recorder
 

@@ -1,6 +1,7 @@
 """scene_markers node: the merge scene as visualization_msgs/MarkerArray on /merge/markers, for Foxglove's 3D panel.
 
-In: /merge/world_state (WorldState), the plan topics (SpeedProfile; default /merge/st_plan and /merge/rl_plan).
+In: /merge/world_state (WorldState), /merge/route (EgoRoute, latched), the plan topics (SpeedProfile; default
+/merge/st_plan and /merge/rl_plan).
 Out: /merge/markers, one MarkerArray per world state, frame "map" (the SUMO network frame, metres):
   ns "route"    LINE_STRIP: the ego's route (grey)
   ns "vehicles" CUBE per car, centred half a length behind the front bumper (x, y are front-bumper centres):
@@ -13,7 +14,7 @@ The first marker of every array is DELETEALL, so cars that left the sensor range
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from geometry_msgs.msg import Point
 from merge_interfaces.msg import SpeedProfile, WorldState
@@ -22,9 +23,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from sumo_bridge.ros_io import load_params, run_node
+from merge_world.ros_io import RouteInput, load_params, param, run_node, subscribe_when_connected
+from merge_world.topics import MARKER_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_TOPIC, WORLD_TOPIC
 
-MARKER_TOPIC = "/merge/markers"
 GREEN = (0.1, 0.9, 0.2, 1.0)
 WHITE = (1.0, 1.0, 1.0, 1.0)
 GREY = (0.5, 0.5, 0.5, 0.8)
@@ -35,17 +36,12 @@ CAR_WIDTH, CAR_HEIGHT = 1.8, 1.5
 
 @dataclass(frozen=True)
 class SceneMarkerParams:
-    world_topic: str = "/merge/world_state"
-    plan_topics: list = field(default_factory=lambda: ["/merge/st_plan", "/merge/rl_plan"])
-    marker_topic: str = MARKER_TOPIC
-    max_plan_age_ticks: int = 5      # a plan older than this many ticks of the current episode is not drawn
-
-
-def ego_path():
-    from sumo_bridge.geometry import route_geometry
-    from sumo_bridge.network import build_network
-    from sumo_bridge.scenario import load_scenario
-    return route_geometry(build_network(), load_scenario()).path
+    world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
+    route_topic: str = param(ROUTE_TOPIC, "input, latched: the ego's route (EgoRoute)")
+    plan_topics: list[str] = param(None, "inputs: the plans to draw (SpeedProfile)",
+                                   default_factory=lambda: [ST_PLAN_TOPIC, RL_PLAN_TOPIC])
+    marker_topic: str = param(MARKER_TOPIC, "output: the scene (visualization_msgs/MarkerArray)")
+    max_plan_age_ticks: int = param(5, "a plan older than this many ticks of the current episode is not drawn")
 
 
 def _color(rgba) -> ColorRGBA:
@@ -125,19 +121,20 @@ def scene_markers(world: WorldState, plans: dict, path, max_plan_age_ticks: int 
 
 class SceneMarkers(Node):
     def __init__(self) -> None:
-        super().__init__("scene_markers", automatically_declare_parameters_from_overrides=True)
+        super().__init__("scene_markers")
         self.p = load_params(self, SceneMarkerParams)
-        self.path = ego_path()
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.route = RouteInput(self, self.p.route_topic)
         self.pub = self.create_publisher(MarkerArray, self.p.marker_topic, qos)
         self.plans: dict[str, SpeedProfile | None] = {t: None for t in self.p.plan_topics}
-        self.create_subscription(WorldState, self.p.world_topic, self.on_world, qos)
+        subscribe_when_connected(self, lambda: self.route.path is not None, "the route", WorldState,
+                                 self.p.world_topic, self.on_world, qos)
         for t in self.p.plan_topics:
             self.create_subscription(SpeedProfile, t, lambda msg, t=t: self.plans.__setitem__(t, msg), qos)
 
     def on_world(self, msg: WorldState) -> None:
         try:
-            self.pub.publish(scene_markers(msg, self.plans, self.path, self.p.max_plan_age_ticks))
+            self.pub.publish(scene_markers(msg, self.plans, self.route.path, self.p.max_plan_age_ticks))
         except Exception as exc:  # noqa: BLE001 - a visualisation must never take the graph down
             self.get_logger().error(f"cannot draw tick {msg.tick}: {type(exc).__name__}: {exc}",
                                     throttle_duration_sec=2.0)

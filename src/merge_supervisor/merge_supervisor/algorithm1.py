@@ -21,8 +21,9 @@ from typing import Callable
 
 import numpy as np
 
-from sumo_bridge.config import check
-from sumo_bridge.world import WorldSnapshot, route_gap
+from merge_world.config import check
+from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
+from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance  # noqa: F401 (re-exported)
 
 
 @dataclass(frozen=True)
@@ -49,27 +50,12 @@ class Decision:
     decision_time: float = 0.0      # s
 
 
-def min_centre_clearance(snap: WorldSnapshot) -> float:
-    """min over cars on the route of (bumper gap + (L_ego + L_car) / 2), i.e. the centre distance; inf if none."""
-    e = snap.ego
-    best = math.inf
-    for c in snap.others:
-        g = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
-        if g < math.inf:
-            best = min(best, g + 0.5 * (e.length + c.length))
-    return best
-
-
-def is_unsafe(snap: WorldSnapshot, d_min: float) -> bool:
-    return min_centre_clearance(snap) < d_min
-
-
-def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.ndarray) -> float:
+def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.ndarray,
+                              prediction: PredictionParams = PredictionParams()) -> float:
     """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat."""
-    from st_planner.prediction import predict_obstacles
     if not snap.others:
         return math.inf
-    S, _, L = predict_obstacles(snap, times)
+    S, _, L = predict_obstacles(snap, times, prediction)
     e_len = snap.ego.length
     s_e = np.asarray(s_abs, dtype=float)[None, :]
     on = S > snap.merge_s
@@ -81,24 +67,26 @@ def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.
 
 
 def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], cfg: SupervisorConfig,
-                  jerks: list[float] | None = None) -> tuple[list[WorldSnapshot], list[float], list[float], int | None]:
+                  jerks: list[float] | None = None, model=None
+                  ) -> tuple[list[WorldSnapshot], list[float], list[float], int | None]:
     """Lines 1-7: states x_0..x_i, the commands, the applied jerks, and the first unsafe step (None if safe).
 
     With ``jerks`` given (the RL node's published rollout) the policy is not called: the states are rebuilt with
-    f-hat from those commands, which is what the policy node itself computed.
+    f-hat from those commands, which is what the policy node itself computed. ``model``: the vehicle model (the
+    ego's limits and f-hat; default the paper's).
     """
-    from st_planner.prediction import rollout_world
     jerk_of = (lambda i, x: jerks[i]) if jerks is not None else (lambda i, x: policy(x))
-    states, commands, applied, unsafe = rollout_world(x0, cfg.rollout_ticks, jerk_of, x0.dt,
+    states, commands, applied, unsafe = rollout_world(x0, cfg.rollout_ticks, jerk_of, x0.dt, model,
                                                       stop_when=lambda x: is_unsafe(x, cfg.d_min))
     return states, commands, applied, len(commands) if unsafe else None
 
 
-def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig) -> bool:
+def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig,
+                   prediction: PredictionParams = PredictionParams()) -> bool:
     """Lines 8-11: True when the ST plan from x_n is feasible and keeps d_min along its whole horizon."""
     if plan is None or not plan.feasible:
         return False
-    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s)) >= cfg.d_min
+    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction) >= cfg.d_min
 
 
 def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig) -> str:
@@ -116,14 +104,16 @@ def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: Sup
 
 
 def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_from: Callable[[WorldSnapshot], object],
-           cfg: SupervisorConfig = SupervisorConfig()) -> Decision:
-    """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command)."""
+           cfg: SupervisorConfig = SupervisorConfig(), model=None) -> Decision:
+    """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command);
+    ``model``: the vehicle model (default the paper's)."""
     t0 = time.perf_counter()
-    states, commands, applied, unsafe = rollout_check(x0, policy, cfg)
+    states, commands, applied, unsafe = rollout_check(x0, policy, cfg, model=model)
     st0 = None
+    prediction = model.prediction if model is not None else PredictionParams()
     if unsafe is not None:
         rule = "rl_rollout_unsafe"
-    elif not terminal_check(states[-1], st_plan_from(states[-1]), cfg):
+    elif not terminal_check(states[-1], st_plan_from(states[-1]), cfg, prediction):
         rule = "rl_terminal_unsafe"
     else:
         st0 = st_plan_from(x0)

@@ -1,10 +1,11 @@
 """merge_supervisor node: Algorithm 1 over the graph, one command per world-state tick.
 
-In: /merge/world_state, /merge/rl_plan (the policy's rollout, SpeedProfile), /merge/st_plan (the ST plan from the
-current state); the ST plan from the rollout's terminal state comes from the planner's PlanFromState service
-(terminal_plan: service), or from the st_planner library in this process (terminal_plan: local, configured from
-the st_planner node's parameter file: the same plan without a DDS round trip per tick).
-Out: /merge/jerk_command and /merge/decision (MergeDecision: controller and rule).
+In: world_topic (WorldState), route_topic (EgoRoute, latched), rl_plan_topic (the policy's rollout, SpeedProfile),
+st_plan_topic (the ST plan from the current state); the ST plan from the rollout's terminal state comes from the
+planner's PlanFromState service (terminal_plan: service), or from a planner library in this process (terminal_plan:
+local: the ``terminal_planner`` plug-in, by default st_planner's, configured from that node's installed parameter
+file: the same plan without a DDS round trip per tick).
+Out: command_topic (JerkCommand) and decision_topic (MergeDecision: controller and rule).
 
 Only plans that answer the current (episode, tick) are used; a plan that overtakes its world state is kept for it
 (the planners can get the state first). Fallbacks, each counted and reported in the decision's
@@ -15,48 +16,55 @@ mode "st" / "rl" passes one planner's command through the same checks of tick an
 """
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
+from merge_world.config import ConfigError, check, from_dict, load_yaml, resolve_path
+from merge_world.kinematics import braking_jerk
+from merge_world.ros_io import RouteInput, load_params, msg_to_snapshot, param, run_node, snapshot_to_msg, \
+    subscribe_when_connected
+from merge_world.scenes import warmup_snapshot
+from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
+    ST_PLAN_TOPIC, WORLD_TOPIC
+from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from sumo_bridge.config import ConfigError, check, from_dict, parse_yaml, repo_root
-from sumo_bridge.geometry import route_geometry
-from sumo_bridge.kinematics import braking_jerk
-from sumo_bridge.network import build_network
-from sumo_bridge.node import COMMAND_TOPIC, WORLD_TOPIC
-from sumo_bridge.ros_io import load_params, msg_to_snapshot, run_node, snapshot_to_msg, subscribe_when_connected
-from sumo_bridge.scenario import load_scenario
+from .algorithm1 import SupervisorConfig, compare, plan_min_centre_clearance, rollout_check, terminal_check
 
-from .algorithm1 import SupervisorConfig, compare, rollout_check, terminal_check
-
-DECISION_TOPIC = "/merge/decision"
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
 
 
 @dataclass(frozen=True)
 class SupervisorNodeParams:
-    mode: str = "combined"           # "combined" (Algorithm 1), "st" or "rl" (one planner alone)
-    rollout_ticks: int = 5
-    d_min: float = 5.1
-    strictly_better: bool = True
-    input_deadline: float = 0.3      # s wall after the world state: then the fallbacks apply
-    fallback_decel: float = 2.0      # m/s^2
-    st_plan_topic: str = "/merge/st_plan"
-    st_plan_service: str = "/merge/st_plan_from_state"
-    # where the ST plan from the rollout's terminal state comes from: "service" (st_plan_service: any planner behind
-    # the contract, one DDS round trip per tick) or "local" (the st_planner library in this process, configured from
-    # st_planner_params: the same plan as the st_planner node's, without the round trip)
-    terminal_plan: str = "local"
-    st_planner_params: str = "config/st_planner.param.yaml"   # repo-relative or absolute; its st_planner section
-    rl_plan_topic: str = "/merge/rl_plan"
-    command_topic: str = COMMAND_TOPIC
-    decision_topic: str = DECISION_TOPIC
+    mode: str = param("combined", "combined (Algorithm 1), st or rl (one planner alone, the same tick checks)")
+    rollout_ticks: int = param(5, "n: the RL rollout's length in ticks", range=(1, 1000))
+    d_min: float = param(5.1, "m, centre distance below which a state is unsafe (5 m car + 0.1 m)")
+    strictly_better: bool = param(True, "the 'ST strictly better' comparison (lines 21-23 of Algorithm 1)")
+    input_deadline: float = param(0.3, "s wall after the world state: then the fallbacks apply")
+    fallback_decel: float = param(2.0, "m/s^2, the brake fallback's target deceleration when no ST plan came")
+    terminal_plan: str = param("local", "where the ST plan from the rollout's terminal state comes from: local "
+                                        "(terminal_planner in this process) or service (st_plan_service: any "
+                                        "planner behind the contract)")
+    terminal_planner: str = param("st_planner.node:planner_from_params",
+                                  "terminal_plan local: MODULE:FUNCTION(params, vehicle_model) -> planner, a "
+                                  "plug-in (loaded by name, not a dependency of this package)")
+    terminal_planner_params: str = param("package://st_planner/config/st_planner.param.yaml",
+                                         "terminal_plan local: the planner node's parameter file ...")
+    terminal_planner_node: str = param("st_planner", "... and the node section of it to read")
+    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
+                                        "package://merge_world/config/vehicle_model.yaml")
+    world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
+    route_topic: str = param(ROUTE_TOPIC, "input, latched: the ego's route (EgoRoute)")
+    st_plan_topic: str = param(ST_PLAN_TOPIC, "input: the ST plan from the current state (SpeedProfile)")
+    st_plan_service: str = param(ST_PLAN_SERVICE, "terminal_plan service: PlanFromState of the planner")
+    rl_plan_topic: str = param(RL_PLAN_TOPIC, "input: the policy's rollout (SpeedProfile)")
+    command_topic: str = param(COMMAND_TOPIC, "output: the ego's jerk (JerkCommand)")
+    decision_topic: str = param(DECISION_TOPIC, "output: the rule that decided each tick (MergeDecision)")
 
     def __post_init__(self) -> None:
         check(self.mode in ("combined", "st", "rl"), f"mode must be combined, st or rl, got {self.mode!r}")
@@ -94,32 +102,36 @@ class TickInputs:
     compute_s: float = 0.0            # wall time spent in Algorithm 1 for this tick (not waiting for inputs)
 
 
-def local_st_planner(param_file: str):
-    """The st_planner library configured from the st_planner node's parameter file (its planner keys)."""
-    import yaml
-    from st_planner.config import STPlannerConfig
-    from st_planner.node import split_params
-    from st_planner.planner import STPlanner
-    path = Path(param_file) if Path(param_file).is_absolute() else repo_root() / param_file
+def load_terminal_planner(p: SupervisorNodeParams, vehicle):
+    """The terminal_planner plug-in, configured from the named node's section of its parameter file."""
+    where = "merge_supervisor.terminal_planner"
+    module, _, name = p.terminal_planner.partition(":")
     try:
-        params = parse_yaml(path.read_text())["st_planner"]["ros__parameters"]
-    except (OSError, KeyError, TypeError, yaml.YAMLError) as exc:
-        raise ConfigError(f"merge_supervisor.st_planner_params: cannot read the st_planner parameters from "
-                          f"{path} ({exc!r})") from exc
+        factory = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as exc:
+        raise ConfigError(f"{where}: cannot load {p.terminal_planner!r} ({exc!r}); install the planner's package "
+                          f"or use terminal_plan:=service") from exc
+    path = resolve_path(p.terminal_planner_params, "merge_supervisor.terminal_planner_params")
+    data = load_yaml(path)
     try:
-        return STPlanner(STPlannerConfig.from_dict(split_params(params)[1]))
+        params = data[p.terminal_planner_node]["ros__parameters"]
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f"merge_supervisor.terminal_planner_params: {path} has no "
+                          f"{p.terminal_planner_node}.ros__parameters section") from exc
+    try:
+        return factory(params, vehicle)
     except ValueError as exc:
-        raise ConfigError(f"merge_supervisor.st_planner_params ({path}): {exc}") from exc
+        raise ConfigError(f"merge_supervisor.terminal_planner_params ({path}): {exc}") from exc
 
 
 class MergeSupervisor(Node):
     def __init__(self) -> None:
-        super().__init__("merge_supervisor", automatically_declare_parameters_from_overrides=True)
+        super().__init__("merge_supervisor")
         self.p = load_params(self, SupervisorNodeParams)
+        self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
         self.cfg = from_dict(SupervisorConfig, {"rollout_ticks": self.p.rollout_ticks, "d_min": self.p.d_min,
                                                 "strictly_better": self.p.strictly_better}, "merge_supervisor")
-        self.path = route_geometry(build_network(), load_scenario()).path
-        self.local_planner = local_st_planner(self.p.st_planner_params) if self.p.terminal_plan == "local" else None
+        self.local_planner = load_terminal_planner(self.p, self.vehicle) if self.p.terminal_plan == "local" else None
         self.warm_up()  # before subscribing: the bridge starts once every node listens, so no tick waits on a JIT
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
@@ -129,10 +141,12 @@ class MergeSupervisor(Node):
             plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic, self.on_st, qos))
         if self.p.mode in ("combined", "rl"):
             plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos))
-        subscribe_when_connected(self, lambda: self.cmd_pub.get_subscription_count() > 0
+        self.route = RouteInput(self, self.p.route_topic)
+        subscribe_when_connected(self, lambda: self.route.path is not None
+                                 and self.cmd_pub.get_subscription_count() > 0
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
-                                 "a reader of the command and a writer of each plan", WorldState, WORLD_TOPIC,
-                                 self.on_world, qos)
+                                 "the route, a reader of the command and a writer of each plan", WorldState,
+                                 self.p.world_topic, self.on_world, qos)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
@@ -140,11 +154,10 @@ class MergeSupervisor(Node):
         self.create_timer(0.005, self.on_timer)
 
     def warm_up(self) -> None:
-        from st_planner.scenes import warmup_snapshot
-        from .algorithm1 import plan_min_centre_clearance
         snap = warmup_snapshot()
-        states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks)
-        plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]))
+        states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks, model=self.vehicle)
+        plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]),
+                                  self.vehicle.prediction)
         snapshot_to_msg(states[-1])
         if self.local_planner is not None:
             self.local_planner.plan(states[-1])
@@ -156,7 +169,7 @@ class MergeSupervisor(Node):
 
     def on_world(self, msg: WorldState) -> None:
         try:
-            snap = msg_to_snapshot(msg, self.path)
+            snap = msg_to_snapshot(msg, self.route.path)
         except ValueError as exc:
             self.get_logger().error(f"ignoring world state: {exc}", throttle_duration_sec=1.0)
             return
@@ -220,14 +233,14 @@ class MergeSupervisor(Node):
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""
         t0 = time.perf_counter()
         jerks = list(c.rl.j[1:self.cfg.rollout_ticks + 1])
-        c.rollout = states, _, _, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks)
+        c.rollout = states, _, _, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks, model=self.vehicle)
         if unsafe is None and self.local_planner is not None:
             try:
                 plan = self.local_planner.plan(states[-1])
             except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
                 self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
                 plan = None
-            c.terminal_ok = terminal_check(states[-1], plan, self.cfg)
+            c.terminal_ok = terminal_check(states[-1], plan, self.cfg, self.vehicle.prediction)
         elif unsafe is None:
             c.waiting_terminal = True
             c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
@@ -252,7 +265,8 @@ class MergeSupervisor(Node):
             return  # answered too late: the tick was already decided
         c.waiting_terminal = False
         t0 = time.perf_counter()
-        c.terminal_ok = terminal_check(c.rollout[0][-1], Profile.from_msg(future.result().plan), self.cfg)
+        c.terminal_ok = terminal_check(c.rollout[0][-1], Profile.from_msg(future.result().plan), self.cfg,
+                                       self.vehicle.prediction)
         c.compute_s += time.perf_counter() - t0
         self.try_decide()
 
@@ -270,7 +284,7 @@ class MergeSupervisor(Node):
             self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered" if c.waiting_terminal else "rl_missing")
         else:  # nothing safe to follow (and RL never runs unsupervised in combined mode): brake within the limits
             e = c.snapshot.ego
-            self.publish(braking_jerk(e.accel, self.p.fallback_decel, c.snapshot.dt), "fallback",
+            self.publish(braking_jerk(e.accel, self.p.fallback_decel, c.snapshot.dt, self.vehicle.limits), "fallback",
                          "rl_missing" if self.p.mode == "rl" else "st_missing")
 
     def publish(self, jerk: float, controller: str, rule: str, t0: float | None = None) -> None:

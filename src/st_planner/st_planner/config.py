@@ -2,27 +2,19 @@
 
 Lattice: 0.3 s x 0.05 m, horizon 5 s (ceil(5 / 0.3) = 17 steps, so 18 layers t = 0 .. 5.1 s), 150 m.
 Cost weights: w1 = 1e7 (inside d_c), w2 = 10 (w2 / d outside d_c), w3 = 0.5 ((v - v*)^2), w4 = 10 (a^2), w5 = 10 (j^2),
-v* = 30 m/s, d_c = 5 m.  Limits: v in [0, 30] m/s, a in [-6, 4.5] m/s^2, j in [-5, 5] m/s^3.
-The QP output grid is the simulator tick (0.2 s).
+v* = 30 m/s, d_c = 5 m. The QP output grid is the simulator tick (0.2 s).
+The limits (v in [0, 30] m/s, a in [-6, 4.5] m/s^2, j in [-5, 5] m/s^3) and the prediction model's parameters are
+not the planner's own: they are the shared vehicle model's (merge_world.vehicle), which the node and the tools
+put into ``limits`` and ``prediction``.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
-
-@dataclass(frozen=True)
-class KinematicLimits:
-    v_min: float = 0.0
-    v_max: float = 30.0
-    a_min: float = -6.0
-    a_max: float = 4.5
-    j_min: float = -5.0
-    j_max: float = 5.0
-
-
-PAPER_LIMITS = KinematicLimits()
+from merge_world.kinematics import EgoLimits
+from merge_world.prediction import PredictionParams
 
 
 @dataclass(frozen=True)
@@ -40,13 +32,6 @@ class STPlannerConfig:
     w5: float = 10.0
     v_star: float = 30.0          # m/s
     d_c: float = 5.0              # m
-    # limits
-    v_min: float = 0.0
-    v_max: float = 30.0
-    a_min: float = -6.0
-    a_max: float = 4.5
-    j_min: float = -5.0
-    j_max: float = 5.0
     # output grid / QP
     tick_dt: float = 0.2          # s
     qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)
@@ -59,42 +44,34 @@ class STPlannerConfig:
     qp_rho: float = 0.1           # ADMM step size each solve starts from (OSQP's default)
     qp_adaptive_rho_interval: int = 25  # adapt rho every this many ADMM iterations (0: fixed rho); an iteration
                                         # count, not OSQP's default wall-time rule, so a plan stays deterministic
-    # prediction model f-hat
-    prediction_dt: float = 0.1    # s, internal integration step (divides the 0.2 s tick and the 0.3 s lattice step)
-    pred_headway: float = 1.0     # s
-    pred_standstill: float = 2.0  # m
-    pred_max_decel: float = 4.0   # m/s^2
     # search
     exact_fallback: bool = True   # run the exact feasibility search when the fast DP finds nothing
     exact_max_expansions: int = 50_000_000
     validation_tol: float = 1e-6
     warmup: bool = True           # compile and run once at construction
+    # the shared vehicle model's parts (merge_world.vehicle): not planner parameters
+    limits: EgoLimits = field(default_factory=EgoLimits)
+    prediction: PredictionParams = field(default_factory=PredictionParams)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             val = getattr(self, f.name)
-            if isinstance(val, bool):
+            if isinstance(val, (bool, EgoLimits, PredictionParams)):
                 continue
             if not isinstance(val, (int, float)) or not math.isfinite(val):
                 raise ValueError(f"config field {f.name!r} must be a finite number, got {val!r}")
             if f.type in (int, "int") and not float(val).is_integer():
                 raise ValueError(f"config field {f.name!r} must be an integer, got {val!r}")
-        positive = ("lattice_dt", "ds", "horizon", "s_max", "tick_dt", "prediction_dt", "d_c",
+        positive = ("lattice_dt", "ds", "horizon", "s_max", "tick_dt", "d_c",
                     "qp_eps_abs", "qp_eps_rel", "qp_max_iter", "qp_rho", "exact_max_expansions", "validation_tol")
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"config field {name!r} must be > 0, got {getattr(self, name)!r}")
-        nonneg = ("w1", "w2", "w3", "w4", "w5", "v_min", "qp_jerk_weight", "qp_limit_margin",
-                  "qp_corridor_margin", "qp_adaptive_rho_interval", "pred_headway", "pred_standstill", "pred_max_decel")
+        nonneg = ("w1", "w2", "w3", "w4", "w5", "qp_jerk_weight", "qp_limit_margin",
+                  "qp_corridor_margin", "qp_adaptive_rho_interval")
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"config field {name!r} must be >= 0, got {getattr(self, name)!r}")
-        if not self.v_min < self.v_max:
-            raise ValueError(f"config: v_min ({self.v_min}) must be < v_max ({self.v_max})")
-        if not self.a_min < 0 < self.a_max:
-            raise ValueError(f"config: need a_min < 0 < a_max, got a_min={self.a_min}, a_max={self.a_max}")
-        if not self.j_min < 0 < self.j_max:
-            raise ValueError(f"config: need j_min < 0 < j_max, got j_min={self.j_min}, j_max={self.j_max}")
         if self.s_max < self.ds:
             raise ValueError("config: s_max must be >= ds")
         if self.n_ticks < 1:
@@ -128,32 +105,37 @@ class STPlannerConfig:
         """QP steps after the current tick: round(horizon / tick_dt) (25 for the paper)."""
         return int(round(self.horizon / self.tick_dt))
 
+    # the limits under the lattice's names (derived from ``limits``, the one source)
     @property
-    def limits(self) -> KinematicLimits:
-        return KinematicLimits(self.v_min, self.v_max, self.a_min, self.a_max, self.j_min, self.j_max)
+    def v_min(self) -> float:
+        return self.limits.speed_min
+
+    @property
+    def v_max(self) -> float:
+        return self.limits.speed_max
+
+    @property
+    def a_min(self) -> float:
+        return self.limits.accel_min
+
+    @property
+    def a_max(self) -> float:
+        return self.limits.accel_max
+
+    @property
+    def j_min(self) -> float:
+        return self.limits.jerk_min
+
+    @property
+    def j_max(self) -> float:
+        return self.limits.jerk_max
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "STPlannerConfig":
-        """Build a config from a mapping; unknown keys and bad values raise ValueError naming the key."""
+    def from_dict(cls, d: Mapping[str, Any], vehicle=None) -> "STPlannerConfig":
+        """A config from a mapping of planner keys (unknown keys and bad values raise ConfigError naming the key),
+        with the limits and f-hat of ``vehicle`` (a merge_world VehicleModel; default the paper's)."""
+        from merge_world.config import from_dict
+        fixed = {} if vehicle is None else {"limits": vehicle.limits, "prediction": vehicle.prediction}
         if not isinstance(d, Mapping):
             raise ValueError(f"config must be a mapping, got {type(d).__name__}")
-        known = {f.name: f for f in fields(cls)}
-        kwargs: dict[str, Any] = {}
-        for key, val in d.items():
-            if key not in known:
-                raise ValueError(f"unknown config key {key!r}")
-            default = known[key].default
-            if isinstance(default, bool):
-                if not isinstance(val, bool):
-                    raise ValueError(f"config key {key!r} must be a bool, got {val!r}")
-            elif isinstance(default, int):
-                if (isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val)
-                        or float(val) != int(val)):
-                    raise ValueError(f"config key {key!r} must be an integer, got {val!r}")
-                val = int(val)
-            else:
-                if isinstance(val, bool) or not isinstance(val, (int, float)):
-                    raise ValueError(f"config key {key!r} must be a number, got {val!r}")
-                val = float(val)
-            kwargs[key] = val
-        return cls(**kwargs)
+        return from_dict(cls, {**d, **fixed}, "st_planner")

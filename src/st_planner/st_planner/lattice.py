@@ -12,7 +12,7 @@ Lattice
 Obstacles
     A car with predicted front s_o(t) occupies [max(s_o - L, merge_s), s_o] on the ego's route, and only when
     s_o > merge_s.  The ego (front s_e, length L_e) occupies [s_e - L_e, s_e].  A node whose interval overlaps an
-    obstacle's is infeasible (hard constraint).  d_min is the smallest bumper gap (``sumo_bridge.world.route_gap``).
+    obstacle's is infeasible (hard constraint).  d_min is the smallest bumper gap (``merge_world.world.route_gap``).
 
 Cost of a step into node (k, i), multiplied by dt so that the sum approximates the paper's integral:
     dt * ( [w1 if d_min < d_c else w2 / d_min] (0 when no obstacle is on the route)

@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from sumo_bridge.world import WorldSnapshot, validate_snapshot  # noqa: F401 (validate_snapshot: re-exported)
+from merge_world.prediction import ego_step_nb, predict_grid, sample_grid
+from merge_world.world import WorldSnapshot, validate_snapshot  # noqa: F401 (validate_snapshot: re-exported)
 
 from .config import STPlannerConfig
 from .lattice import LatticeSpec, STLattice, START_COLLIDES, BUDGET
-from .prediction import predict_grid, sample_grid, ego_step_nb
 from .smoother import QPSmoother
 
 
@@ -203,7 +203,7 @@ class STPlanner:
         self.lim = np.array([cfg.v_min, cfg.v_max, cfg.a_min, cfg.a_max, cfg.j_min, cfg.j_max])
         self.t_lat = np.arange(cfg.n_layers) * cfg.lattice_dt
         self.t_tick = np.arange(cfg.n_ticks + 1) * cfg.tick_dt
-        self.n_pred = int(math.ceil(max(self.t_lat[-1], self.t_tick[-1]) / cfg.prediction_dt - 1e-9))
+        self.n_pred = int(math.ceil(max(self.t_lat[-1], self.t_tick[-1]) / cfg.prediction.dt - 1e-9))
         self.stats = {"plans": 0, "exact_search": 0, "dp_only": 0, "braking": 0}
         if cfg.warmup:
             self._warmup()
@@ -212,10 +212,10 @@ class STPlanner:
     def _predict(self, snapshot: WorldSnapshot):
         s0, v0, _, L = snapshot.arrays()
         cfg = self.cfg
-        S, V = predict_grid(s0, v0, L, self.n_pred, cfg.prediction_dt, cfg.pred_headway, cfg.pred_standstill,
-                            cfg.pred_max_decel)
-        Slat, _ = sample_grid(S, V, cfg.prediction_dt, self.t_lat)
-        Stick, _ = sample_grid(S, V, cfg.prediction_dt, self.t_tick)
+        pred = cfg.prediction
+        S, V = predict_grid(s0, v0, L, self.n_pred, pred.dt, pred.headway, pred.standstill, pred.max_decel)
+        Slat, _ = sample_grid(S, V, pred.dt, self.t_lat)
+        Stick, _ = sample_grid(S, V, pred.dt, self.t_tick)
         return Slat, Stick, L
 
     def _resample_jerk(self, s_lat: np.ndarray, v0: float, a0: float) -> np.ndarray:
@@ -237,7 +237,7 @@ class STPlanner:
         return s, v, a, j, "no jerk-limited stop exists from the current state: the limits are exceeded"
 
     def _warmup(self) -> None:
-        from .scenes import make_snapshot
+        from merge_world.scenes import make_snapshot
         snap = make_snapshot(ego_s=100.0, ego_v=15.0, ego_a=0.0, cars=[(150.0, 12.0), (170.0, 12.0)])
         self.plan(snap)
         self.plan(make_snapshot(ego_s=158.0, ego_v=20.0, cars=[(163.0, 0.0), (150.0, 10.0)]))
@@ -324,7 +324,7 @@ def profile_min_gap(snapshot: WorldSnapshot, plan_or_s, times=None, config: STPl
     ``plan_or_s`` is a Plan (its t and s are used) or an array of absolute ego s at ``times`` (s from now).
     The cars are predicted with f-hat (``prediction.predict_obstacles``).  inf when no car is on the route.
     """
-    from .prediction import predict_obstacles
+    from merge_world.prediction import predict_obstacles
     if isinstance(plan_or_s, Plan):
         times, s_abs = plan_or_s.t, plan_or_s.s
     else:
@@ -335,5 +335,5 @@ def profile_min_gap(snapshot: WorldSnapshot, plan_or_s, times=None, config: STPl
     times = np.asarray(times, dtype=np.float64)
     if s_abs.shape != times.shape:
         raise ValueError(f"s has shape {s_abs.shape} but times has shape {times.shape}")
-    S, _, L = predict_obstacles(snapshot, times, config)
+    S, _, L = predict_obstacles(snapshot, times, (config or STPlannerConfig(warmup=False)).prediction)
     return float(traj_min_gap(s_abs, float(snapshot.ego.length), S, L, float(snapshot.merge_s)))

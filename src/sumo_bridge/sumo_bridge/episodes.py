@@ -6,7 +6,7 @@ from typing import Protocol
 
 from .reward import RewardWeights, reward
 from .simulation import MergeSimulation
-from .world import WorldSnapshot
+from merge_world.world import WorldSnapshot
 
 
 class Agent(Protocol):

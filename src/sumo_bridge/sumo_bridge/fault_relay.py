@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from .config import ConfigError, check
-from .ros_io import load_params, run_node, subscribe_when_connected
+from merge_world.config import ConfigError, check
+from merge_world.ros_io import load_params, run_node, subscribe_when_connected
 
 
 @dataclass(frozen=True)
@@ -63,7 +63,7 @@ def import_type(name: str):
 
 class FaultRelay(Node):
     def __init__(self) -> None:
-        super().__init__("fault_relay", automatically_declare_parameters_from_overrides=True)
+        super().__init__("fault_relay")
         self.p = load_params(self, RelayParams)
         msg_type = import_type(self.p.type)
         self.rng = random.Random(self.p.seed)

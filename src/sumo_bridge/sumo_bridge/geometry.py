@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .scenario import ScenarioParams
-from .world import EgoPath
+from merge_world.world import EgoPath
 
 HW_IN_LANE, HW_OUT_LANE, RAMP_LANE = "hw_in_0", "hw_out_0", "ramp_0"
 HW_JUNCTION_LANE = ":merge_1_0"    # the highway's lane through the merge junction

@@ -4,7 +4,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from .observation import PAPER_SPEC, ObservationSpec, build_observation
+from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
 from .reward import RewardWeights, reward
 from .scenario import ScenarioParams
 from .simulation import MergeSimulation, Outcome

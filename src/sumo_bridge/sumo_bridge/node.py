@@ -1,7 +1,8 @@
 """sumo_bridge node: runs the merge simulation, publishes the world each tick, applies the jerk it is sent.
 
-Topics: /merge/world_state (WorldState), /clock, /merge/episode_result (EpisodeResult) out;
-/merge/jerk_command (JerkCommand) in; service /merge/reset (ResetEpisode).
+Topics: /merge/route (EgoRoute, latched: the ego's route, once), /merge/world_state (WorldState), /clock,
+/merge/episode_result (EpisodeResult) out; /merge/jerk_command (JerkCommand) in; service /merge/reset
+(ResetEpisode). Every name is a parameter.
 
 Lockstep (default): tick k is stepped as soon as a valid command for tick k arrives, or when ``command_deadline``
 (wall seconds) passes; then the fallback command is applied and counted. Free-running: one tick every
@@ -18,42 +19,49 @@ import math
 import time
 from dataclasses import dataclass
 
-from merge_interfaces.msg import EpisodeResult, JerkCommand, WorldState
+from merge_interfaces.msg import EgoRoute, EpisodeResult, JerkCommand, WorldState
 from merge_interfaces.srv import ResetEpisode
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from .config import ConfigError, check
-from .kinematics import braking_jerk
-from .ros_io import load_params, run_node, snapshot_to_msg, to_time
+from merge_world.config import ConfigError, check
+from merge_world.kinematics import braking_jerk
+from merge_world.ros_io import ROUTE_QOS, load_params, param, route_to_msg, run_node, snapshot_to_msg, to_time
+from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
+from merge_world.vehicle import load_vehicle_model
+
 from .scenario import load_scenario, load_traffic_models
 from .simulation import MergeSimulation
-
-WORLD_TOPIC = "/merge/world_state"
-COMMAND_TOPIC = "/merge/jerk_command"
-RESULT_TOPIC = "/merge/episode_result"
-RESET_SERVICE = "/merge/reset"
 
 
 @dataclass(frozen=True)
 class BridgeParams:
-    traffic_model: str = "heavy"     # key of config/traffic_models.yaml
-    seed: int = 0                    # episode k of this run uses seed + k
-    episodes: int = 0                # > 0: run this many episodes, then exit; 0: run until stopped
-    mode: str = "lockstep"           # "lockstep" or "free_running"
-    command_deadline: float = 0.5    # s (wall), lockstep: fallback if no valid command by then
-    real_time_factor: float = 1.0    # free_running: sim seconds per wall second
-    fallback: str = "brake"          # "brake" or "hold"
-    fallback_decel: float = 2.0      # m/s^2, the deceleration the brake fallback moves towards
-    start_timeout: float = 20.0      # s (wall) to wait for the graph before the first episode
-    min_subscribers: int = 1         # world-state subscribers to wait for before the first episode
-    min_result_subscribers: int = 0  # episode-result subscribers to wait for too (run_graph.py: itself, so that a
-                                     # short first episode's result cannot go out before it is discovered)
-    start_delay: float = 0.5         # s (wall) after they appear, for the rest of the graph's discovery
-    scenario_file: str = ""          # default: config/scenario.yaml
-    traffic_file: str = ""           # default: config/traffic_models.yaml
+    traffic_model: str = param("heavy", "the first episode's traffic model (a key of the traffic file)")
+    seed: int = param(0, "episode k of this run uses seed + k", range=(0, 2**62))
+    episodes: int = param(0, "> 0: run this many episodes, then exit; 0: wait for reset calls", range=(0, 2**31))
+    mode: str = param("lockstep", "lockstep (step when the tick's command arrives) or free_running")
+    command_deadline: float = param(0.5, "s wall, lockstep: the fallback applies when no valid command came by then")
+    real_time_factor: float = param(1.0, "free_running: sim seconds per wall second")
+    fallback: str = param("brake", "the bridge's own command when none came: brake (towards -fallback_decel within "
+                                   "the jerk limits) or hold (zero jerk)")
+    fallback_decel: float = param(2.0, "m/s^2, the deceleration the brake fallback moves towards")
+    start_timeout: float = param(20.0, "s wall to wait for the graph before the first episode")
+    min_subscribers: int = param(1, "world-state subscribers to wait for before the first episode")
+    min_result_subscribers: int = param(0, "episode-result subscribers to wait for too (run_graph.py: itself, so "
+                                           "that a short first episode's result cannot go out before it is "
+                                           "discovered)")
+    start_delay: float = param(0.5, "s wall after they appear, for the rest of the graph's discovery")
+    scenario_file: str = param("", "episode rules; empty: package://sumo_bridge/config/scenario.yaml")
+    traffic_file: str = param("", "traffic models; empty: package://sumo_bridge/config/traffic_models.yaml")
+    vehicle_model_file: str = param("", "the shared vehicle model (the ego's limits); empty: "
+                                        "package://merge_world/config/vehicle_model.yaml")
+    world_topic: str = param(WORLD_TOPIC, "output: the world state every tick (WorldState)")
+    route_topic: str = param(ROUTE_TOPIC, "output, latched: the ego's route (EgoRoute)")
+    command_topic: str = param(COMMAND_TOPIC, "input: the ego's jerk per tick (JerkCommand)")
+    result_topic: str = param(RESULT_TOPIC, "output: each finished episode's outcome and metrics (EpisodeResult)")
+    reset_service: str = param(RESET_SERVICE, "service: start a new episode (ResetEpisode)")
 
     def __post_init__(self) -> None:
         check(self.mode in ("lockstep", "free_running"), f"mode must be lockstep or free_running, got {self.mode!r}")
@@ -66,21 +74,27 @@ class BridgeParams:
 
 class SumoBridge(Node):
     def __init__(self) -> None:
-        super().__init__("sumo_bridge", automatically_declare_parameters_from_overrides=True)
+        super().__init__("sumo_bridge")
         self.p = load_params(self, BridgeParams)
         scenario = load_scenario(self.p.scenario_file or None)
         models = load_traffic_models(self.p.traffic_file or None)
         if self.p.traffic_model not in models:
             raise ConfigError(f"sumo_bridge.traffic_model: unknown traffic model {self.p.traffic_model!r}; "
                               f"known: {', '.join(sorted(models))}")
-        self.sim = MergeSimulation(scenario, models)
+        self.sim = MergeSimulation(scenario, models, load_vehicle_model(self.p.vehicle_model_file))
         self.traffic = self.p.traffic_model
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.world_pub = self.create_publisher(WorldState, WORLD_TOPIC, qos)
-        self.result_pub = self.create_publisher(EpisodeResult, RESULT_TOPIC, qos)
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
-        self.create_subscription(JerkCommand, COMMAND_TOPIC, self.on_command, qos)
-        self.create_service(ResetEpisode, RESET_SERVICE, self.on_reset)
+        # the route first, latched: the nodes that need geometry subscribe to the world state once they have it
+        self.route_pub = self.create_publisher(EgoRoute, self.p.route_topic, ROUTE_QOS)
+        route = self.sim.route()
+        route_msg = route_to_msg(route.path, route.merge_s, route.goal_s)
+        route_msg.header.stamp = self.get_clock().now().to_msg()
+        self.route_pub.publish(route_msg)
+        self.world_pub = self.create_publisher(WorldState, self.p.world_topic, qos)
+        self.result_pub = self.create_publisher(EpisodeResult, self.p.result_topic, qos)
+        self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
+        self.create_subscription(JerkCommand, self.p.command_topic, self.on_command, qos)
+        self.create_service(ResetEpisode, self.p.reset_service, self.on_reset)
         self.exit_code = 0
         self.finished = False        # set when the episodes are done: run_node then ends the process
         self.episodes_done = 0
@@ -194,9 +208,9 @@ class SumoBridge(Node):
         if not self.running:
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 now = time.monotonic()
-                ready = (self.count_publishers(COMMAND_TOPIC) > 0
-                         and self.count_subscribers(WORLD_TOPIC) >= self.p.min_subscribers
-                         and self.count_subscribers(RESULT_TOPIC) >= self.p.min_result_subscribers)
+                ready = (self.count_publishers(self.p.command_topic) > 0
+                         and self.count_subscribers(self.p.world_topic) >= self.p.min_subscribers
+                         and self.count_subscribers(self.p.result_topic) >= self.p.min_result_subscribers)
                 if ready and self.ready_since is None:
                     self.ready_since = now
                 if (ready and now - self.ready_since >= self.p.start_delay) or now - self.started_at > self.p.start_timeout:

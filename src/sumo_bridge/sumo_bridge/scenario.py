@@ -1,10 +1,18 @@
-"""The merge scenario as data: traffic models, ego limits and episode rules, loaded from config/*.yaml."""
+"""The merge scenario as data: traffic models and episode rules, loaded from the package's config/*.yaml
+(installed to share/sumo_bridge/config). The ego's limits are the shared vehicle model's (merge_world.vehicle)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .config import ConfigError, check, config_path, from_dict, load_yaml
+from merge_world.config import ConfigError, check, from_dict, load_yaml, resolve_path, share_file
+
+PACKAGE = "sumo_bridge"
+
+
+def config_file(name: str) -> Path:
+    """A file of this package's installed config folder (share/sumo_bridge/config/NAME)."""
+    return share_file(PACKAGE, "config/" + name)
 
 
 @dataclass(frozen=True)
@@ -44,19 +52,14 @@ class TrafficModel:
 
 @dataclass(frozen=True)
 class EgoParams:
+    """How an episode's ego starts (its limits are the vehicle model's)."""
     length: float = 5.0             # m
     start_speed_min: float = 5.0    # m/s, initial speed ~ U(start_speed_min, start_speed_max)
     start_speed_max: float = 25.0
-    speed_max: float = 30.0         # m/s
-    accel_min: float = -6.0         # m/s^2
-    accel_max: float = 4.5
-    jerk_min: float = -5.0          # m/s^3
-    jerk_max: float = 5.0
 
     def __post_init__(self) -> None:
-        check(0 <= self.start_speed_min <= self.start_speed_max <= self.speed_max, "ego start speeds out of order")
-        check(self.accel_min < 0 < self.accel_max, "ego accel_min < 0 < accel_max required")
-        check(self.jerk_min < 0 < self.jerk_max, "ego jerk_min < 0 < jerk_max required")
+        check(self.length > 0, "ego length must be > 0")
+        check(0 <= self.start_speed_min <= self.start_speed_max, "ego start speeds out of order")
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,7 @@ class ScenarioParams:
 
 
 def load_traffic_models(path: str | Path | None = None) -> dict[str, TrafficModel]:
-    path = Path(path) if path else config_path("traffic_models.yaml")
+    path = resolve_path(path, "traffic file") if path else config_file("traffic_models.yaml")
     data = load_yaml(path)
     if not isinstance(data, dict) or not data:
         raise ConfigError(f"{path}: expected a mapping of traffic model names")
@@ -89,7 +92,7 @@ def load_traffic_models(path: str | Path | None = None) -> dict[str, TrafficMode
 
 
 def load_scenario(path: str | Path | None = None) -> ScenarioParams:
-    path = Path(path) if path else config_path("scenario.yaml")
+    path = resolve_path(path, "scenario file") if path else config_file("scenario.yaml")
     return from_dict(ScenarioParams, load_yaml(path), "scenario")
 
 

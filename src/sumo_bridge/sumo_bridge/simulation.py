@@ -14,11 +14,13 @@ from enum import IntEnum
 
 import numpy as np
 
-from .kinematics import EgoLimits, ego_step
+from merge_world.config import ConfigError
+from merge_world.kinematics import ego_step
+from merge_world.vehicle import VehicleModel, load_vehicle_model
 from .network import build_network, sumo_home
 from .scenario import ScenarioParams, TrafficModel, load_scenario, load_traffic_models, traffic_model
 from .geometry import RouteGeometry, route_geometry
-from .world import VehicleState, WorldSnapshot, route_gap
+from merge_world.world import VehicleState, WorldSnapshot, route_gap
 
 EGO = "ego"
 _ROUTES = {"r_hw": ("hw_in", "hw_out"), "r_out": ("hw_out",), "r_ego": ("ramp", "hw_out")}
@@ -81,10 +83,15 @@ _ACTIVE: "MergeSimulation | None" = None
 
 
 class MergeSimulation:
-    def __init__(self, scenario: ScenarioParams | None = None, traffic_models: dict[str, TrafficModel] | None = None):
+    def __init__(self, scenario: ScenarioParams | None = None, traffic_models: dict[str, TrafficModel] | None = None,
+                 vehicle: VehicleModel | None = None):
         self.params = scenario or load_scenario()
         self.models = traffic_models if traffic_models is not None else load_traffic_models()
-        self.limits = EgoLimits.from_params(self.params.ego)
+        self.vehicle = vehicle or load_vehicle_model()
+        self.limits = self.vehicle.limits
+        if self.params.ego.start_speed_max > self.limits.speed_max:
+            raise ConfigError(f"scenario.ego.start_speed_max ({self.params.ego.start_speed_max}) exceeds the vehicle "
+                              f"model's speed_max ({self.limits.speed_max})")
         self.net_file = build_network()
         self._sumo_args = ["sumo", "-n", str(self.net_file), "--step-length", repr(self.params.tick),
                            "--collision.action", "remove", "--collision.check-junctions", "true",
@@ -118,6 +125,12 @@ class MergeSimulation:
             _ACTIVE = None
         self._started = False
 
+    def route(self) -> RouteGeometry:
+        """The ego's route (the same for every episode: one network), read from the network file with sumolib."""
+        if self.geometry is None:
+            self.geometry = route_geometry(self.net_file, self.params)
+        return self.geometry
+
     # ------------------------------------------------------------------ episode
     def reset(self, traffic: str | TrafficModel, seed: int, episode_id: int | None = None) -> WorldSnapshot:
         model = traffic if isinstance(traffic, TrafficModel) else traffic_model(traffic, self.models)
@@ -130,8 +143,7 @@ class MergeSimulation:
         else:
             ls.start(args)
             self._started = True
-        if self.geometry is None:
-            self.geometry = route_geometry(self.net_file, self.params)
+        self.route()
         self._episode_id = self._episode_id + 1 if episode_id is None else int(episode_id)
         ego_rng, traffic_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
         e = self.params.ego
@@ -261,11 +273,11 @@ class MergeSimulation:
         return f"hw{self._car_count:04d}"
 
     def _define_types(self, ls, model: TrafficModel) -> None:
-        d, e = model.driver, self.params.ego
+        d, e, lim = model.driver, self.params.ego, self.limits
         vt = ls.vehicletype
         for tid, length, accel, decel, emerg, vmax in (
                 ("hw", d.length, d.accel, d.decel, d.emergency_decel, model.speed),
-                ("ego", e.length, e.accel_max, -e.accel_min, -e.accel_min, e.speed_max)):
+                ("ego", e.length, lim.accel_max, -lim.accel_min, -lim.accel_min, lim.speed_max)):
             vt.copy("DEFAULT_VEHTYPE", tid)
             vt.setLength(tid, length)
             vt.setAccel(tid, accel)

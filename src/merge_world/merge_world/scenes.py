@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sumo_bridge.world import VehicleState, WorldSnapshot
+from .world import VehicleState, WorldSnapshot
 
 MERGE_S = 161.5
 GOAL_S = 211.5

@@ -3,8 +3,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from sumo_bridge.controllers import GapSeekingParams, gap_seeking_jerk
-from sumo_bridge.world import WorldSnapshot
+from gap_planner.gap_seeking import GapSeekingParams, gap_seeking_jerk
+from merge_world.vehicle import load_vehicle_model
+from merge_world.world import WorldSnapshot
 
 AGENTS = ("st", "rl", "combined", "gap_seeking")
 
@@ -27,7 +28,7 @@ class STAgent:
 
     def __init__(self, config=None):
         from st_planner.planner import STPlanner
-        self.planner = STPlanner(config)
+        self.planner = STPlanner(config or default_st_config())
 
     def reset(self) -> None:
         pass
@@ -57,27 +58,38 @@ class CombinedAgent:
 
     def __init__(self, model_dir, st_config=None, supervisor_config=None):
         from ddpg_policy.artefact import load_policy
+        from merge_supervisor.algorithm1 import SupervisorConfig
         from st_planner.planner import STPlanner
-
-        from .algorithm1 import SupervisorConfig
         self.policy = load_policy(model_dir)
-        self.planner = STPlanner(st_config)
+        self.planner = STPlanner(st_config or default_st_config())
         self.cfg = supervisor_config or SupervisorConfig()
+        self.vehicle = load_vehicle_model()
         self.rules: dict[str, int] = {}
 
     def reset(self) -> None:
         self.rules = {}
 
     def act(self, snapshot: WorldSnapshot) -> float:
-        from .algorithm1 import decide
-        d = decide(snapshot, self.policy, self.planner.plan, self.cfg)
+        from merge_supervisor.algorithm1 import decide
+        d = decide(snapshot, self.policy, self.planner.plan, self.cfg, self.vehicle)
         self.rules[d.rule] = self.rules.get(d.rule, 0) + 1
         return d.jerk
 
 
 def default_model_dir(trained_on: str):
-    from sumo_bridge.config import repo_root
-    return repo_root() / "models" / trained_on
+    """The shipped policy for a traffic model (installed: share/ddpg_policy/models/<trained_on>)."""
+    from merge_world.config import share_file
+    return share_file("ddpg_policy", "models/" + trained_on)
+
+
+def default_st_config():
+    """The ST planner as the graph runs it: the st_planner node's installed parameter file, with the shared vehicle
+    model's limits and f-hat."""
+    from merge_world.config import load_yaml, share_file
+    from st_planner.node import NODE_KEYS
+    from st_planner.config import STPlannerConfig
+    params = load_yaml(share_file("st_planner", "config/st_planner.param.yaml"))["st_planner"]["ros__parameters"]
+    return STPlannerConfig.from_dict({k: v for k, v in params.items() if k not in NODE_KEYS}, load_vehicle_model())
 
 
 def make_agent(name: str, **options):

@@ -1,12 +1,12 @@
-"""A cheap built-in controller: IDM-style gap seeking along the ego's route (used before/without the planners,
-and by the benchmark). Every highway car ahead of the ego in path coordinate s is a (virtual) leader, so the ego
+"""A cheap controller: IDM-style gap seeking along the ego's route (the gap_seeking node, the smallest graph; the
+gap planner rolls it out; the benchmark). Every highway car ahead of the ego in path coordinate s is a (virtual) leader, so the ego
 slots in behind the first car ahead of it; SUMO's drivers brake for it once it is on the junction."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 
-from .world import WorldSnapshot
+from merge_world.world import WorldSnapshot
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,7 @@ class WorldSnapshot:
     others: tuple[VehicleState, ...] = field(default_factory=tuple)
     dt: float = 0.2             # s
     sensor_range: float = 125.0  # m
-    path: EgoPath | None = None  # ego route geometry (not sent over ROS; rebuilt from the network on the far side)
+    path: EgoPath | None = None  # ego route geometry: not in WorldState, it comes once per route (EgoRoute message)
 
     def on_path(self, v: VehicleState) -> bool:
         """True once any part of a highway car is past the merge point (it then blocks the ego's route)."""
@@ -115,6 +115,23 @@ def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_
     if car_s <= ego_s - ego_len:   # car behind the ego
         return (ego_s - ego_len) - car_s
     return -min(car_s - (ego_s - ego_len), ego_s - car_rear)  # overlap depth
+
+
+def min_centre_clearance(snap: WorldSnapshot) -> float:
+    """Algorithm 1's distance of a state: the smallest centre-to-centre distance along the route between the ego and
+    a car on it, i.e. min of (bumper gap + (L_ego + L_car) / 2); inf when no car is on the route."""
+    e = snap.ego
+    best = math.inf
+    for c in snap.others:
+        g = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
+        if g < math.inf:
+            best = min(best, g + 0.5 * (e.length + c.length))
+    return best
+
+
+def is_unsafe(snap: WorldSnapshot, d_min: float) -> bool:
+    """Algorithm 1's IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, centre to centre."""
+    return min_centre_clearance(snap) < d_min
 
 
 _VEHICLE_FIELDS = ("x", "y", "s", "speed", "accel", "length")

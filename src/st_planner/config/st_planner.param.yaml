@@ -1,5 +1,6 @@
-# Parameters of the st_planner node: node keys plus any field of STPlannerConfig (src/st_planner/st_planner/config.py).
-# Omitted planner keys keep the paper's values; an unknown key stops start-up and is named.
+# Parameters of the st_planner node: the node keys of merge_world's PlannerNodeParams plus any scalar field of
+# STPlannerConfig (st_planner/config.py). Omitted planner keys keep the paper's values; an unknown key stops start-up
+# and is named. The limits and f-hat are the shared vehicle model's (vehicle_model_file).
 st_planner:
   ros__parameters:
     publish_command: false   # true: the ST planner commands the ego directly (agent "st")

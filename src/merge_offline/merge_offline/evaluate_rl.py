@@ -3,7 +3,7 @@
     rows = run_episodes(load_policy("models/heavy"), "heavy", eval_seeds(200))
     print(summarize(rows))
 
-Command line: ``python -m ddpg_policy.evaluate_rl models/heavy --traffic heavy --episodes 200 [--csv out.csv]``.
+Command line: ``python -m merge_offline.evaluate_rl models/heavy --traffic heavy --episodes 200 [--csv out.csv]``.
 
 The metrics follow the paper: crash rate and merge rate over episodes, mean absolute jerk averaged over episodes
 (each episode's mean over its ticks), time to merge averaged over the merged episodes only.
@@ -21,7 +21,7 @@ from sumo_bridge.episodes import PolicyAgent, run_episode
 from sumo_bridge.metrics import summarize  # noqa: F401  (re-exported: the summary every tool prints)
 from sumo_bridge.reward import RewardWeights
 from sumo_bridge.simulation import MergeSimulation
-from sumo_bridge.world import WorldSnapshot
+from merge_world.world import WorldSnapshot
 
 EVAL_SEED_BASE = 10_000_000  # held-out scenario seeds: training draws its seeds at random from [0, 2^62)
 
@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     import torch
     torch.set_num_threads(1)
-    from .artefact import load_policy
+    from ddpg_policy.artefact import load_policy
     policy = load_policy(args.artefact)
     traffic = args.traffic or policy.metadata.get("traffic_model")
     t0 = time.perf_counter()

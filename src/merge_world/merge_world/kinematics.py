@@ -1,22 +1,29 @@
 """The ego's longitudinal kinematics under a jerk command: the one integration the bridge, the planners' prediction
-model and the supervisor's rollouts all share, so that a plan executed by the bridge lands where it was planned."""
+model and the supervisor's rollouts all share, so that a plan executed by the bridge lands where it was planned.
+
+:class:`EgoLimits` is the one type of the ego's limits; its values come from the vehicle model
+(``merge_world.vehicle``, ``share/merge_world/config/vehicle_model.yaml``), which every node and tool reads.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .config import check
+
 
 @dataclass(frozen=True)
 class EgoLimits:
-    speed_max: float = 30.0   # m/s (min is 0)
+    speed_max: float = 30.0   # m/s
     accel_min: float = -6.0   # m/s^2
     accel_max: float = 4.5
     jerk_min: float = -5.0    # m/s^3
     jerk_max: float = 5.0
     speed_min: float = 0.0    # m/s
 
-    @classmethod
-    def from_params(cls, ego) -> "EgoLimits":
-        return cls(ego.speed_max, ego.accel_min, ego.accel_max, ego.jerk_min, ego.jerk_max)
+    def __post_init__(self) -> None:
+        check(0.0 <= self.speed_min < self.speed_max, "need 0 <= speed_min < speed_max")
+        check(self.accel_min < 0 < self.accel_max, "need accel_min < 0 < accel_max")
+        check(self.jerk_min < 0 < self.jerk_max, "need jerk_min < 0 < jerk_max")
 
 
 def ego_step(s: float, v: float, a: float, jerk: float, dt: float, lim: EgoLimits = EgoLimits()

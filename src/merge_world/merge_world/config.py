@@ -55,7 +55,7 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             return None
         return _coerce(args[0], value, where)
     if dataclasses.is_dataclass(tp):
-        return from_dict(tp, value, where)
+        return value if isinstance(value, tp) else from_dict(tp, value, where)
     if origin in (tuple, list):
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {type(value).__name__}")
@@ -119,26 +119,31 @@ def load_yaml(path: str | os.PathLike) -> Any:
         raise ConfigError(f"{path}: invalid YAML: {exc}") from exc
 
 
-def repo_root() -> Path:
-    """The merge-stack checkout: $MERGE_ROOT, else found upward from this (symlink-installed) source file."""
-    env = os.environ.get("MERGE_ROOT")
-    if env:
-        return Path(env)
-    for parent in Path(__file__).resolve().parents:
-        if (parent / "config" / "traffic_models.yaml").is_file():
-            return parent
-    raise ConfigError("cannot locate the merge-stack checkout: set MERGE_ROOT")
+PACKAGE_URL = "package://"
 
 
-def repo_relative(path) -> str:
-    """``path`` relative to the repository root when it lies inside it (no machine paths in committed files)."""
-    p = Path(path).resolve()
+def share_dir(package: str) -> Path:
+    """The installed share/ folder of a ROS package, found through the ament index (AMENT_PREFIX_PATH)."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
     try:
-        return str(p.relative_to(repo_root()))
-    except ValueError:
-        return str(path)
+        return Path(get_package_share_directory(package))
+    except (PackageNotFoundError, ValueError, LookupError) as exc:
+        raise ConfigError(f"package {package!r} is not installed in any prefix of AMENT_PREFIX_PATH "
+                          f"(source install/setup.bash): {exc}") from None
 
 
-def config_path(name: str) -> Path:
-    """Path of a file in the checkout's config/ folder."""
-    return repo_root() / "config" / name
+def resolve_path(text: str | os.PathLike, what: str = "path") -> Path:
+    """A file or folder named by a parameter: ``package://PKG/REL`` (REL inside PKG's installed share/, as ROS
+    names package resources), an absolute path, or a path relative to the working directory."""
+    text = str(text)
+    if text.startswith(PACKAGE_URL):
+        package, _, rel = text[len(PACKAGE_URL):].partition("/")
+        if not package or not rel:
+            raise ConfigError(f"{what}: expected package://PACKAGE/RELATIVE_PATH, got {text!r}")
+        return share_dir(package) / rel
+    return Path(text).expanduser().absolute()
+
+
+def share_file(package: str, rel: str) -> Path:
+    """A file of a package's installed share/ folder, e.g. share_file("sumo_bridge", "config/scenario.yaml")."""
+    return share_dir(package) / rel

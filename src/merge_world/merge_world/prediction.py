@@ -1,41 +1,46 @@
 """Prediction model f-hat: deterministic, deliberately simpler than SUMO's Krauss model (and independent of SUMO).
 
-Rule, applied to every highway car at each internal step h (``config.prediction_dt``, 0.1 s):
+Rule, applied to every highway car at each internal step h (``PredictionParams.dt``, 0.1 s):
 - the leader of a car is the next car ahead of it in s (the ego is ignored: static prediction, as in the paper);
-- if its bumper gap to the leader is below ``v * 1.0 s + 2 m`` and it is faster than the leader, it decelerates at
-  ``min(4 m/s^2, needed)`` where ``needed = (v - v_leader) / h`` brings it to the leader's speed in one step;
+- if its bumper gap to the leader is below ``v * headway + standstill`` (1.0 s, 2 m) and it is faster than the
+  leader, it decelerates at ``min(max_decel, needed)`` (4 m/s^2) where ``needed = (v - v_leader) / h`` brings it to
+  the leader's speed in one step;
 - otherwise it keeps its speed.  Cars never accelerate; speed >= 0; ``s += v_new * h`` (same integration as the ego).
 
-``step_world`` is f-hat(x, u): the others advance one tick with the rule above (in sub-steps of ``prediction_dt``
-when the tick is a multiple of it, so that it agrees with ``predict_obstacles``) and the ego under the jerk u with
-exactly the simulator bridge's integration (``ego_step``). ``rollout_world`` chains n ticks of it (Algorithm 1's
-rollout), with the cars' motion over all n ticks predicted at once.
+``step_world`` is f-hat(x, u): the others advance one tick with the rule above (in sub-steps of h when the tick is
+a multiple of it, so that it agrees with ``predict_obstacles``) and the ego under the jerk u with exactly the
+simulator bridge's integration (``kinematics.ego_step``). ``rollout_world`` chains n ticks of it (Algorithm 1's
+rollout), with the cars' motion over all n ticks predicted at once. The parameters and the ego's limits come from
+the shared vehicle model (``merge_world.vehicle``).
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from sumo_bridge import kinematics as _kinematics
-from sumo_bridge.kinematics import EgoLimits
-from sumo_bridge.world import VehicleState, WorldSnapshot
-
-from .config import PAPER_LIMITS, STPlannerConfig
+from . import kinematics as _kinematics
+from .config import check
+from .world import VehicleState, WorldSnapshot
 
 
-def ego_step(s: float, v: float, a: float, jerk: float, dt: float = 0.2, limits=PAPER_LIMITS):
-    """One ego tick, exactly as the simulator bridge integrates it (sumo_bridge.kinematics.ego_step)."""
-    return _kinematics.ego_step(s, v, a, float(jerk), dt, ego_limits(limits))
+@dataclass(frozen=True)
+class PredictionParams:
+    dt: float = 0.1           # s, internal integration step (divides the 0.2 s tick and the 0.3 s lattice step)
+    headway: float = 1.0      # s
+    standstill: float = 2.0   # m
+    max_decel: float = 4.0    # m/s^2
 
-
-def ego_limits(limits) -> EgoLimits:
-    """The planner's kinematic limits as the bridge's EgoLimits (the same numbers, the bridge's field order)."""
-    return EgoLimits(limits.v_max, limits.a_min, limits.a_max, limits.j_min, limits.j_max, limits.v_min)
+    def __post_init__(self) -> None:
+        check(0 < self.dt <= 1.0, "prediction dt must be in (0, 1] s")
+        check(self.headway >= 0 and self.standstill >= 0 and self.max_decel >= 0,
+              "prediction headway, standstill and max_decel must be >= 0")
 
 
 @njit(cache=True)
 def ego_step_nb(s, v, a, jerk, dt, v_min, v_max, a_min, a_max, j_min, j_max):
-    """The compiled twin of sumo_bridge.kinematics.ego_step, for the numba kernels (same integration)."""
+    """The compiled twin of kinematics.ego_step, for the numba kernels (same integration)."""
     j = min(max(jerk, j_min), j_max)
     a1 = min(max(a + j * dt, a_min), a_max)
     v1 = min(max(v + a1 * dt, v_min), v_max)
@@ -115,55 +120,52 @@ def _grid_steps(t_end: float, h: float) -> int:
     return int(np.ceil(t_end / h - 1e-9))
 
 
-def predict_obstacles(snapshot: WorldSnapshot, times, config: STPlannerConfig | None = None):
+def predict_obstacles(snapshot: WorldSnapshot, times, params: PredictionParams = PredictionParams()):
     """Predicted front s and speed of every car in ``snapshot.others`` (in that order) at ``times`` (s from now).
 
     Returns (s_pred, v_pred, length), s_pred and v_pred of shape (n_cars, n_times), length of shape (n_cars,).
     """
-    cfg = config or _DEFAULT_CONFIG
     times = np.asarray(times, dtype=np.float64).reshape(-1)
     if times.size and (not np.all(np.isfinite(times)) or np.min(times) < 0):
         raise ValueError("times must be finite and >= 0")
     s0, v0, _, length = snapshot.arrays()
-    h = cfg.prediction_dt
+    h = params.dt
     n_steps = _grid_steps(float(times.max()) if times.size else 0.0, h)
-    S, V = predict_grid(s0, v0, length, n_steps, h, cfg.pred_headway, cfg.pred_standstill, cfg.pred_max_decel)
+    S, V = predict_grid(s0, v0, length, n_steps, h, params.headway, params.standstill, params.max_decel)
     So, Vo = sample_grid(S, V, h, times)
     return So, Vo, length
 
 
-_DEFAULT_CONFIG = STPlannerConfig(warmup=False)
-
-
-def step_world(snapshot: WorldSnapshot, jerk: float, dt: float = 0.2,
-               config: STPlannerConfig | None = None) -> WorldSnapshot:
+def step_world(snapshot: WorldSnapshot, jerk: float, dt: float = 0.2, model=None) -> WorldSnapshot:
     """f-hat(x, u): the world one tick later under the ego jerk command ``jerk``."""
-    states, _, _, _ = rollout_world(snapshot, 1, lambda i, x: jerk, dt, config)
+    states, _, _, _ = rollout_world(snapshot, 1, lambda i, x: jerk, dt, model)
     return states[1]
 
 
-def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None,
-                  config: STPlannerConfig | None = None, stop_when=None):
+def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, model=None, stop_when=None):
     """x_0..x_n under f-hat, the ego driven by ``jerk_of(i, x_i)`` (the command at x_i).
 
-    Returns (states, commands, applied jerks, stopped): ``stop_when(x_i)`` true ends the rollout at x_i (i >= 1).
+    ``model``: the vehicle model (``merge_world.vehicle.VehicleModel``: the ego's limits, f-hat's parameters;
+    default the paper's). Returns (states, commands, applied jerks, stopped): ``stop_when(x_i)`` true ends the
+    rollout at x_i (i >= 1).
     The prediction is static (the other cars do not react to the ego), so their motion over all n ticks is one
     ``predict_grid`` call and x_i's cars sit exactly on the grid the planner itself predicts from x_0.
     """
-    cfg = config or _DEFAULT_CONFIG
+    if model is None:
+        from .vehicle import PAPER_MODEL as model
+    pred = model.prediction
     dt = x0.dt if dt is None else dt
-    h = cfg.prediction_dt
+    h = pred.dt
     n_sub = int(round(dt / h))
     if not (n_sub >= 1 and abs(n_sub * h - dt) < 1e-9):
         n_sub, h = 1, dt
     others = x0.others
     if others:
         s0, v0, _, length = x0.arrays()
-        S, V = predict_grid(s0, v0, length, n * n_sub, h, cfg.pred_headway, cfg.pred_standstill,
-                            cfg.pred_max_decel)
+        S, V = predict_grid(s0, v0, length, n * n_sub, h, pred.headway, pred.standstill, pred.max_decel)
         x_0 = np.array([o.x for o in others])
         ids, ys, lengths = [o.id for o in others], [o.y for o in others], [o.length for o in others]
-    limits = ego_limits(cfg.limits)
+    limits = model.limits
     states, commands, applied = [x0], [], []
     for i in range(1, n + 1):
         x = states[-1]

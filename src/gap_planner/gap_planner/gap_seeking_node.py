@@ -1,4 +1,4 @@
-"""gap_seeking node: the built-in IDM-style controller (controllers.py) as a drop-in command source.
+"""gap_seeking node: the IDM-style controller (gap_seeking.py) as a drop-in command source.
 
 Subscribes /merge/world_state, publishes /merge/jerk_command for the same tick. It stands in for the planners in
 the smallest graph, and shows the contract a replacement planner must meet.
@@ -11,28 +11,30 @@ from merge_interfaces.msg import JerkCommand, WorldState
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from .controllers import GapSeekingParams, gap_seeking_jerk
-from .config import from_dict
-from .node import COMMAND_TOPIC, WORLD_TOPIC
-from .ros_io import load_params, msg_to_snapshot, run_node
+from merge_world.config import from_dict
+from merge_world.ros_io import load_params, msg_to_snapshot, param, run_node
+from merge_world.topics import COMMAND_TOPIC, WORLD_TOPIC
+
+from .gap_seeking import GapSeekingParams, gap_seeking_jerk
 
 
 @dataclass(frozen=True)
 class GapSeekingNodeParams:
-    command_topic: str = COMMAND_TOPIC
-    desired_speed: float = 25.0
-    time_gap: float = 1.2
+    world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
+    command_topic: str = param(COMMAND_TOPIC, "output: the jerk command (JerkCommand)")
+    desired_speed: float = param(25.0, "m/s, IDM v0")
+    time_gap: float = param(1.2, "s, IDM T")
 
 
 class GapSeekingNode(Node):
     def __init__(self) -> None:
-        super().__init__("gap_seeking", automatically_declare_parameters_from_overrides=True)
+        super().__init__("gap_seeking")
         self.p = load_params(self, GapSeekingNodeParams)
         self.ctrl = from_dict(GapSeekingParams, {"desired_speed": self.p.desired_speed,
                                                  "time_gap": self.p.time_gap}, "gap_seeking")
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
-        self.create_subscription(WorldState, WORLD_TOPIC, self.on_world, qos)
+        self.create_subscription(WorldState, self.p.world_topic, self.on_world, qos)
 
     def on_world(self, msg: WorldState) -> None:
         try:

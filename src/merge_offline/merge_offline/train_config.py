@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from sumo_bridge.config import ConfigError, check, config_path, from_dict, load_yaml, parse_yaml
+from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path, share_file
 from sumo_bridge.reward import RewardWeights
 
 ALGORITHMS = ("ddpg", "td3", "sac")
@@ -126,8 +126,9 @@ DEFAULT_CONFIG_FILE = "ddpg_default.yaml"
 
 
 def load_train_config(path: str | Path | None = None, overrides: dict[str, Any] | None = None) -> TrainConfig:
-    """YAML file (default config/ddpg_default.yaml) + overrides -> validated TrainConfig."""
-    path = Path(path) if path else config_path(DEFAULT_CONFIG_FILE)
+    """YAML file (default: the installed package://merge_offline/config/ddpg_default.yaml) + overrides -> validated
+    TrainConfig."""
+    path = resolve_path(path, "training config") if path else share_file("merge_offline", "config/" + DEFAULT_CONFIG_FILE)
     data = load_yaml(path) or {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping")

@@ -21,9 +21,9 @@ from torch import nn
 
 import sumo_bridge.gym_env  # noqa: F401  (registers the env id)
 from sumo_bridge.gym_env import ENV_ID, MergeEnv
-from sumo_bridge.observation import build_observation
+from merge_world.observation import build_observation
 
-from .artefact import policy_from_sb3
+from ddpg_policy.artefact import policy_from_sb3
 from .evaluate_rl import eval_seeds, run_episodes, summarize
 from .train_config import TrainConfig
 

@@ -9,9 +9,12 @@ merge_supervisor:
     fallback_decel: 2.0    # m/s^2
     st_plan_topic: /merge/st_plan
     st_plan_service: /merge/st_plan_from_state
-    # the ST plan from the RL rollout's terminal state: local = the st_planner library in this process, configured
-    # from st_planner_params (the st_planner node's plan, without a DDS round trip per tick); service = ask
-    # st_plan_service (any planner behind the contract, e.g. gap_planner: see supervisor_via_service in graph.yaml)
+    # the ST plan from the RL rollout's terminal state: local = the terminal_planner plug-in in this process (the
+    # st_planner library), configured from that node's parameter file (the st_planner node's plan, without a DDS
+    # round trip per tick); service = ask st_plan_service (any planner behind the contract, e.g. gap_planner: see
+    # supervisor_via_service in config/graph.yaml)
     terminal_plan: local
-    st_planner_params: config/st_planner.param.yaml
+    terminal_planner: st_planner.node:planner_from_params
+    terminal_planner_params: package://st_planner/config/st_planner.param.yaml
+    terminal_planner_node: st_planner
     rl_plan_topic: /merge/rl_plan

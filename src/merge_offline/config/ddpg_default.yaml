@@ -1,4 +1,4 @@
-# DDPG training defaults (ddpg_policy.train_config.TrainConfig; unknown keys are rejected).
+# DDPG training defaults (merge_offline.train_config.TrainConfig; unknown keys are rejected).
 # The paper's implementation (Section VII and the authors' autonomous-learning-library settings).
 # Override on the command line: python scripts/train.py --traffic medium --seed 1 --total_steps 90000
 algorithm: ddpg          # ddpg | td3 | sac

@@ -1,23 +1,30 @@
-"""ROS side of the bridge core: message <-> snapshot conversion, typed node parameters, and a node main().
+"""The ROS side of the world model: message <-> snapshot and route conversion, declared and validated node
+parameters, the start-up gates, the executor and a node main().
 
 Only nodes import this module; the cores stay ROS-free.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
 import sys
 import time
+import typing
 from typing import Callable, TypeVar
 
 import rclpy
 import rclpy.executors
 from builtin_interfaces.msg import Time
+from merge_interfaces.msg import EgoRoute
 from merge_interfaces.msg import VehicleState as VehicleStateMsg
 from merge_interfaces.msg import WorldState
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from .config import ConfigError, from_dict
@@ -70,13 +77,132 @@ def msg_to_snapshot(msg: WorldState, path: EgoPath | None = None, episode_time: 
     return snap
 
 
-def load_params(node: Node, cls: type[T]) -> T:
-    """Read every parameter given to the node (params file, -p overrides) into dataclass ``cls``.
+def param(default, description: str, *, range: tuple | None = None, default_factory=None) -> dataclasses.Field:
+    """A field of a node's parameter dataclass, with what ``declare_params`` puts into its ParameterDescriptor:
+    the description (shown by ``ros2 param describe``) and an optional (low, high) range."""
+    meta = {"description": description, "range": range}
+    if default_factory is not None:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
 
-    The node must be created with automatically_declare_parameters_from_overrides=True; unknown keys, wrong types and
-    out-of-range values raise ConfigError naming the key.
-    """
-    return from_dict(cls, all_params(node), node.get_name())
+
+_PARAM_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
+                float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
+_ARRAY_TYPES = {bool: ParameterType.PARAMETER_BOOL_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY,
+                float: ParameterType.PARAMETER_DOUBLE_ARRAY, str: ParameterType.PARAMETER_STRING_ARRAY}
+_UNSET_ARRAY = {ParameterType.PARAMETER_STRING_ARRAY: Parameter.Type.STRING_ARRAY,
+                ParameterType.PARAMETER_DOUBLE_ARRAY: Parameter.Type.DOUBLE_ARRAY,
+                ParameterType.PARAMETER_INTEGER_ARRAY: Parameter.Type.INTEGER_ARRAY,
+                ParameterType.PARAMETER_BOOL_ARRAY: Parameter.Type.BOOL_ARRAY}
+
+
+def _param_type(tp) -> int | None:
+    """The ROS parameter type of a dataclass field's annotation; None for what is not a parameter (nested)."""
+    if tp in _PARAM_TYPES:
+        return _PARAM_TYPES[tp]
+    if tp in (list, tuple):
+        return ParameterType.PARAMETER_STRING_ARRAY
+    if typing.get_origin(tp) in (list, tuple):
+        (item, *_) = typing.get_args(tp) or (str,)
+        return _ARRAY_TYPES.get(item)
+    return None
+
+
+def parameter_fields(cls) -> list[dataclasses.Field]:
+    """The fields of ``cls`` that are ROS parameters (scalars and arrays; nested dataclasses are not)."""
+    hints = typing.get_type_hints(cls)
+    return [f for f in dataclasses.fields(cls) if f.init and _param_type(hints[f.name]) is not None]
+
+
+def declare_params(node: Node, cls: type[T], where: str | None = None, fixed: dict | None = None) -> T:
+    """Declare the fields of dataclass ``cls`` as the node's parameters and return them validated.
+
+    The values given to the node (its parameter file, ``-p`` overrides) are read and validated by ``from_dict``
+    (types, ranges, ``__post_init__`` checks; an error names the key); then each field is declared read-only with
+    a descriptor (type, description, range) and the validated value, so ``ros2 param get/describe`` show what the
+    node runs with. Parameters are read once at start-up: none of them may change while the node runs.
+    ``fixed``: values of fields that are not parameters (nested dataclasses such as the vehicle model)."""
+    where = where or node.get_name()
+    fields = parameter_fields(cls)
+    given = {f.name: node._parameter_overrides[f.name].value for f in fields if f.name in node._parameter_overrides}
+    value = from_dict(cls, {**given, **(fixed or {})}, where)
+    hints = typing.get_type_hints(cls)
+    for f in fields:
+        ptype = _param_type(hints[f.name])
+        v = getattr(value, f.name)
+        v = list(v) if isinstance(v, tuple) else v
+        if isinstance(v, list) and v and ptype == ParameterType.PARAMETER_STRING_ARRAY and not isinstance(v[0], str):
+            ptype = _ARRAY_TYPES.get(type(v[0]), ptype)
+        desc = ParameterDescriptor(name=f.name, type=ptype, read_only=True,
+                                   description=f.metadata.get("description") or f"{cls.__name__}.{f.name}")
+        rng = f.metadata.get("range")
+        if rng is not None and ptype == ParameterType.PARAMETER_DOUBLE:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(rng[0]), to_value=float(rng[1]))]
+        elif rng is not None and ptype == ParameterType.PARAMETER_INTEGER:
+            desc.integer_range = [IntegerRange(from_value=int(rng[0]), to_value=int(rng[1]), step=1)]
+        try:
+            node.declare_parameter(f.name, _UNSET_ARRAY.get(ptype) if v == [] else v, desc, ignore_override=True)
+        except Exception as exc:   # rclpy's InvalidParameter*Exception: a value outside the declared range
+            raise ConfigError(f"{where}.{f.name}: {exc}") from exc
+    return value
+
+
+def reject_unknown_params(node: Node) -> None:
+    """Stop start-up when the node was given a parameter it does not declare (a typo would otherwise be ignored)."""
+    declared = set(node._parameters)
+    unknown = sorted(set(node._parameter_overrides) - declared - ROS_BUILTIN_PARAMS)
+    if unknown:
+        raise ConfigError(f"{node.get_name()}: unknown parameter(s) {', '.join(unknown)}; known: "
+                          f"{', '.join(sorted(declared - ROS_BUILTIN_PARAMS))}")
+
+
+def load_params(node: Node, cls: type[T], fixed: dict | None = None) -> T:
+    """declare_params for a node whose parameters are the fields of one dataclass, then reject_unknown_params."""
+    value = declare_params(node, cls, fixed=fixed)
+    reject_unknown_params(node)
+    return value
+
+
+# ------------------------------------------------------------------ the route (EgoRoute, latched)
+ROUTE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def route_to_msg(path: EgoPath, merge_s: float, goal_s: float, frame_id: str = "map") -> EgoRoute:
+    msg = EgoRoute(merge_s=float(merge_s), goal_s=float(goal_s))
+    msg.header.frame_id = frame_id
+    msg.s, msg.x, msg.y = ([float(v) for v in arr] for arr in (path.s_points, path.x_points, path.y_points))
+    return msg
+
+
+def path_from_route(msg: EgoRoute) -> EgoPath:
+    """The route's path polyline, validated (raises ValueError naming the field: lengths, NaN, s not increasing)."""
+    import numpy as np
+    if not (len(msg.s) == len(msg.x) == len(msg.y)):
+        raise ValueError(f"route: s, x, y have {len(msg.s)}, {len(msg.x)}, {len(msg.y)} points; they must agree")
+    if not (math.isfinite(msg.merge_s) and math.isfinite(msg.goal_s) and msg.merge_s < msg.goal_s):
+        raise ValueError(f"route: need finite merge_s < goal_s, got {msg.merge_s!r}, {msg.goal_s!r}")
+    return EgoPath(np.array(msg.s, dtype=np.float64), np.array(msg.x, dtype=np.float64),
+                   np.array(msg.y, dtype=np.float64))
+
+
+class RouteInput:
+    """The newest valid route on ``topic`` (transient local: a node started late still gets it). ``path`` is None
+    until one has arrived; an invalid route is logged and ignored, the previous one stays."""
+
+    def __init__(self, node: Node, topic: str) -> None:
+        self.node = node
+        self.path: EgoPath | None = None
+        self.sub = node.create_subscription(EgoRoute, topic, self.on_route, ROUTE_QOS)
+
+    def on_route(self, msg: EgoRoute) -> None:
+        try:
+            path = path_from_route(msg)
+        except ValueError as exc:
+            self.node.get_logger().error(f"ignoring route: {exc}")
+            return
+        if self.path is None:
+            self.node.get_logger().info(f"route: {len(path.s_points)} points, merge at s={msg.merge_s:.2f} m")
+        self.path = path
 
 
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
@@ -176,8 +302,3 @@ def speed_profile_msg(header, episode_id: int, tick: int, planner: str, plan) ->
     msg.header = header
     msg.t, msg.s, msg.v, msg.a, msg.j = ([float(x) for x in arr] for arr in (plan.t, plan.s, plan.v, plan.a, plan.j))
     return msg
-
-
-def all_params(node: Node) -> dict:
-    """Every parameter given to a node (automatically_declare_parameters_from_overrides=True), minus rclpy's own."""
-    return {name: p.value for name, p in node.get_parameters_by_prefix("").items() if name not in ROS_BUILTIN_PARAMS}

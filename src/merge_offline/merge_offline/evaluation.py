@@ -20,7 +20,7 @@ EPISODES_PER_JOB = 8     # small jobs keep both workers busy to the end; the age
 # Pool workers fork from one forkserver that has imported these once (numba, OSQP, libsumo, torch: about 1.5 s a
 # process), so each evaluation's pool, every cell of a reproduction, starts its workers without importing again.
 # Imports only: no simulation, agent or thread exists in the server when it forks.
-PRELOAD = ["sumo_bridge.simulation", "sumo_bridge.episodes", "merge_supervisor.agents", "ddpg_policy.artefact"]
+PRELOAD = ["sumo_bridge.simulation", "sumo_bridge.episodes", "merge_offline.agents", "ddpg_policy.artefact"]
 
 
 def _pool_context():
@@ -55,7 +55,7 @@ def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
     agent.reset(), the planner keeps no state between plans), so one agent per process serves every job."""
     agent_name, traffic, seeds, options, first_seed = job
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from merge_supervisor.agents import make_agent
+    from merge_offline.agents import make_agent
     from sumo_bridge.simulation import MergeSimulation
     key = (agent_name, repr(sorted(options.items())))
     if key not in _POOL_AGENTS:
@@ -81,7 +81,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     elif backend != "local":
         raise ValueError(f"unknown backend {backend!r}: local or ray")
     elif in_process if in_process is not None else workers <= 1:
-        from merge_supervisor.agents import make_agent
+        from merge_offline.agents import make_agent
         from sumo_bridge.simulation import MergeSimulation
         sim = MergeSimulation()
         try:
@@ -106,7 +106,7 @@ def _run_on_ray(jobs: list, workers: int, address: str | None) -> list[dict]:
     import ray
     started = not ray.is_initialized()
     if started:
-        env = {"env_vars": {k: os.environ[k] for k in ("MERGE_ROOT", "MERGE_CACHE_DIR", "PYTHONPATH",
+        env = {"env_vars": {k: os.environ[k] for k in ("MERGE_CACHE_DIR", "PYTHONPATH",
                                                          "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH") if k in os.environ}}
         if address:
             ray.init(address=address, runtime_env=env, log_to_driver=False)

@@ -1,4 +1,5 @@
-# The episode rules and ego limits of the paper's merge task (Sections II and VI).
+# The episode rules of the paper's merge task (Sections II and VI); the ego's limits are the shared vehicle model's
+# (share/merge_world/config/vehicle_model.yaml).
 tick: 0.2              # s
 time_limit: 100.0      # s
 sensor_range: 125.0    # m
@@ -9,8 +10,3 @@ ego:
   length: 5.0
   start_speed_min: 5.0
   start_speed_max: 25.0
-  speed_max: 30.0
-  accel_min: -6.0
-  accel_max: 4.5
-  jerk_min: -5.0
-  jerk_max: 5.0

@@ -1,0 +1,18 @@
+from setuptools import find_packages, setup
+
+package_name = "merge_offline"
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ['config/ddpg_default.yaml']),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description='Offline tools on the simulator: in-process evaluation (local processes or Ray), the agents it runs, DDPG training.',
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)

@@ -1,0 +1,116 @@
+"""The planner side of the interface contract (docs/interface.md) as a node base class: any planner with a
+``plan(snapshot)`` that returns t, s, v, a, j arrays, feasible, reason, cost and jerk_command gets its node from it
+(st_planner and gap_planner do).
+
+In:  world_topic (WorldState). Out: plan_topic (SpeedProfile); with publish_command, also command_topic (the plan's
+first jerk: the planner alone commands the ego). Service plan_service (PlanFromState): plan from a given, e.g.
+predicted, state. A world state that fails validation (NaN, negative speed, duplicate ids, a tick that repeats or
+runs backwards) is logged and answered with nothing; the node keeps running and the consumer's deadline fallback
+takes over.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+from merge_interfaces.srv import PlanFromState
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from .config import ConfigError
+from .ros_io import declare_params, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
+    subscribe_when_read
+from .scenes import warmup_snapshot
+from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
+from .vehicle import VehicleModel, load_vehicle_model
+
+
+@dataclass(frozen=True)
+class PlannerNodeParams:
+    world_topic: str = param(WORLD_TOPIC, "input: the world state to plan from (WorldState)")
+    plan_topic: str = param(ST_PLAN_TOPIC, "output: the plan from each world state (SpeedProfile)")
+    plan_service: str = param(ST_PLAN_SERVICE, "service: plan from a given, e.g. predicted, state (PlanFromState)")
+    publish_command: bool = param(False, "also command the ego with the plan's first jerk (the planner alone, no "
+                                         "supervisor)")
+    command_topic: str = param(COMMAND_TOPIC, "output with publish_command: the jerk command (JerkCommand)")
+    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
+                                        "package://merge_world/config/vehicle_model.yaml")
+
+
+NODE_KEYS = frozenset(f.name for f in fields(PlannerNodeParams))
+
+
+def vehicle_fields(config_cls, model: VehicleModel) -> dict:
+    """The parts of the vehicle model that a planner's config dataclass holds (its fields named like them)."""
+    names = {f.name for f in fields(config_cls)}
+    return {f.name: getattr(model, f.name) for f in fields(VehicleModel) if f.name in names}
+
+
+class PlannerNode(Node):
+    """Node parameters are the fields of PlannerNodeParams, planner parameters the fields of ``config_cls`` (declared
+    alike); ``make_planner(config, vehicle_model)`` builds the planner."""
+
+    def __init__(self, node_name: str, planner_name: str, config_cls, make_planner) -> None:
+        super().__init__(node_name)
+        self.p = declare_params(self, PlannerNodeParams)
+        self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
+        config = declare_params(self, config_cls, fixed=vehicle_fields(config_cls, self.vehicle))
+        reject_unknown_params(self)
+        try:
+            self.planner = make_planner(config, self.vehicle)
+            # one plan of a constructed scene before subscribing: the lazy imports and compiles of a planner's
+            # first call (0.7 s for gap_planner) must not make tick 0 miss the supervisor's input deadline
+            self.planner.plan(warmup_snapshot())
+        except ConfigError:
+            raise                  # already names the node and the key
+        except ValueError as exc:
+            raise ConfigError(f"{node_name}: {exc}") from exc
+        self.planner_name = planner_name
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
+        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic, self.on_world, qos)
+        self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
+        self.last = (-1, -1)  # (episode, tick) last planned
+        self.rejected = 0
+
+    def plan_msg(self, msg: WorldState) -> SpeedProfile | None:
+        try:
+            snap = msg_to_snapshot(msg)
+            plan = self.planner.plan(snap)
+        except ValueError as exc:
+            self.rejected += 1
+            self.get_logger().error(f"cannot plan episode {msg.episode_id} tick {msg.tick}: {exc}",
+                                    throttle_duration_sec=1.0)
+            return None
+        out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
+        out.reason = plan.reason or getattr(plan, "source", "")
+        return out
+
+    def on_world(self, msg: WorldState) -> None:
+        key = (msg.episode_id, msg.tick)
+        if msg.episode_id == self.last[0] and msg.tick <= self.last[1]:
+            self.rejected += 1
+            self.get_logger().warning(f"ignoring repeated or out-of-order tick {msg.tick} (last {self.last[1]})",
+                                      throttle_duration_sec=1.0)
+            return
+        out = self.plan_msg(msg)
+        if out is None:
+            return
+        self.last = key
+        self.plan_pub.publish(out)
+        if self.cmd_pub is not None:
+            cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=out.jerk_command,
+                              source=self.planner_name, reason=out.reason)
+            cmd.header = msg.header
+            self.cmd_pub.publish(cmd)
+
+    def on_plan_request(self, request: PlanFromState.Request, response: PlanFromState.Response):
+        out = self.plan_msg(request.state)
+        if out is None:
+            response.plan.feasible = False
+            response.plan.reason = "invalid world state (see the node's log)"
+            response.plan.planner = self.planner_name
+        else:
+            response.plan = out
+        return response
