@@ -37,6 +37,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 WORLD = "/merge/world_state"
+ROUTE = "/merge/route"
 ANSWER_TOPICS = ["/merge/st_plan", "/merge/rl_plan", "/merge/jerk_command", "/merge/decision"]
 
 
@@ -135,6 +136,12 @@ def make_qos(depth: int = 10):
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def latched_qos():
+    """The route's QoS (transient local, depth 1): a node started after it was published still gets it."""
+    from merge_world.ros_io import ROUTE_QOS
+    return ROUTE_QOS
+
+
 # ---------------------------------------------------------------------------------------------------- replay
 def replay(a, rec) -> int:
     import rclpy
@@ -153,7 +160,8 @@ def replay(a, rec) -> int:
         if cls is None:
             skipped[t] = schema
             continue
-        pubs[t] = (node.create_publisher(cls, t, make_qos(100 if t == "/clock" else 10)), cls)
+        pubs[t] = (node.create_publisher(cls, t, latched_qos() if t == ROUTE else make_qos(100 if t == "/clock" else 10)),
+                   cls)
     if skipped:
         print("skipped (unknown message types): " + ", ".join(f"{t} ({s})" for t, s in sorted(skipped.items())))
     msgs = [m for m in rec.messages if m.topic in pubs]
@@ -289,6 +297,12 @@ def check(a, rec) -> int:
     subs = {t: node.create_subscription(out_cls[t], t, on_output(t), make_qos(100), raw=True) for t in out_cls}
     world_pub = node.create_publisher(world_cls, WORLD, make_qos())
     clock_pub = node.create_publisher(Clock, "/clock", make_qos())
+    if ROUTE in topics and dec.typed(topics[ROUTE]) is not None:   # latched: the nodes that need it wait for it
+        route_pub = node.create_publisher(dec.typed(topics[ROUTE]), ROUTE, latched_qos())
+        route_pub.publish(rec.on(ROUTE)[-1].data)
+    else:
+        print(f"replay --check: the recording has no {ROUTE}; nodes that need the route (ddpg_policy, the "
+              "supervisor) will not subscribe to the world state", file=sys.stderr)
     code = 0
     try:
         def dead():

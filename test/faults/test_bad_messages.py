@@ -12,7 +12,7 @@ import pytest
 from merge_interfaces.msg import JerkCommand, SpeedProfile, VehicleState, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from graph_helpers import ROOT, spin_until, start_node, stop
+from graph_helpers import ROOT, spin_until, start_node, stop, publish_route
 from merge_recorder.mcap_io import iter_decoded, load_recording
 from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
@@ -54,12 +54,12 @@ def test_every_node_names_bad_states_and_keeps_running(ros, tmp_path):
     rec_path = tmp_path / "bad.mcap"
     sent = world_states()
     procs = {
-        "st": start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml",
+        "st": start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml",
                          log_name="bad_st"),
         "rl": start_node("ddpg_policy", "ddpg_policy_node", {"model_dir": str(ROOT / "models" / "heavy")},
-                         params_file="config/ddpg_policy.param.yaml", log_name="bad_rl"),
+                         params_file="package://ddpg_policy/config/ddpg_policy.param.yaml", log_name="bad_rl"),
         "supervisor": start_node("merge_supervisor", "merge_supervisor_node",
-                                 params_file="config/merge_supervisor.param.yaml", log_name="bad_sup"),
+                                 params_file="package://merge_supervisor/config/merge_supervisor.param.yaml", log_name="bad_sup"),
         "recorder": start_node("merge_recorder", "recorder_node", {"output": str(rec_path)}, log_name="bad_rec"),
     }
     got = {"st": [], "rl": [], "cmd": []}
@@ -67,6 +67,7 @@ def test_every_node_names_bad_states_and_keeps_running(ros, tmp_path):
     ros.create_subscription(SpeedProfile, "/merge/rl_plan", lambda m: got["rl"].append(m.tick), QOS)
     ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: got["cmd"].append(m.tick), QOS)
     pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 4, 60), "nodes did not subscribe"
         assert spin_until(ros, lambda: ros.count_publishers("/merge/rl_plan") > 0, 30)

@@ -13,7 +13,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def node_exe(package: str, executable: str) -> str:
-    exe = ROOT / "install" / package / "lib" / package / executable
+    """The installed executable, as ros2 run finds it (the ament index)."""
+    from ament_index_python.packages import get_package_prefix
+    exe = Path(get_package_prefix(package)) / "lib" / package / executable
     assert exe.exists(), f"{exe} not built: run scripts/setup.sh"
     return str(exe)
 
@@ -21,8 +23,9 @@ def node_exe(package: str, executable: str) -> str:
 def start_node(package: str, executable: str, params: dict | None = None, params_file: str | None = None,
                log_name: str | None = None, ros_args: list[str] | None = None) -> subprocess.Popen:
     cmd = [node_exe(package, executable), "--ros-args", *(ros_args or [])]
-    if params_file:
-        cmd += ["--params-file", str(ROOT / params_file)]
+    if params_file:   # package://PKG/PATH (the installed file) or a path
+        from merge_world.config import resolve_path
+        cmd += ["--params-file", str(resolve_path(params_file))]
     for k, v in (params or {}).items():
         v = str(v).lower() if isinstance(v, bool) else v
         cmd += ["-p", f"{k}:={v}"]
@@ -57,3 +60,17 @@ def call_service(node, client, request, timeout: float = 10.0):
     fut = client.call_async(request)
     assert spin_until(node, fut.done, timeout), f"service {client.srv_name} did not answer"
     return fut.result()
+
+
+def publish_route(node):
+    """Publish the ego's route (latched) as the bridge does: the policy and the supervisor subscribe to the world
+    state only once they have it. Keep the returned publisher alive while the nodes run."""
+    from merge_interfaces.msg import EgoRoute
+    from merge_world.ros_io import ROUTE_QOS, route_to_msg
+    from sumo_bridge.geometry import route_geometry
+    from sumo_bridge.network import build_network
+    from sumo_bridge.scenario import load_scenario
+    route = route_geometry(build_network(), load_scenario())
+    pub = node.create_publisher(EgoRoute, "/merge/route", ROUTE_QOS)
+    pub.publish(route_to_msg(route.path, route.merge_s, route.goal_s))
+    return pub

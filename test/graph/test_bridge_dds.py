@@ -21,7 +21,7 @@ QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 @pytest.fixture(scope="module")
 def bridge(ros):
     proc = start_node("sumo_bridge", "sumo_bridge_node", {"command_deadline": 1.0},  # generous: the machine is loaded
-                      params_file="config/sumo_bridge.param.yaml", log_name="bridge_dds")
+                      params_file="package://sumo_bridge/config/sumo_bridge.param.yaml", log_name="bridge_dds")
     yield proc
     assert stop(proc) == 0, "bridge did not shut down cleanly"
 
@@ -141,7 +141,7 @@ def test_both_executors_run_an_episode_and_exit(ros, monkeypatch, executor):
 
 def test_unknown_executor_is_named(ros, monkeypatch):
     monkeypatch.setenv("MERGE_ROS_EXECUTOR", "multi")
-    proc = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml",
+    proc = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml",
                       log_name="st_bad_executor")
     assert proc.wait(timeout=60) == 2
     assert "MERGE_ROS_EXECUTOR must be 'single' or 'events', got 'multi'" in \

@@ -8,7 +8,7 @@ from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Int32
 
-from graph_helpers import spin_until, start_node, stop
+from graph_helpers import spin_until, start_node, stop, publish_route
 from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
@@ -52,7 +52,7 @@ def test_relay_waits_for_its_reader(ros):
 
 
 def test_planner_waits_for_a_reader_of_its_plan(ros):
-    st = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="gate_st")
+    st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml", log_name="gate_st")
     plans: list[int] = []
     check_gate(ros, st, ros.create_publisher(WorldState, "/merge/world_state", QOS),
                lambda: ros.count_publishers("/merge/st_plan") > 0,
@@ -62,8 +62,9 @@ def test_planner_waits_for_a_reader_of_its_plan(ros):
 
 def test_supervisor_waits_for_the_command_reader(ros):
     sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st", "input_deadline": 30.0},
-                     params_file="config/merge_supervisor.param.yaml", log_name="gate_sup")
+                     params_file="package://merge_supervisor/config/merge_supervisor.param.yaml", log_name="gate_sup")
     plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
+    route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
     commands: list[JerkCommand] = []
     plan = SpeedProfile(episode_id=21, tick=0, planner="st", feasible=True, jerk_command=0.5,
                         t=[0.0, 0.2], s=[0.0, 1.0], v=[5.0, 5.0], a=[0.0, 0.0], j=[0.0, 0.0])
@@ -91,7 +92,8 @@ def test_planner_node_plans_once_before_it_subscribes(ros):
             from gap_planner.planner import GapPlanner, GapPlannerConfig
             return GapPlanner(GapPlannerConfig()).plan(snap)
 
-    node = PlannerNode("gate_warmup", "counting", lambda cfg: CountingPlanner())
+    from gap_planner.planner import GapPlannerConfig
+    node = PlannerNode("gate_warmup", "counting", GapPlannerConfig, lambda cfg, vehicle: CountingPlanner())
     try:
         assert CountingPlanner.calls == 1
     finally:

@@ -20,7 +20,7 @@ QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def test_plans_for_the_same_tick_over_dds(ros):
-    proc = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="st_node")
+    proc = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml", log_name="st_node")
     plans: list[SpeedProfile] = []
     pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
     ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, QOS)

@@ -9,7 +9,7 @@ import pytest
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from graph_helpers import ROOT, spin_until, start_node, stop
+from graph_helpers import ROOT, spin_until, start_node, stop, publish_route
 from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
@@ -26,11 +26,11 @@ def test_terminal_request_waits_for_a_late_service(ros):
     procs = {
         # the plan topic, but its service under another name: the supervisor's service has no server yet
         "st": start_node("st_planner", "st_planner_node", {"plan_service": "/merge/unused_plan_from_state"},
-                         params_file="config/st_planner.param.yaml", log_name="late_st"),
+                         params_file="package://st_planner/config/st_planner.param.yaml", log_name="late_st"),
         "rl": start_node("ddpg_policy", "ddpg_policy_node", {"model_dir": str(ROOT / "models" / "heavy")},
-                         params_file="config/ddpg_policy.param.yaml", log_name="late_rl"),
+                         params_file="package://ddpg_policy/config/ddpg_policy.param.yaml", log_name="late_rl"),
         "supervisor": start_node("merge_supervisor", "merge_supervisor_node", {"input_deadline": 30.0, "terminal_plan": "service"},
-                                 params_file="config/merge_supervisor.param.yaml", log_name="late_sup"),
+                                 params_file="package://merge_supervisor/config/merge_supervisor.param.yaml", log_name="late_sup"),
     }
     plans: list[int] = []
     decisions: list[MergeDecision] = []
@@ -39,6 +39,7 @@ def test_terminal_request_waits_for_a_late_service(ros):
     ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
     ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
     pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
     try:
         assert spin_until(ros, lambda: pub.get_subscription_count() >= 3, 60), "nodes did not subscribe"
         assert spin_until(ros, lambda: ros.count_publishers("/merge/rl_plan") > 0, 30)
@@ -48,7 +49,7 @@ def test_terminal_request_waits_for_a_late_service(ros):
         spin_until(ros, lambda: decisions, 1.0)
         assert not decisions, f"decided before the service existed: {decisions[0].rule}"
         # the service appears (a second planner process serving it, its plan topic out of the way)
-        procs["late"] = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml",
+        procs["late"] = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml",
                                    log_name="late_server",
                                    ros_args=["-r", "__node:=st_planner_late", "-r", "/merge/st_plan:=/merge/unused",
                                              "-r", "/merge/world_state:=/merge/unused_world"])
@@ -63,11 +64,12 @@ def test_terminal_request_waits_for_a_late_service(ros):
 
 def test_a_plan_that_overtakes_its_world_state_is_used(ros):
     sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st", "input_deadline": 30.0},
-                     params_file="config/merge_supervisor.param.yaml", log_name="early_sup")
+                     params_file="package://merge_supervisor/config/merge_supervisor.param.yaml", log_name="early_sup")
     decisions: list[MergeDecision] = []
     ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
     ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
     world_pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
     plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
     sim = MergeSimulation()
     snap = sim.reset("heavy", 3)

@@ -53,7 +53,7 @@ def gentle_planner(node, seen: list[int]):
 def start_bridge(traffic: str, seed: int, min_subscribers: int, log_name: str = "rec_bridge", **params):
     p = {"episodes": 1, "traffic_model": traffic, "seed": seed, "min_subscribers": min_subscribers,
          "start_delay": 0.5, **params}
-    return start_node("sumo_bridge", "sumo_bridge_node", p, params_file="config/sumo_bridge.param.yaml",
+    return start_node("sumo_bridge", "sumo_bridge_node", p, params_file="package://sumo_bridge/config/sumo_bridge.param.yaml",
                       log_name=log_name)
 
 

@@ -38,7 +38,7 @@ def recording(ros, tmp_path_factory):
     rec = start_recorder(ros, out, topics=json.dumps(TOPICS), wait_for_graph=2, log_name="rec_graph")
     markers = start_node("merge_recorder", "scene_markers_node", log_name="rec_markers")
     st = start_node("st_planner", "st_planner_node", {"publish_command": True},
-                    params_file="config/st_planner.param.yaml", log_name="rec_st")
+                    params_file="package://st_planner/config/st_planner.param.yaml", log_name="rec_st")
     bridge = start_bridge("low", 3, min_subscribers=3)
     try:
         assert wait_exit(bridge, 40.0) == 0, "the bridge did not finish its episode (log/test/rec_bridge.log)"
@@ -76,7 +76,8 @@ def test_recording_has_every_topic_decodable_schemas_and_metadata(recording):
     run = md["run"]
     assert run["code_revision"] and not run["code_revision"].startswith("unknown")
     assert "tick:" in run["scenario"] and run["recorder_start_time"]
-    assert "config/sumo_bridge.param.yaml" in md["config_files"] and "config/scenario.yaml" in md["config_files"]
+    assert {"package://sumo_bridge/config/sumo_bridge.param.yaml", "package://sumo_bridge/config/scenario.yaml",
+            "package://merge_world/config/vehicle_model.yaml"} <= set(md["config_files"])
     assert json.loads(md["bridge_parameters"]["seed"]) == 3
     assert json.loads(md["bridge_parameters"]["traffic_model"]) == "low"
     skipped = json.loads(md["recorder"]["skipped_topics"])
@@ -195,7 +196,7 @@ def test_replay_at_rate_republishes_every_world_state(ros, recording):
 
 
 def test_replay_as_fast_as_consumed_waits_for_the_planner(ros, recording):
-    st = start_node("st_planner", "st_planner_node", params_file="config/st_planner.param.yaml", log_name="rec_st2")
+    st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml", log_name="rec_st2")
     plans: list[SpeedProfile] = []
     sub = ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, QOS)
     try:

@@ -19,7 +19,7 @@ approx = pytest.approx
 
 def test_default_limits_are_the_papers(sim):
     assert (LIM.speed_max, LIM.accel_min, LIM.accel_max, LIM.jerk_min, LIM.jerk_max) == (30.0, -6.0, 4.5, -5.0, 5.0)
-    assert sim.limits == LIM  # config/scenario.yaml gives the same limits
+    assert sim.limits == LIM  # the shipped vehicle model gives the same limits
 
 
 @pytest.mark.parametrize("jerk, expected", [(50.0, 5.0), (5.0, 5.0), (2.5, 2.5), (-2.5, -2.5), (-5.0, -5.0),
