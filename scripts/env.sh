@@ -10,6 +10,5 @@ export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 # keep DDS discovery on this machine (OFF delivers nothing between processes)
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/log/ros}"
-export MERGE_ROOT="$ROOT"
 export PYTHONDONTWRITEBYTECODE=1
 export MERGE_CACHE_DIR="${MERGE_CACHE_DIR:-$ROOT/build/cache}"   # generated SUMO network

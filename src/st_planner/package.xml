@@ -5,7 +5,6 @@
   <description>S-T lattice DP + OSQP speed planner (the MPC) and its node.</description>
   <maintainer email="merge-stack@example.com">merge stack</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>merge_interfaces</exec_depend>
   <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <export><build_type>ament_python</build_type></export>

@@ -130,7 +130,7 @@ def test_both_executors_run_an_episode_and_exit(ros, monkeypatch, executor):
     monkeypatch.setenv("MERGE_ROS_EXECUTOR", executor)
     proc = start_node("sumo_bridge", "sumo_bridge_node", {"traffic_model": "heavy", "seed": 2, "episodes": 1,
                                                           "min_subscribers": 0}, log_name=f"bridge_{executor}")
-    ctl = start_node("sumo_bridge", "gap_seeking_node", log_name=f"gap_{executor}")
+    ctl = start_node("gap_planner", "gap_seeking_node", log_name=f"gap_{executor}")
     try:
         assert proc.wait(timeout=90) == 0
     finally:

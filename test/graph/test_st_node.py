@@ -62,3 +62,37 @@ def test_plans_for_the_same_tick_over_dds(ros):
         assert proc.poll() is None
     finally:
         assert stop(proc) == 0
+
+
+def test_parameters_are_declared_read_only_with_descriptions_and_the_given_values(ros):
+    """What `ros2 param describe / get` show: every parameter declared with its type, a description and read_only,
+    holding the value the node runs with (here an override of the installed file's)."""
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import DescribeParameters, GetParameters
+    proc = start_node("ddpg_policy", "ddpg_policy_node", {"rollout_ticks": 7},
+                      params_file="package://ddpg_policy/config/ddpg_policy.param.yaml", log_name="params_rl")
+    try:
+        names = ["rollout_ticks", "model_dir", "world_topic", "route_topic", "vehicle_model_file"]
+        desc = call_service(ros, ros.create_client(DescribeParameters, "/ddpg_policy/describe_parameters"),
+                            DescribeParameters.Request(names=names), timeout=30).descriptors
+        assert [d.name for d in desc] == names
+        assert all(d.read_only and d.description for d in desc)
+        assert desc[0].type == ParameterType.PARAMETER_INTEGER and desc[0].integer_range[0].from_value == 1
+        assert {d.type for d in desc[1:]} == {ParameterType.PARAMETER_STRING}
+        values = call_service(ros, ros.create_client(GetParameters, "/ddpg_policy/get_parameters"),
+                              GetParameters.Request(names=["rollout_ticks", "model_dir"])).values
+        assert values[0].integer_value == 7 and values[1].string_value == "package://ddpg_policy/models/heavy"
+    finally:
+        assert stop(proc) == 0
+
+
+@pytest.mark.parametrize("override, named", [("rollout_tick:=3", "unknown parameter(s) rollout_tick"),
+                                             ("rollout_ticks:=0", "rollout_ticks"),
+                                             ("model_dir:=package://no_such_package/models/x", "no_such_package")])
+def test_a_bad_or_unknown_parameter_stops_start_up_naming_it(override, named):
+    import subprocess
+
+    from graph_helpers import node_exe
+    proc = subprocess.run([node_exe("ddpg_policy", "ddpg_policy_node"), "--ros-args", "-p", override],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and named in proc.stderr, proc.stderr[-2000:]

@@ -108,7 +108,7 @@ def test_offline_markers_are_drawn_from_the_recorded_world_states_and_plans(reco
     per world state at its log time, with the same cars as the live node drew and that tick's own ST plan."""
     from merge_recorder.mcap_io import Decoders, write_recording
     from merge_recorder.offline_markers import add_scene_markers
-    from merge_recorder.scene_markers_node import ego_path
+    from merge_world.ros_io import path_from_route
     live = load_recording(recording["path"])
     plain = tmp_path / "no_markers.mcap"
     without = [m for m in live.messages if m.topic != "/merge/markers"]
@@ -125,7 +125,9 @@ def test_offline_markers_are_drawn_from_the_recorded_world_states_and_plans(reco
     d = Decoders(rec)
     worlds = {m.log_time: d.decode(m) for m in rec.on("/merge/world_state")}
     plans = {d.decode(m).tick: d.decode(m) for m in rec.on("/merge/st_plan")}
-    path = ego_path()
+    routes = rec.on("/merge/route")
+    assert len(routes) == 1, "the bridge's latched route is recorded once"
+    path = path_from_route(d.decode(routes[0]))
     live_by_tick = {}
     for m in live_markers:
         arr = d.decode(m)

@@ -1,5 +1,5 @@
-"""Where the ego's route joins the highway, read from the .net.xml with sumolib (no running simulation needed, so
-every node can rebuild the same geometry from the network file)."""
+"""Where the ego's route joins the highway, read from the .net.xml with sumolib (no running simulation needed). The
+bridge publishes the result as the route message (/merge/route); no node reads the network file itself."""
 from __future__ import annotations
 
 from dataclasses import dataclass
