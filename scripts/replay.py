@@ -14,15 +14,23 @@ including /clock as recorded, in log-time order, paced by the recorded log times
 topic (--answer-topic; default the plan, command and decision topics, which are then not republished) has answered
 that (episode_id, tick), at most --answer-timeout s. /rosout and /parameter_events are not replayed by default.
 
---check starts fresh planner nodes (--nodes, names from config/graph.yaml `nodes`; default st_planner) with their
-parameter files and --param overrides, feeds them the recorded world states one at a time (with /clock set to the
-state's stamp), and compares what they publish on the compared topics (--compare; default /merge/st_plan,
-/merge/rl_plan, /merge/jerk_command, /merge/decision: those that both the fresh nodes publish and the recording
-holds) with the recorded message for the same (episode_id, tick), field by field (--tol, --ignore-field).
-It reports the first tick where they differ (topic, field, recorded vs new value) and how many ticks differ.
-Exit code: 0 identical, 1 a difference, 2 an unusable recording (truncated/corrupt: says how much is readable and
-how to repair it), no comparable topic, or nodes that fail to start. Run it on a ROS_DOMAIN_ID no other graph uses
-(--domain-id): a second /merge/world_state publisher aborts the check.
+--check starts fresh nodes (--nodes, any names from config/graph.yaml `nodes`: planner, policy, supervisor, a
+swapped planner; default st_planner) with their parameter files and --param overrides, brings them up as the
+bridge does (the recorded route latched; tick 0 only once every started node subscribes to the world state, each
+after its own start-up gate), feeds them the recorded world states one at a time (with /clock set to the state's
+stamp), and compares what they publish on the compared topics (default: those of /merge/st_plan, /merge/rl_plan,
+/merge/jerk_command, /merge/decision that the started nodes publish and the recording holds; --compare names
+topics that must be compared) with the recorded message for the same (episode_id, tick), field by field (exact by
+default; --tol, --tolerance FIELD=ABS, --ignore-field). It reports the first differing tick (topic, field,
+recorded vs new value), how many ticks differ per topic and field, the supervisor's rules that changed
+(recorded -> new), every differing tick with --per-tick, and all of it as JSON with --report. A swapped planner
+checked against a recording of ours (--nodes gap_planner ddpg_policy supervisor_via_service) so shows how its
+plans and the resulting decisions differ, tick by tick.
+Exit code: 0 identical, 1 a difference, or anything asked that could not be compared (a --compare topic that no
+node publishes or the recording lacks, a started node that publishes none of the recorded answer topics, a tick
+left unanswered); 2 an unusable recording (truncated/corrupt: says how much is readable and how to repair it) or
+nodes that fail to start. Run it on a ROS_DOMAIN_ID no other graph uses (--domain-id): a second
+/merge/world_state publisher aborts the check.
 """
 from __future__ import annotations
 
@@ -60,10 +68,20 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--nodes", nargs="+", default=["st_planner"], help="check mode: nodes of config/graph.yaml")
     ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="check mode: parameter override for a started node, e.g. st_planner:w5:=20.0")
-    ap.add_argument("--compare", nargs="+", default=ANSWER_TOPICS, help="check mode: output topics to compare")
+    ap.add_argument("--compare", nargs="+", default=None,
+                    help="check mode: output topics that must be compared (each one that no started node publishes, "
+                         f"or that the recording lacks, fails the check); default: those of {', '.join(ANSWER_TOPICS)} "
+                         "that the started nodes publish and the recording holds")
     ap.add_argument("--ignore-field", action="append", default=None,
                     help="check mode: field name not compared (repeatable; default decision_time: wall time)")
-    ap.add_argument("--tol", type=float, default=0.0, help="check mode: absolute tolerance on float fields")
+    ap.add_argument("--tol", type=float, default=0.0, help="check mode: absolute tolerance on every float field")
+    ap.add_argument("--tolerance", action="append", default=[], metavar="[TOPIC:]FIELD=ABS",
+                    help="check mode: absolute tolerance of one field (path without indices: s, jerk_command, "
+                         "/merge/st_plan:j), for a planner whose floating point is expected to differ (repeatable)")
+    ap.add_argument("--expect-subscribers", type=int, default=None,
+                    help="check mode: world-state subscribers to wait for before tick 0 (default: one per node)")
+    ap.add_argument("--per-tick", action="store_true", help="check mode: print every differing tick")
+    ap.add_argument("--report", type=Path, help="check mode: write the comparison (per tick, per field) as JSON")
     ap.add_argument("--tick-timeout", type=float, default=10.0, help="check mode: s to wait for each answer")
     ap.add_argument("--start-timeout", type=float, default=30.0, help="check mode: s for the nodes to come up")
     ap.add_argument("--stop-at-first", action="store_true", help="check mode: stop at the first differing tick")
@@ -256,7 +274,33 @@ def stop_nodes(procs: dict) -> None:
             p.wait()
 
 
+def tolerance_of(a):
+    """--tolerance FIELD=ABS (FIELD: a field path without indices, e.g. s, jerk_command, ego.speed, or
+    TOPIC:FIELD) -> a function (topic, field path) -> the absolute tolerance; --tol for every other float."""
+    import re
+    table = {}
+    for spec in a.tolerance:
+        field, _, value = spec.rpartition("=")
+        try:
+            table[field] = float(value)
+        except ValueError:
+            raise SystemExit(f"replay: --tolerance {spec!r}: expected FIELD=ABS with ABS a number") from None
+        if not field or not table[field] >= 0:
+            raise SystemExit(f"replay: --tolerance {spec!r}: expected FIELD=ABS with ABS >= 0")
+
+    def tol(topic: str, path: str) -> float:
+        bare = re.sub(r"\[\d+\]", "", path)
+        return table.get(f"{topic}:{bare}", table.get(bare, a.tol))
+    return tol
+
+
 def check(a, rec) -> int:
+    """Fresh nodes of config/graph.yaml fed the recorded world states one at a time: every compared topic's answer
+    for each (episode, tick), tick 0 included, against the recorded one. Exit 0 identical, 1 a difference or a topic
+    that could not be compared, 2 an unusable recording or nodes that do not come up."""
+    import collections
+    import json
+
     import rclpy
     from merge_recorder.mcap_io import Decoders, message_fields
     from rclpy.serialization import deserialize_message
@@ -270,9 +314,10 @@ def check(a, rec) -> int:
     worlds = rec.on(WORLD)
     if a.limit:
         worlds = worlds[:a.limit]
+    asked = a.compare or ANSWER_TOPICS
     recorded: dict[str, dict] = {}
     out_cls = {}
-    for t in a.compare:
+    for t in asked:
         if t in topics:
             cls = dec.typed(topics[t])
             if cls is None:
@@ -283,10 +328,19 @@ def check(a, rec) -> int:
                 idx.setdefault(key_of(deserialize_message(m.data, cls)), m.data)
     if dec.skipped:
         print("skipped (unknown message types): " + "; ".join(dec.skipped))
+    if a.compare:
+        unrecorded = [t for t in a.compare if t not in out_cls]
+        if unrecorded:
+            print(f"replay --check: cannot compare {', '.join(unrecorded)}: not in the recording (or of an unknown "
+                  "type)", file=sys.stderr)
+            return 1
+    tol = tolerance_of(a)
     log_dir = ROOT / "log" / "replay"
-    procs = start_nodes(a, log_dir)
     rclpy.init(args=[])
     node = rclpy.create_node("merge_replay_check")
+    spin_for(node, 0.5)   # the nodes already on this domain (a test's, a tool's) are not the started ones
+    others = set(node.get_node_names_and_namespaces())
+    procs = start_nodes(a, log_dir)
     got: dict[tuple, bytes] = {}
 
     def on_output(t):
@@ -308,32 +362,65 @@ def check(a, rec) -> int:
         def dead():
             return [n for n, p in procs.items() if p.poll() is not None]
 
-        def ready():
-            if world_pub.get_subscription_count() < 1:
-                return False
-            act = [t for t in subs if node.count_publishers(t) > 0]
-            return bool(act) and all(subs[t].get_publisher_count() >= node.count_publishers(t) for t in act)
-        if not spin_until(node, lambda: ready() or dead(), a.start_timeout) or dead():
-            why = f"exited: {', '.join(dead())}" if dead() else f"not up within {a.start_timeout} s"
-            print(f"replay --check: node(s) {why}; logs in {log_dir}", file=sys.stderr)
+        def fail_start(why: str) -> int:
+            print(f"replay --check: {why}; logs in {log_dir}", file=sys.stderr)
             for n in a.nodes:
                 print(f"--- {n}.log (tail)\n" + "".join(open(log_dir / f"{n}.log").readlines()[-15:]),
                       file=sys.stderr)
             return 2
-        spin_for(node, 0.5)  # the rest of the nodes' endpoints
-        active = [t for t in subs if node.count_publishers(t) > 0]
-        if not active:
-            print("replay --check: the started nodes publish none of the compared topics the recording holds "
-                  f"(recorded: {', '.join(sorted(recorded)) or 'none'})", file=sys.stderr)
-            return 2
-        not_pub = [t for t in a.compare if t in topics and t not in active]
+
+        # The nodes come up the way the bridge brings them up: every node of the graph subscribes to the world state
+        # once its own start-up gate holds (its outputs matched, its inputs there), so tick 0 goes out only when all
+        # of them listen; each node creates its publishers before that subscription, so what they publish is known.
+        expected = a.expect_subscribers if a.expect_subscribers is not None else len(a.nodes)
+
+        me = node.get_name()
+
+        def listeners() -> list[tuple[str, str]]:
+            """The started nodes that subscribe to the world state (not this checker, not nodes that were here)."""
+            return sorted({(i.node_name, i.node_namespace) for i in node.get_subscriptions_info_by_topic(WORLD)}
+                          - others - {(me, node.get_namespace())})
+
+        def silent() -> list[str]:
+            """Started nodes that take the world state but publish none of the recorded answer topics (yet)."""
+            return [f"{ns.rstrip('/')}/{n}" for n, ns in listeners()
+                    if not {t for t, _ in node.get_publisher_names_and_types_by_node(n, ns)} & set(out_cls)]
+
+        def ready():
+            if world_pub.get_subscription_count() < expected or silent():
+                return False
+            if not all(node.count_publishers(t) > 0 for t in (a.compare or [])):
+                return False
+            act = [t for t in subs if node.count_publishers(t) > 0]
+            return all(subs[t].get_publisher_count() >= node.count_publishers(t) for t in act)
+        up = spin_until(node, lambda: ready() or dead(), a.start_timeout)
+        if dead() or world_pub.get_subscription_count() < expected:
+            return fail_start(f"node(s) exited: {', '.join(dead())}" if dead() else
+                              f"{world_pub.get_subscription_count()} of the {expected} expected subscribers of "
+                              f"{WORLD} came up within {a.start_timeout} s")
+        if up:
+            spin_for(node, 0.5)  # the rest of the nodes' endpoints
+        published = {t for t in subs if node.count_publishers(t) > 0}
+        missing = [t for t in (a.compare or []) if t not in published]
+        if missing or silent():
+            why = [f"{', '.join(missing)}, which no started node publishes"] if missing else []
+            why += [f"node(s) {', '.join(silent())} publish none of the recorded answer topics "
+                    f"({', '.join(sorted(out_cls)) or 'none recorded'})"] if silent() else []
+            print("replay --check: cannot compare what was asked: " + "; ".join(why), file=sys.stderr)
+            return 1
+        active = [t for t in asked if t in published]
+        not_pub = [t for t in out_cls if t not in published]
         print(f"check: {len(worlds)} world states -> {' + '.join(a.nodes)}; comparing {', '.join(active)}"
-              + (f" (recorded but not published by the fresh nodes: {', '.join(not_pub)})" if not_pub else ""),
+              + (f" (recorded, not published by the started nodes: {', '.join(not_pub)})" if not_pub else ""),
               flush=True)
         first = None
         differing = 0
         checked = 0
         ignore = set(a.ignore_field)
+        by_field: collections.Counter = collections.Counter()   # (topic, field) -> ticks where it differs
+        unanswered: collections.Counter = collections.Counter()
+        rule_changes: collections.Counter = collections.Counter()
+        per_tick = []
         for m in worlds:
             if node.count_publishers(WORLD) > 1:
                 print("replay --check: another node publishes /merge/world_state on this ROS_DOMAIN_ID "
@@ -354,29 +441,62 @@ def check(a, rec) -> int:
                 if r_raw == n_raw:
                     continue
                 if r_raw is None or n_raw is None:
+                    if n_raw is None:
+                        unanswered[t] += 1
                     diffs.append((t, "<message>", "none" if r_raw is None else "published",
                                   "none (no answer within --tick-timeout)" if n_raw is None else "published"))
                     continue
-                fd = field_diffs(message_fields(deserialize_message(r_raw, out_cls[t])),
-                                 message_fields(deserialize_message(n_raw, out_cls[t])), a.tol, ignore)
+                rec_msg, new_msg = (message_fields(deserialize_message(raw, out_cls[t])) for raw in (r_raw, n_raw))
+                fd = field_diffs(rec_msg, new_msg, 0.0, ignore)
+                fd = [(f, rv, nv) for f, rv, nv in fd if not within(rv, nv, tol(t, f))]
                 diffs += [(t, f, rv, nv) for f, rv, nv in fd]
+                if fd and "rule" in rec_msg and rec_msg["rule"] != new_msg.get("rule"):
+                    rule_changes[(rec_msg["rule"], new_msg.get("rule"))] += 1
+            for t, f in {(t, field_name(f)) for t, f, _, _ in diffs}:
+                by_field[(t, f)] += 1
             if diffs:
                 differing += 1
+                per_tick.append({"episode": k[0], "tick": k[1],
+                                 "diffs": [{"topic": t, "field": f, "recorded": repr(rv), "new": repr(nv)}
+                                           for t, f, rv, nv in diffs[:50]]})
+                if a.per_tick:
+                    print(f"  episode {k[0]} tick {k[1]}: " + "; ".join(
+                        f"{t} {f} {rv!r} -> {nv!r}" for t, f, rv, nv in diffs[:4])
+                        + (f" (+{len(diffs) - 4} more)" if len(diffs) > 4 else ""))
                 if first is None:
                     first = (k, diffs)
-                    print(f"first difference: episode {k[0]} tick {k[1]}")
-                    for t, f, rv, nv in diffs[:12]:
-                        print(f"  {t} {f}: recorded {rv!r} vs new {nv!r}")
-                    if len(diffs) > 12:
-                        print(f"  ... and {len(diffs) - 12} more differing fields at this tick")
+                    if not a.per_tick:
+                        print(f"first difference: episode {k[0]} tick {k[1]}")
+                        for t, f, rv, nv in diffs[:12]:
+                            print(f"  {t} {f}: recorded {rv!r} vs new {nv!r}")
+                        if len(diffs) > 12:
+                            print(f"  ... and {len(diffs) - 12} more differing fields at this tick")
                 if a.stop_at_first:
                     break
         if first is None:
-            print(f"identical: {checked} ticks, {', '.join(active)}")
+            e0, k0 = key_of(deserialize_message(worlds[0].data, world_cls))
+            print(f"identical: {checked} ticks from episode {e0} tick {k0}, every answer on {', '.join(active)}")
         else:
             print(f"different: {differing} of {checked} checked ticks differ (first: episode {first[0][0]} "
                   f"tick {first[0][1]})")
+            for (t, f), n in sorted(by_field.items(), key=lambda x: (-x[1], x[0])):
+                print(f"  {t} {f}: {n} ticks")
+            for t, n in sorted(unanswered.items()):
+                print(f"  {t}: no answer on {n} ticks")
+            if rule_changes:
+                print("  rules changed (recorded -> new): " + ", ".join(
+                    f"{r} -> {n_}: {c}" for (r, n_), c in rule_changes.most_common()))
             code = 1
+        if a.report:
+            a.report.parent.mkdir(parents=True, exist_ok=True)
+            a.report.write_text(json.dumps({
+                "recording": str(a.recording), "nodes": a.nodes, "params": a.param, "compared": active,
+                "not_published": not_pub, "checked_ticks": checked, "differing_ticks": differing,
+                "identical": first is None, "by_field": [{"topic": t, "field": f, "ticks": n}
+                                                         for (t, f), n in sorted(by_field.items())],
+                "unanswered": dict(unanswered),
+                "rule_changes": [{"recorded": r, "new": n_, "ticks": c} for (r, n_), c in rule_changes.items()],
+                "ticks": per_tick}, indent=1))
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         code = 130
@@ -385,6 +505,17 @@ def check(a, rec) -> int:
         rclpy.try_shutdown()
         stop_nodes(procs)
     return code
+
+
+def field_name(path: str) -> str:
+    """A field path without its indices: s[3] -> s, vehicles[2].speed -> vehicles.speed."""
+    import re
+    return re.sub(r"\[\d+\]", "", path)
+
+
+def within(rec, new, tol: float) -> bool:
+    return isinstance(rec, float) and isinstance(new, float) and math.isfinite(rec) and math.isfinite(new) \
+        and abs(rec - new) <= tol
 
 
 def main(argv=None) -> int:

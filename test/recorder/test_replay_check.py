@@ -1,0 +1,112 @@
+"""Check mode over the whole chain: fresh planner, policy and supervisor fed a run_graph recording's world states
+answer every topic identically from tick 0 on; a changed parameter of each node is found at the right tick and
+topic; a topic that cannot be compared fails the check and is named. The start-up is where check mode was racy, so
+the unchanged chain is checked ten times (each case ten times under --full)."""
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+
+from graph_helpers import ROOT
+from merge_recorder.mcap_io import Decoders, load_recording
+from recorder_helpers import run_script
+
+pytestmark = pytest.mark.graph
+CHAIN = ["st_planner", "ddpg_policy", "supervisor"]
+ALL_ANSWERS = "comparing /merge/st_plan, /merge/rl_plan, /merge/jerk_command, /merge/decision"
+# the check's own supervisor: a generous deadline, so a slow tick on a loaded machine is not a different decision
+GENEROUS = ["--param", "supervisor:input_deadline:=3.0"]
+
+
+@pytest.fixture(scope="module")
+def chain_recording(tmp_path_factory):
+    """One combined-agent episode (heavy, seed 0) recorded by run_graph.py, as scripts/run.sh records."""
+    out = tmp_path_factory.mktemp("chain") / "combined.mcap"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
+                           "--traffic", "heavy", "--episodes", "1", "--seed", "0", "--record", str(out),
+                           "--markers", "none", "--deadline", "5.0", *GENEROUS, "--timeout", "200"],
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    rec = load_recording(out)
+    d = Decoders(rec)
+    rules = [d.decode(m).rule for m in rec.on("/merge/decision")]
+    return {"path": out, "rules": rules}
+
+
+def check(path, *args, timeout=180):
+    return run_script("replay.py", path, "--check", *args, timeout=timeout)
+
+
+def repeats(quick: int):
+    """``quick`` runs in the quick suite, ten under --full (marked slow)."""
+    return [pytest.param(i) for i in range(quick)] + \
+        [pytest.param(i, marks=pytest.mark.slow) for i in range(quick, 10)]
+
+
+def test_the_unchanged_chain_is_identical_from_tick_0_ten_times(chain_recording):
+    for attempt in range(10):
+        out = check(chain_recording["path"], "--nodes", *CHAIN, "--limit", "6", *GENEROUS)
+        assert out.returncode == 0, f"attempt {attempt}: " + out.stdout + out.stderr
+        assert ALL_ANSWERS in out.stdout, out.stdout
+        assert "identical: 6 ticks from episode 1 tick 0, every answer on" in out.stdout, out.stdout
+
+
+@pytest.mark.parametrize("attempt", repeats(2))
+@pytest.mark.parametrize("nodes, param, topic", [
+    (CHAIN, "st_planner:w5:=20.0", "/merge/st_plan"),
+    (["ddpg_policy"], "ddpg_policy:rollout_ticks:=3", "/merge/rl_plan"),
+    (CHAIN, "supervisor:strictly_better:=false", "/merge/decision"),
+])
+def test_a_changed_parameter_of_each_node_is_found_at_its_tick_and_topic(chain_recording, tmp_path, attempt, nodes,
+                                                                       param, topic):
+    rules = chain_recording["rules"]
+    # the planner's and the policy's plans change at once; the supervisor's rule only where "ST strictly better"
+    # decided the recorded tick
+    first = rules.index("st_strictly_better") if param.startswith("supervisor") else 0
+    report = tmp_path / "report.json"
+    out = check(chain_recording["path"], "--nodes", *nodes, "--param", param, *GENEROUS, "--limit", str(first + 3),
+                "--report", report)
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert f"first difference: episode 1 tick {first}\n" in out.stdout, out.stdout
+    r = json.loads(report.read_text())
+    assert r["ticks"][0]["tick"] == first and topic in {d["topic"] for d in r["ticks"][0]["diffs"]}
+    if param.startswith("supervisor"):
+        assert re.search(r"rules changed \(recorded -> new\): st_strictly_better -> rl_safe: \d+", out.stdout)
+        assert {"recorded": "st_strictly_better", "new": "rl_safe"} == {k: r["rule_changes"][0][k]
+                                                                        for k in ("recorded", "new")}
+
+
+@pytest.mark.parametrize("attempt", repeats(2))
+def test_a_topic_no_started_node_publishes_fails_the_check_by_name(chain_recording, attempt):
+    out = check(chain_recording["path"], "--nodes", "st_planner", "--compare", "/merge/st_plan", "/merge/rl_plan",
+                "--limit", "3", "--start-timeout", "8")
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "cannot compare what was asked: /merge/rl_plan, which no started node publishes" in out.stderr
+    assert "identical" not in out.stdout
+
+
+@pytest.mark.parametrize("attempt", repeats(2))
+def test_a_node_that_never_answers_fails_the_check_by_topic(chain_recording, attempt):
+    """The policy publishes /merge/rl_plan but listens elsewhere: every tick is unanswered on that topic."""
+    out = check(chain_recording["path"], "--nodes", "st_planner", "ddpg_policy", "--param",
+                "ddpg_policy:world_topic:=/nowhere", "--expect-subscribers", "1", "--tick-timeout", "1.0",
+                "--compare", "/merge/st_plan", "/merge/rl_plan", "--limit", "3")
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "/merge/rl_plan: no answer on 3 ticks" in out.stdout, out.stdout
+
+
+def test_field_tolerances_accept_what_they_name_and_nothing_else(chain_recording):
+    # a QP regularisation 1e-4 larger than the recorded planner's: the same plans up to the last digits
+    args = ["--nodes", "st_planner", "--param", "st_planner:qp_jerk_weight:=0.010001", "--limit", "3"]
+    loose = check(chain_recording["path"], *args)
+    assert loose.returncode == 1, "exact by default: the last digits differ"
+    fields = set(re.findall(r"^  /merge/st_plan (\S+): \d+ ticks$", loose.stdout, re.M))
+    assert fields and fields <= {"s", "v", "a", "j", "jerk_command", "cost"}, loose.stdout
+    tolerant = check(chain_recording["path"], *args, *[x for f in fields for x in ("--tolerance", f"{f}=1e-3")])
+    assert tolerant.returncode == 0, tolerant.stdout + tolerant.stderr
+    partial = check(chain_recording["path"], *args, "--tolerance", "/merge/rl_plan:s=1.0")
+    assert partial.returncode == 1, "a tolerance of another topic's field must not apply"
