@@ -74,7 +74,7 @@ def test_every_node_names_bad_states_and_keeps_running(ros, tmp_path):
         time.sleep(1.0)
         for label, m in sent:
             pub.publish(m)
-            if label.startswith("ok") or label == "crowd":
+            if label.startswith("ok"):
                 assert spin_until(ros, lambda: m.tick in got["cmd"], 20), f"no command for {label}"
             spin_until(ros, lambda: False, 1.2)     # the nodes throttle their error logs to one a second
         for name, p in procs.items():
@@ -83,16 +83,16 @@ def test_every_node_names_bad_states_and_keeps_running(ros, tmp_path):
         codes = {name: stop(p, timeout=15) for name, p in procs.items()}
     assert codes["recorder"] == 0
 
-    # answered exactly the plannable states; the ST planner also refuses the repeated and the backwards tick
-    assert got["st"] == [0, 5, 6]
-    assert {0, 5, 6} <= set(got["rl"]) and not {1, 3, 4} & set(got["rl"])
-    assert {0, 5, 6} <= set(got["cmd"]) and not {1, 3, 4} & set(got["cmd"])
-    for name in ("bad_st", "bad_rl"):
+    # answered exactly the plannable states: every node's input guard drops the broken ones, the repeated and the
+    # backwards tick, and the crowd (300 more cars than a sensor reports, far outside its range)
+    assert got["st"] == got["rl"] == got["cmd"] == [0, 5]
+    for name in ("bad_st", "bad_rl", "bad_sup"):
         log = (ROOT / "log" / "test" / f"{name}.log").read_text()
-        for what in ("'speed' of vehicle 'ego' (ego) is not finite", "is negative: -3.0",
-                     "duplicate vehicle id", "'x' of vehicle 'ego' (ego) is not finite"):
-            assert what in log, f"{name}: no log line with {what!r}"
-    assert "repeated or out-of-order tick" in (ROOT / "log" / "test" / "bad_st.log").read_text()
+        for tick, what in ((1, "non_finite: vehicle 'ego'"), (2, "out_of_range: vehicle"),
+                           (3, "malformed: duplicate vehicle id"), (4, "non_finite: vehicle 'ego'"),
+                           (5, "repeated: episode 7 tick 5"), (2, "backwards: episode 7 tick 2"),
+                           (6, "too_many_vehicles: ")):
+            assert f"tick {tick}: {what}" in log, f"{name}: no log line with {what!r}"
     # nothing recorded is lost: every world state sent, bad ones included, is in the file as sent
     recorded = [m for _, m in iter_decoded(load_recording(rec_path), ["/merge/world_state"])]
     assert [(m.tick, len(m.vehicles)) for m in recorded] == [(m.tick, len(m.vehicles)) for _, m in sent]

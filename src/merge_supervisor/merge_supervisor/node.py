@@ -24,8 +24,9 @@ import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, from_dict, load_yaml, resolve_path
+from merge_world.guard import Drops, TickSequence, profile_problem, world_state_problem
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import RouteInput, load_params, msg_to_snapshot, param, run_node, snapshot_to_msg, \
+from merge_world.ros_io import RouteInput, guarded, load_params, msg_to_snapshot, param, run_node, snapshot_to_msg, \
     subscribe_when_connected
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
@@ -136,22 +137,26 @@ class MergeSupervisor(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, qos)
+        self.drops = Drops()              # dropped inputs per reason
+        self.sequence = TickSequence()
         plan_subs = []
         if self.p.mode in ("combined", "st"):
-            plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic, self.on_st, qos))
+            plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic,
+                                                      guarded(self, self.on_st, self.drops), qos))
         if self.p.mode in ("combined", "rl"):
-            plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic, self.on_rl, qos))
+            plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic,
+                                                      guarded(self, self.on_rl, self.drops), qos))
         self.route = RouteInput(self, self.p.route_topic)
         subscribe_when_connected(self, lambda: self.route.path is not None
                                  and self.cmd_pub.get_subscription_count() > 0
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
                                  "the route, a reader of the command and a writer of each plan", WorldState,
-                                 self.p.world_topic, self.on_world, qos)
+                                 self.p.world_topic, guarded(self, self.on_world, self.drops), qos)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
         self.last_plan_tick: dict[str, int] = {}   # the newest plan's tick per input, for the fallback warnings
-        self.create_timer(0.005, self.on_timer)
+        self.create_timer(0.005, guarded(self, self.on_timer, self.drops))
 
     def warm_up(self) -> None:
         snap = warmup_snapshot()
@@ -167,11 +172,23 @@ class MergeSupervisor(Node):
         return self.cur is not None and not self.cur.done and (m.episode_id, m.tick) == (
             self.cur.world.episode_id, self.cur.world.tick)
 
+    def drop(self, what: str, msg, why: str) -> None:
+        self.drops.add(why)
+        self.get_logger().warning(f"dropped {what} episode {msg.episode_id} tick {msg.tick}: {why} "
+                                  f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
+
     def on_world(self, msg: WorldState) -> None:
+        why = world_state_problem(msg)
+        if why is not None:
+            self.sequence.unusable(msg.episode_id, msg.tick)
+        else:
+            why = self.sequence.check(msg.episode_id, msg.tick)
         try:
-            snap = msg_to_snapshot(msg, self.route.path)
+            snap = None if why else msg_to_snapshot(msg, self.route.path)
         except ValueError as exc:
-            self.get_logger().error(f"ignoring world state: {exc}", throttle_duration_sec=1.0)
+            why = f"invalid: {exc}"
+        if why is not None:
+            self.drop("world state", msg, why)
             return
         self.cur = TickInputs(msg, time.monotonic(), snap)
         early = self.early.pop((msg.episode_id, msg.tick), {})
@@ -185,6 +202,11 @@ class MergeSupervisor(Node):
         self.on_plan(msg, "rl")
 
     def on_plan(self, msg: SpeedProfile, which: str) -> None:
+        # what Algorithm 1 reads: the RL rollout's j[1..n] and s[n]; the ST plan's first samples
+        why = profile_problem(msg, self.cfg.rollout_ticks + 1 if which == "rl" else 2)
+        if why is not None:
+            self.drop(f"{which} plan", msg, why)
+            return
         self.last_plan_tick[which] = msg.tick
         if self.matches(msg):
             setattr(self.cur, which, msg)
@@ -232,7 +254,9 @@ class MergeSupervisor(Node):
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""
         t0 = time.perf_counter()
-        jerks = list(c.rl.j[1:self.cfg.rollout_ticks + 1])
+        # the rollout starts with the command this node would send (u_0 = jerk_command), then the policy's next
+        # commands as its rollout applied them: what is checked is what is commanded
+        jerks = [float(c.rl.jerk_command)] + list(c.rl.j[2:self.cfg.rollout_ticks + 1])
         c.rollout = states, _, _, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks, model=self.vehicle)
         if unsafe is None and self.local_planner is not None:
             try:
@@ -257,7 +281,7 @@ class MergeSupervisor(Node):
         key = (c.world.episode_id, c.world.tick)
         fut = self.terminal_client.call_async(c.terminal_request)
         c.terminal_request = None
-        fut.add_done_callback(lambda f, key=key: self.on_terminal(f, key))
+        fut.add_done_callback(guarded(self, lambda f, key=key: self.on_terminal(f, key), self.drops))
 
     def on_terminal(self, future, key) -> None:
         c = self.cur
@@ -265,8 +289,12 @@ class MergeSupervisor(Node):
             return  # answered too late: the tick was already decided
         c.waiting_terminal = False
         t0 = time.perf_counter()
-        c.terminal_ok = terminal_check(c.rollout[0][-1], Profile.from_msg(future.result().plan), self.cfg,
-                                       self.vehicle.prediction)
+        plan = future.result().plan
+        why = profile_problem(plan, 2)
+        if why is not None:   # an unusable answer: the terminal state is not shown safe
+            self.drop("terminal plan", c.world, why)
+        c.terminal_ok = why is None and terminal_check(c.rollout[0][-1], Profile.from_msg(plan), self.cfg,
+                                                       self.vehicle.prediction)
         c.compute_s += time.perf_counter() - t0
         self.try_decide()
 

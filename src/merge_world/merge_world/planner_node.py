@@ -18,7 +18,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .config import ConfigError
-from .ros_io import declare_params, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
+from .guard import Drops, TickSequence, world_state_problem
+from .ros_io import declare_params, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
     subscribe_when_read
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
@@ -69,35 +70,44 @@ class PlannerNode(Node):
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
-        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic, self.on_world, qos)
+        self.drops = Drops()              # dropped world states (and service requests) per reason
+        self.sequence = TickSequence()
+        subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
+                            guarded(self, self.on_world, self.drops), qos)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
-        self.last = (-1, -1)  # (episode, tick) last planned
-        self.rejected = 0
 
-    def plan_msg(self, msg: WorldState) -> SpeedProfile | None:
+    def drop(self, msg, why: str) -> None:
+        self.drops.add(why)
+        self.get_logger().warning(f"dropped world state episode {msg.episode_id} tick {msg.tick}: {why} "
+                                  f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
+
+    def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
+        why = None if checked else world_state_problem(msg)
+        if why is not None:
+            self.drop(msg, why)
+            return None
         try:
             snap = msg_to_snapshot(msg)
             plan = self.planner.plan(snap)
         except ValueError as exc:
-            self.rejected += 1
-            self.get_logger().error(f"cannot plan episode {msg.episode_id} tick {msg.tick}: {exc}",
-                                    throttle_duration_sec=1.0)
+            self.drop(msg, f"invalid: {exc}")
             return None
         out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
         out.reason = plan.reason or getattr(plan, "source", "")
         return out
 
     def on_world(self, msg: WorldState) -> None:
-        key = (msg.episode_id, msg.tick)
-        if msg.episode_id == self.last[0] and msg.tick <= self.last[1]:
-            self.rejected += 1
-            self.get_logger().warning(f"ignoring repeated or out-of-order tick {msg.tick} (last {self.last[1]})",
-                                      throttle_duration_sec=1.0)
+        why = world_state_problem(msg)
+        if why is not None:
+            self.sequence.unusable(msg.episode_id, msg.tick)
+        else:
+            why = self.sequence.check(msg.episode_id, msg.tick)
+        if why is not None:
+            self.drop(msg, why)
             return
-        out = self.plan_msg(msg)
+        out = self.plan_msg(msg, checked=True)
         if out is None:
             return
-        self.last = key
         self.plan_pub.publish(out)
         if self.cmd_pub is not None:
             cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=out.jerk_command,

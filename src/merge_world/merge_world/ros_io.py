@@ -266,6 +266,22 @@ def stop_on_signals() -> dict:
     return flag
 
 
+def guarded(node: Node, callback: Callable, drops=None) -> Callable:
+    """``callback`` that never raises out of the executor: an exception is logged (throttled) with the callback's
+    name and, with ``drops`` (a merge_world.guard.Drops), counted as "internal_error"; the node keeps running."""
+    def wrapped(*args):
+        try:
+            return callback(*args)
+        except Exception as exc:  # noqa: BLE001 - no single message may end a node
+            if drops is not None:
+                drops.add("internal_error")
+            node.get_logger().error(f"{getattr(callback, '__name__', 'callback')}: {type(exc).__name__}: {exc}",
+                                    throttle_duration_sec=1.0)
+            return None
+    wrapped.__name__ = getattr(callback, "__name__", "callback")
+    return wrapped
+
+
 def run_node(factory: Callable[[], Node], args=None) -> int:
     """ros2/examples-style main: init, spin, clean shutdown on Ctrl-C / SIGTERM / external shutdown, or when the node
     sets ``finished`` (then its ``exit_code``, if it has one, is the process's)."""

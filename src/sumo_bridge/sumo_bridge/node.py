@@ -15,7 +15,6 @@ degraded command is reported with degraded = true.
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 
@@ -28,7 +27,8 @@ from rosgraph_msgs.msg import Clock
 
 from merge_world.config import ConfigError, check
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import ROUTE_QOS, load_params, param, route_to_msg, run_node, snapshot_to_msg, to_time
+from merge_world.guard import Drops, command_problem
+from merge_world.ros_io import ROUTE_QOS, guarded, load_params, param, route_to_msg, run_node, snapshot_to_msg, to_time
 from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
 
@@ -93,7 +93,8 @@ class SumoBridge(Node):
         self.world_pub = self.create_publisher(WorldState, self.p.world_topic, qos)
         self.result_pub = self.create_publisher(EpisodeResult, self.p.result_topic, qos)
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
-        self.create_subscription(JerkCommand, self.p.command_topic, self.on_command, qos)
+        self.drops = Drops()
+        self.create_subscription(JerkCommand, self.p.command_topic, guarded(self, self.on_command, self.drops), qos)
         self.create_service(ResetEpisode, self.p.reset_service, self.on_reset)
         self.exit_code = 0
         self.finished = False        # set when the episodes are done: run_node then ends the process
@@ -195,8 +196,9 @@ class SumoBridge(Node):
             self.reject(f"for episode {msg.episode_id} tick {msg.tick}, expected episode {snap.episode_id} "
                         f"tick {snap.tick}")
             return
-        if not math.isfinite(msg.jerk):
-            self.reject(f"jerk is not finite ({msg.jerk!r}) from {msg.source!r}")
+        why = command_problem(msg)
+        if why is not None:
+            self.reject(f"{why} from {msg.source!r}")
             return
         if self.p.mode == "lockstep":
             self.tick_overheads.append(time.monotonic() - self.waiting_since)

@@ -1,0 +1,157 @@
+"""The input guard every node runs on every message before it acts ("never trust an input").
+
+Schema: a message that a node would read out of bounds, or that no honest source sends, is dropped with a reason:
+array lengths that disagree or are too short for what the node reads, non-finite values, values outside physical
+limits, more vehicles than a sensor reports, vehicles outside the sensor range. Sequencing (``TickSequence``): per
+episode the ticks only go forward, one at a time; a repeated or older tick is dropped, and a jump ahead is taken only
+when the writer's own publication sequence confirms that the ticks between were lost, not invented. Every drop is
+counted per reason (``Drops``) and logged, throttled: no message can raise out of a node's callback.
+
+ROS-free: the checks read message fields by name, so they run on the generated messages and in tests alike.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from .config import check
+
+
+@dataclass(frozen=True)
+class GuardLimits:
+    max_vehicles: int = 200            # a sensor within 125 m of one lane sees at most ~50 cars; more is not a world
+    sensor_margin: float = 1.0         # m: a listed car may be this much beyond sensor_range (rounding at the edge)
+    max_coordinate: float = 1.0e5      # m: |x|, |y|, |s|, merge_s, goal_s
+    max_speed: float = 100.0           # m/s, of any vehicle
+    max_accel: float = 100.0           # m/s^2, |accel| of any vehicle
+    max_length: float = 50.0           # m
+    max_dt: float = 1.0                # s, tick length
+    max_profile_samples: int = 10_000  # samples of a SpeedProfile
+    max_jerk: float = 1.0e3            # m/s^3, |jerk| in a plan or a command (the bridge clips to the limits)
+
+    def __post_init__(self) -> None:
+        check(self.max_vehicles >= 0 and self.max_profile_samples >= 2, "guard limits must be positive")
+
+
+LIMITS = GuardLimits()
+
+
+def _finite(*values) -> bool:
+    return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
+
+
+def world_state_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
+    """Why a WorldState must not be acted on (reason: detail), or None when it may."""
+    if not _finite(msg.dt, msg.merge_s, msg.goal_s, msg.sensor_range):
+        return "non_finite: dt, merge_s, goal_s or sensor_range"
+    if not 0 < msg.dt <= limits.max_dt:
+        return f"out_of_range: dt {msg.dt!r}"
+    if not (0 < msg.sensor_range and abs(msg.merge_s) <= limits.max_coordinate and
+            abs(msg.goal_s) <= limits.max_coordinate and msg.merge_s < msg.goal_s):
+        return "out_of_range: sensor_range, merge_s or goal_s"
+    if len(msg.vehicles) > limits.max_vehicles:
+        return f"too_many_vehicles: {len(msg.vehicles)} > {limits.max_vehicles}"
+    ego = msg.ego
+    r2 = (msg.sensor_range + limits.sensor_margin) ** 2
+    ids = set()
+    for v in (ego, *msg.vehicles):
+        if not _finite(v.x, v.y, v.s, v.speed, v.accel, v.length):
+            return f"non_finite: vehicle {v.id!r}"
+        if not (max(abs(v.x), abs(v.y), abs(v.s)) <= limits.max_coordinate and 0 <= v.speed <= limits.max_speed
+                and abs(v.accel) <= limits.max_accel and 0 < v.length <= limits.max_length):
+            return f"out_of_range: vehicle {v.id!r}"
+        if v.id in ids:
+            return f"malformed: duplicate vehicle id {v.id!r}"
+        ids.add(v.id)
+        if v is not ego and (v.x - ego.x) ** 2 + (v.y - ego.y) ** 2 > r2:
+            return f"outside_sensor_range: vehicle {v.id!r}"
+    return None
+
+
+def profile_problem(msg, min_samples: int = 2, limits: GuardLimits = LIMITS) -> str | None:
+    """Why a SpeedProfile must not be used (reason: detail), or None. ``min_samples``: what the reader indexes."""
+    n = len(msg.t)
+    if not (len(msg.s) == len(msg.v) == len(msg.a) == len(msg.j) == n):
+        return f"malformed: t, s, v, a, j have {n}, {len(msg.s)}, {len(msg.v)}, {len(msg.a)}, {len(msg.j)} samples"
+    if n < min_samples:
+        return f"too_short: {n} samples, {min_samples} needed"
+    if n > limits.max_profile_samples:
+        return f"too_long: {n} samples"
+    if not _finite(msg.jerk_command, *msg.t, *msg.s, *msg.v, *msg.a, *msg.j):
+        return "non_finite: a sample or jerk_command"
+    if abs(msg.jerk_command) > limits.max_jerk or any(abs(j) > limits.max_jerk for j in msg.j):
+        return f"out_of_range: jerk beyond {limits.max_jerk} m/s^3"
+    if msg.t[0] != 0.0 or any(b <= a for a, b in zip(msg.t, msg.t[1:])):
+        return "malformed: t must start at 0 and increase"
+    return None
+
+
+def command_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
+    """Why a JerkCommand must not be applied, or None."""
+    if not _finite(msg.jerk):
+        return f"non_finite: jerk {msg.jerk!r}"
+    if abs(msg.jerk) > limits.max_jerk:
+        return f"out_of_range: jerk {msg.jerk!r}"
+    return None
+
+
+@dataclass
+class TickSequence:
+    """Which (episode, tick) a node may act on next. The first message is taken as it comes (a node may start
+    mid-episode); then, within an episode, tick k + 1 after k, and a new, larger episode id from its tick 0. A jump
+    (ticks skipped, an episode entered after its start) is not acted on when it comes: it is remembered, and taken
+    once the next message continues it (tick + 1 of the same episode), i.e. once the stream itself confirms that the
+    world moved on and the ticks between were lost. A single message from anywhere with a tick far ahead therefore
+    changes nothing, and the real ticks go on being answered. (DDS's publication sequence numbers would confirm a
+    jump sooner, but rclpy's EventsExecutor cannot deliver MessageInfo to a callback.)"""
+    episode: int | None = None
+    tick: int = -1
+    pending: tuple[int, int] | None = None   # a jump seen, waiting for its confirmation
+
+    def problem(self, episode: int, tick: int) -> str | None:
+        """None when (episode, tick) may be acted on; else the reason it is dropped."""
+        if self.episode is None:
+            return None
+        if episode == self.episode and tick <= self.tick:
+            return f"{'repeated' if tick == self.tick else 'backwards'}: episode {episode} tick {tick} " \
+                   f"(last {self.tick})"
+        if episode < self.episode:
+            return f"backwards: episode {episode} (last {self.episode})"
+        if tick == (self.tick + 1 if episode == self.episode else 0):
+            return None
+        if self.pending == (episode, tick - 1):
+            return None   # it continues the jump seen before: the stream confirms it
+        return f"unconfirmed_jump: episode {episode} tick {tick} after episode {self.episode} tick {self.tick}"
+
+    def accept(self, episode: int, tick: int) -> None:
+        self.episode, self.tick, self.pending = episode, tick, None
+
+    def check(self, episode: int, tick: int) -> str | None:
+        """problem() and, when there is none, accept(); a jump is remembered for its confirmation."""
+        why = self.problem(episode, tick)
+        if why is None:
+            self.accept(episode, tick)
+        elif why.startswith("unconfirmed_jump"):
+            self.pending = (episode, tick)
+        return why
+
+    def unusable(self, episode: int, tick: int) -> None:
+        """A message of this (episode, tick) came but failed the schema checks: the tick after it is then no jump
+        (the stream went on; that tick was broken), however it counts for nothing else."""
+        if self.problem(episode, tick) is None or self.problem(episode, tick).startswith("unconfirmed_jump"):
+            self.pending = (episode, tick)
+
+
+@dataclass
+class Drops:
+    """Dropped inputs per reason (the part before ':' of a problem)."""
+    counts: dict[str, int] = field(default_factory=dict)
+
+    def add(self, problem: str) -> str:
+        reason = problem.split(":", 1)[0]
+        self.counts[reason] = self.counts.get(reason, 0) + 1
+        return reason
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
