@@ -73,7 +73,7 @@ def parse_args(argv=None) -> argparse.Namespace:
                          f"or that the recording lacks, fails the check); default: those of {', '.join(ANSWER_TOPICS)} "
                          "that the started nodes publish and the recording holds")
     ap.add_argument("--ignore-field", action="append", default=None,
-                    help="check mode: field name not compared (repeatable; default decision_time: wall time)")
+                    help="check mode: field name not compared (repeatable; decision_time, a wall time, never is)")
     ap.add_argument("--tol", type=float, default=0.0, help="check mode: absolute tolerance on every float field")
     ap.add_argument("--tolerance", action="append", default=[], metavar="[TOPIC:]FIELD=ABS",
                     help="check mode: absolute tolerance of one field (path without indices: s, jerk_command, "
@@ -91,9 +91,11 @@ def parse_args(argv=None) -> argparse.Namespace:
     a = ap.parse_args(argv)
     if a.rate <= 0:
         ap.error("--rate must be > 0")
+    if a.limit < 0:
+        ap.error("--limit must be >= 0")
     a.exclude = ["/rosout", "/parameter_events"] if a.exclude is None else a.exclude
     a.answer_topic = ANSWER_TOPICS if a.answer_topic is None else a.answer_topic
-    a.ignore_field = ["decision_time"] if a.ignore_field is None else a.ignore_field
+    a.ignore_field = ["decision_time"] + (a.ignore_field or [])   # wall time is never the same
     return a
 
 
@@ -244,13 +246,10 @@ def replay(a, rec) -> int:
 def start_nodes(a, log_dir: Path) -> dict[str, subprocess.Popen]:
     import yaml
     sys.path.insert(0, str(ROOT / "scripts"))
-    from run_graph import node_command
+    from run_graph import node_command, parameter_overrides
     graph = yaml.safe_load(a.graph.read_text())
-    extra: dict[str, list[str]] = {}
-    for p in a.param:
-        name, _, rest = p.partition(":")
-        extra.setdefault(name, []).append(rest)
-    unknown = [n for n in list(a.nodes) + list(extra) if n not in graph["nodes"]]
+    extra = parameter_overrides(graph, a.param)
+    unknown = [n for n in a.nodes if n not in graph["nodes"]]
     if unknown:
         raise SystemExit(f"replay: unknown node(s) {', '.join(unknown)}; config/graph.yaml has "
                          f"{', '.join(sorted(graph['nodes']))}")
@@ -314,6 +313,9 @@ def check(a, rec) -> int:
     worlds = rec.on(WORLD)
     if a.limit:
         worlds = worlds[:a.limit]
+    if not worlds:
+        print(f"replay --check: {a.recording} has no {WORLD} messages", file=sys.stderr)
+        return 2
     asked = a.compare or ANSWER_TOPICS
     recorded: dict[str, dict] = {}
     out_cls = {}
@@ -335,6 +337,7 @@ def check(a, rec) -> int:
                   "type)", file=sys.stderr)
             return 1
     tol = tolerance_of(a)
+    recorded_answers = set(ANSWER_TOPICS) & set(topics)
     log_dir = ROOT / "log" / "replay"
     rclpy.init(args=[])
     node = rclpy.create_node("merge_replay_check")
@@ -384,7 +387,7 @@ def check(a, rec) -> int:
         def silent() -> list[str]:
             """Started nodes that take the world state but publish none of the recorded answer topics (yet)."""
             return [f"{ns.rstrip('/')}/{n}" for n, ns in listeners()
-                    if not {t for t, _ in node.get_publisher_names_and_types_by_node(n, ns)} & set(out_cls)]
+                    if not {t for t, _ in node.get_publisher_names_and_types_by_node(n, ns)} & recorded_answers]
 
         def ready():
             if world_pub.get_subscription_count() < expected or silent():
@@ -405,10 +408,20 @@ def check(a, rec) -> int:
         if missing or silent():
             why = [f"{', '.join(missing)}, which no started node publishes"] if missing else []
             why += [f"node(s) {', '.join(silent())} publish none of the recorded answer topics "
-                    f"({', '.join(sorted(out_cls)) or 'none recorded'})"] if silent() else []
+                    f"({', '.join(sorted(recorded_answers)) or 'none recorded'})"] if silent() else []
             print("replay --check: cannot compare what was asked: " + "; ".join(why), file=sys.stderr)
             return 1
         active = [t for t in asked if t in published]
+        if not active:
+            print("replay --check: cannot compare what was asked: the started nodes publish none of "
+                  f"{', '.join(asked)} that the recording holds", file=sys.stderr)
+            return 1
+        strangers = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name} on {t}" for t in active
+                            for i in node.get_publishers_info_by_topic(t) if (i.node_name, i.node_namespace) in others})
+        if strangers:
+            print(f"replay --check: nodes that were running before the check also publish: {', '.join(strangers)}; "
+                  "use --domain-id", file=sys.stderr)
+            return 2
         not_pub = [t for t in out_cls if t not in published]
         print(f"check: {len(worlds)} world states -> {' + '.join(a.nodes)}; comparing {', '.join(active)}"
               + (f" (recorded, not published by the started nodes: {', '.join(not_pub)})" if not_pub else ""),
@@ -438,12 +451,12 @@ def check(a, rec) -> int:
             diffs = []
             for t in active:
                 r_raw, n_raw = recorded[t].get(k), got.get((t, k))
-                if r_raw == n_raw:
+                if r_raw == n_raw and n_raw is not None:
                     continue
                 if r_raw is None or n_raw is None:
                     if n_raw is None:
                         unanswered[t] += 1
-                    diffs.append((t, "<message>", "none" if r_raw is None else "published",
+                    diffs.append((t, "<message>", "none (not in the recording)" if r_raw is None else "published",
                                   "none (no answer within --tick-timeout)" if n_raw is None else "published"))
                     continue
                 rec_msg, new_msg = (message_fields(deserialize_message(raw, out_cls[t])) for raw in (r_raw, n_raw))

@@ -38,14 +38,37 @@ FAULT_ACTIONS = ("kill", "stop", "restart")
 DEFAULT_RECORD_PRIORITY = "nice:10"   # idle measured no cheaper here, and a saturated machine starves it (README)
 
 
+def at_least(low: int):
+    """An argparse type: an integer >= low, else a usage error naming the value."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}, got {value}")
+        return value
+    return parse
+
+
+def positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return value
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--traffic", default="heavy", help="traffic model (config/traffic_models.yaml)")
-    ap.add_argument("--episodes", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=0, help="episode k uses seed + k")
+    ap.add_argument("--episodes", type=at_least(1), default=3)
+    ap.add_argument("--seed", type=at_least(0), default=0, help="episode k uses seed + k")
     ap.add_argument("--agent", default=graph["default_agent"], choices=sorted(graph["agents"]))
-    ap.add_argument("--deadline", type=float, default=0.5, help="bridge command deadline, s (wall)")
+    ap.add_argument("--deadline", type=positive_float, default=0.5, help="bridge command deadline, s (wall)")
     ap.add_argument("--json", type=Path, help="write the per-episode results and summary here")
     ap.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                     help="extra parameter override for one node, e.g. sumo_bridge:fallback:=hold")
@@ -84,6 +107,10 @@ def parse_args(argv=None) -> argparse.Namespace:
                      f"({', '.join(graph['agents'][args.agent])})")
         if not graph["nodes"][args.record_in].get("node_class"):
             ap.error(f"--record-in {args.record_in}: config/graph.yaml gives it no node_class to host the recorder")
+    for spec in args.param:
+        node, _, rest = spec.partition(":")
+        if node not in graph["nodes"] or ":=" not in rest or rest.startswith(":="):
+            ap.error(f"--param {spec!r}: expected NODE:NAME:=VALUE with NODE one of {', '.join(sorted(graph['nodes']))}")
     args.faults = [parse_fault(f, ap) for f in args.fault]
     args.relays = [parse_relay(r, ap) for r in args.relay]
     return args
@@ -140,6 +167,23 @@ def node_command(graph: dict, name: str, overrides: list[str], remaps: list[str]
     return cmd
 
 
+def parameter_overrides(graph: dict, params: list[str]) -> dict[str, list[str]]:
+    """--param NODE:NAME:=VALUE options -> overrides per node. The st_planner's go to every supervisor node too
+    (terminal_planner_overrides), so that its in-process terminal planner plans as the st_planner node does."""
+    extra: dict[str, list[str]] = {}
+    for p in params:
+        node, _, rest = p.partition(":")
+        if node not in graph["nodes"] or ":=" not in rest:
+            sys.exit(f"--param {p!r}: expected NODE:NAME:=VALUE with NODE one of {', '.join(sorted(graph['nodes']))}")
+        extra.setdefault(node, []).append(rest)
+    forwarded = extra.get("st_planner", [])
+    if forwarded:
+        for name, spec in graph["nodes"].items():
+            if spec.get("package") == "merge_supervisor":
+                extra.setdefault(name, []).append("terminal_planner_overrides:=" + json.dumps(forwarded))
+    return extra
+
+
 def container_command(graph: dict, name: str, recorder_params: list[str], overrides: list[str],
                       remaps: list[str] = ()) -> list[str]:
     """Node ``name`` and the recorder in one process: recording_container HOST_CLASS recorder params --ros-args
@@ -170,13 +214,36 @@ def record_priority(text: str) -> str:
     raise argparse.ArgumentTypeError(f"expected idle, nice:N or normal, got {text!r}")
 
 
+def die_with_launcher() -> None:
+    """preexec_fn of every node process: the kernel sends it SIGTERM when this launcher dies, even by kill -9
+    (prctl PR_SET_PDEATHSIG), so no node outlives the run."""
+    import ctypes
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)   # 1 = PR_SET_PDEATHSIG
+
+
 def lower_priority(priority: str):
-    """A preexec_fn for the recording processes (None for normal)."""
-    if priority == "idle":
-        return lambda: os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-    if priority.startswith("nice:"):
-        return lambda: os.nice(int(priority[5:]))
-    return None
+    """A preexec_fn: the node dies with the launcher, at a lower CPU priority for recording nodes (nice:N, idle)."""
+    def preexec() -> None:
+        die_with_launcher()
+        if priority == "idle":
+            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        elif priority.startswith("nice:"):
+            os.nice(int(priority[5:]))
+    return preexec
+
+
+def start_process(cmd: list[str], log: Path, priority: str = "normal") -> subprocess.Popen:
+    """A node process of the graph, its output in ``log``."""
+    return subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT, preexec_fn=lower_priority(priority))
+
+
+def log_tail(log: Path, lines: int = 12) -> str:
+    """The last lines of a node's log, indented, for the console."""
+    try:
+        text = log.read_text(errors="replace").splitlines()[-lines:]
+    except OSError as exc:
+        return f"    (cannot read {log}: {exc})"
+    return "\n".join("    " + line for line in text)
 
 
 def recording_nodes(args) -> list[str]:
@@ -206,9 +273,7 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict,
         if args.record_in and name == "recorder":
             in_host = params    # started with its host: container_command
             continue
-        procs[name] = subprocess.Popen(node_command(args.graph, name, params),
-                                       stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT,
-                                       preexec_fn=lower_priority(args.record_priority))
+        procs[name] = start_process(node_command(args.graph, name, params), log_dir / f"{name}.log", args.record_priority)
     where = f"the recorder in {args.record_in}'s process" if args.record_in else f"priority {args.record_priority}"
     print(f"recording to {path} ({', '.join(names)}, {where})", flush=True)
     return path, in_host
@@ -253,8 +318,7 @@ def apply_fault(f: dict, procs: dict, rec_procs: dict, commands: dict, down: set
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=10)
         cmd = commands.get(f["node"]) or proc.args
-        table[f["node"]] = subprocess.Popen(cmd, stdout=open(log_dir / f"{f['node']}.restart.log", "w"),
-                                            stderr=subprocess.STDOUT)
+        table[f["node"]] = start_process(cmd, log_dir / f"{f['node']}.restart.log")
         down.discard(f["node"])
 
 
@@ -270,10 +334,7 @@ def main(argv=None) -> int:
         os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
     log_dir = ROOT / "log" / "graph"
     log_dir.mkdir(parents=True, exist_ok=True)
-    extra: dict[str, list[str]] = {}
-    for p in args.param:
-        node, _, rest = p.partition(":")
-        extra.setdefault(node, []).append(rest)
+    extra = parameter_overrides(args.graph, args.param)
     names = ["sumo_bridge"] + list(args.graph["agents"][args.agent])
     procs: dict[str, subprocess.Popen] = {}
     bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
@@ -319,7 +380,7 @@ def main(argv=None) -> int:
     try:
         rec_path, recorder_in_host = start_recording(args, len(names) - 1, log_dir, extra, rec_procs)
         for name, cmd in relay_cmds.items():
-            procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+            procs[name] = start_process(cmd, log_dir / f"{name}.log")
         for name in names:
             overrides = (bridge_params if name == "sumo_bridge" else []) + extra.get(name, [])
             # commands: what a fault restarts; a restarted host comes back without the recorder (it would open
@@ -327,7 +388,7 @@ def main(argv=None) -> int:
             commands[name] = node_command(args.graph, name, overrides, remaps.get(name, []))
             cmd = (container_command(args.graph, name, recorder_in_host, overrides, remaps.get(name, []))
                    if rec_path is not None and name == args.record_in else commands[name])
-            procs[name] = subprocess.Popen(cmd, stdout=open(log_dir / f"{name}.log", "w"), stderr=subprocess.STDOUT)
+            procs[name] = start_process(cmd, log_dir / f"{name}.log")
         print(f"graph: {', '.join(names)} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, logs in {log_dir})",
               flush=True)
         while len(results) < args.episodes:
@@ -338,7 +399,8 @@ def main(argv=None) -> int:
                 while time.monotonic() < end and len(results) < args.episodes:
                     rclpy.spin_once(node, timeout_sec=0.05)
                 if len(results) < args.episodes:
-                    print(f"sumo_bridge exited with {bridge.returncode}; see {log_dir / 'sumo_bridge.log'}",
+                    print(f"sumo_bridge exited with {bridge.returncode} after {len(results)} of {args.episodes} "
+                          f"episodes; {log_dir / 'sumo_bridge.log'} ends:\n{log_tail(log_dir / 'sumo_bridge.log')}",
                           file=sys.stderr)
                 break
             for f in args.faults:
@@ -348,7 +410,10 @@ def main(argv=None) -> int:
                     print(f"fault: {f['action']} {f['node']} at run tick {ticks[0]}", flush=True)
             dead = [n for n, p in procs.items() if n != "sumo_bridge" and n not in down and p.poll() is not None]
             if dead:
-                print(f"node(s) exited early: {', '.join(dead)}; see {log_dir}", file=sys.stderr)
+                for n in dead:
+                    log = log_dir / f"{n}.log"
+                    print(f"node {n} exited early with code {procs[n].returncode}; {log} ends:\n{log_tail(log)}",
+                          file=sys.stderr)
                 break
             if args.timeout and time.monotonic() - t0 > args.timeout:
                 print("timeout", file=sys.stderr)

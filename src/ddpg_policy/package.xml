@@ -8,5 +8,7 @@
   <exec_depend>merge_interfaces</exec_depend>
   <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <!-- pip only (no rosdep key; requirements.txt pins them): torch -->
   <export><build_type>ament_python</build_type></export>
 </package>

@@ -3,9 +3,11 @@ from pathlib import Path
 from setuptools import find_packages, setup
 
 package_name = "ddpg_policy"
-# the shipped policies (the checkout's models/ folder): share/ddpg_policy/models/<traffic>/{actor.pt,metadata.json}
-# (relative paths: colcon takes data_files relative to this folder)
-_models = sorted(p for p in Path("../../models").glob("*") if (p / "actor.pt").is_file())
+# the shipped policies (models/<traffic>/, with their training records): the deployable files go to
+# share/ddpg_policy/models/<traffic>/{actor.pt,metadata.json} (paths relative to this folder, as colcon takes them)
+_models = sorted(p for p in Path("models").glob("*") if (p / "actor.pt").is_file())
+if not _models:
+    raise SystemExit("ddpg_policy: no shipped model under models/*/actor.pt (the node's default model_dir needs one)")
 
 setup(
     name=package_name,

@@ -15,5 +15,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- pip only (no rosdep key; requirements.txt pins them): mcap, mcap-ros2-support -->
   <export><build_type>ament_python</build_type></export>
 </package>

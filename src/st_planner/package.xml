@@ -7,5 +7,8 @@
   <license>Apache-2.0</license>
   <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <!-- pip only (no rosdep key; requirements.txt pins them): osqp, numba -->
   <export><build_type>ament_python</build_type></export>
 </package>

@@ -50,3 +50,21 @@ def test_a_plugin_that_cannot_be_loaded_is_named():
     with pytest.raises(ConfigError, match="no_such_planner.node:make") as exc:
         terminal_planner(terminal_planner="no_such_planner.node:make")
     assert "terminal_plan:=service" in str(exc.value)
+
+
+def test_wildcard_sections_overrides_and_rclpy_keys_apply_as_rcl_applies_them(tmp_path):
+    """/** then the node's own section, then the forwarded overrides; use_sim_time and qos_overrides are rclpy's."""
+    f = tmp_path / "st.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    use_sim_time: true\n    v_star: 12.0\n"
+                 "st_planner:\n  ros__parameters:\n    qos_overrides./merge/st_plan.publisher.depth: 5\n    w5: 10.0\n")
+    snap = make_snapshot(ego_s=60.0, ego_v=11.0, cars=[])
+    from dataclasses import replace
+    from st_planner.config import STPlannerConfig
+    both = terminal_planner(terminal_planner_params=str(f))
+    assert (both.cfg.v_star, both.cfg.w5) == (12.0, 10.0)
+    forwarded = terminal_planner(terminal_planner_params=str(f), terminal_planner_overrides=["w5:=20.0"])
+    assert forwarded.cfg.w5 == 20.0
+    expected = STPlanner(replace(STPlannerConfig(), v_star=12.0, w5=20.0)).plan(snap).jerk_command
+    assert forwarded.plan(snap).jerk_command == pytest.approx(expected, abs=1e-12)
+    with pytest.raises(ConfigError, match="NAME:=VALUE"):
+        terminal_planner(terminal_planner_params=str(f), terminal_planner_overrides=["w5=20"])

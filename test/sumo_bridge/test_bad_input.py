@@ -87,6 +87,7 @@ def test_wrong_type_named(tmp_path, line, key):
 
 
 @pytest.mark.parametrize("body, what", [("headway_min: 2.0, headway_max: 1.2, speed: 7.0", "headway_max"),
+                                        ("headway_min: 1.2, headway_max: 1e308, speed: 7.0", "headway_max <= 600"),
                                         ("headway_min: 0.5, headway_max: 1.0, speed: 7.0", "overlap"),
                                         ("headway_min: 1.2, headway_max: 2.0, speed: 45.0", "speed"),
                                         ("headway_min: 1.2, headway_max: 2.0, speed: 7.0, driver: {tau: 0}", "tau")])

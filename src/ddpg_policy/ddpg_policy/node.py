@@ -39,7 +39,7 @@ class PolicyNodeParams:
     command_topic: str = param(COMMAND_TOPIC, "output with publish_command: the jerk command (JerkCommand)")
 
     def __post_init__(self) -> None:
-        check(self.rollout_ticks >= 1, "rollout_ticks must be >= 1")
+        check(1 <= self.rollout_ticks <= 1000, "rollout_ticks must be in [1, 1000]")
 
 
 class PolicyNode(Node):
@@ -71,7 +71,7 @@ class PolicyNode(Node):
         if why is not None:
             self.sequence.unusable(msg.episode_id, msg.tick)
         else:
-            why = self.sequence.check(msg.episode_id, msg.tick)
+            why = self.route.problem(msg) or self.sequence.check(msg.episode_id, msg.tick)
         try:
             traj = None if why else policy_rollout(msg_to_snapshot(msg, self.route.path), self.policy,
                                                    self.p.rollout_ticks, self.vehicle)

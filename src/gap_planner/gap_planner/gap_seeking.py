@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from merge_world.config import check
 from merge_world.world import WorldSnapshot
 
 
@@ -18,6 +19,11 @@ class GapSeekingParams:
     comfort_decel: float = 3.0   # m/s^2, IDM b
     response: float = 1.0        # s, jerk = (a_desired - a) / response
     alongside_distance: float = 3.0  # m before the merge point from which a car alongside counts as a leader
+
+    def __post_init__(self) -> None:
+        check(self.desired_speed > 0 and self.accel > 0 and self.comfort_decel > 0 and self.response > 0,
+              "desired_speed, accel, comfort_decel and response must be > 0")
+        check(self.time_gap >= 0 and self.standstill_gap >= 0, "time_gap and standstill_gap must be >= 0")
 
 
 def gap_seeking_jerk(snap: WorldSnapshot, p: GapSeekingParams = GapSeekingParams()) -> float:

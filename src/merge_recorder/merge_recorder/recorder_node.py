@@ -90,7 +90,8 @@ DEFAULT_TOPICS = [
     "/merge/markers:visualization_msgs/msg/MarkerArray",
     "/clock:rosgraph_msgs/msg/Clock",
 ]
-LATCHED_TOPICS = {"/merge/route"}   # published once, transient local: subscribed so even before its writer appears
+LATCHED_TYPES = {"merge_interfaces/msg/EgoRoute"}   # published once, transient local: subscribed so even before
+                                                    # a writer appears (the route, under whatever name)
 
 
 # the packages whose installed configuration (share/<pkg>/config/*.yaml) and shipped models a recording records
@@ -285,14 +286,14 @@ class Recorder(Node):
             self.skipped[key] = why
             self.get_logger().warning(f"not recording {key}: {why}")
 
-    def qos_for(self, topic: str) -> QoSProfile:
+    def qos_for(self, topic: str, type_name: str) -> QoSProfile:
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p.depth,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         try:
             infos = self.get_publishers_info_by_topic(topic)
         except Exception:  # noqa: BLE001
             infos = []
-        if topic in LATCHED_TOPICS and not infos:
+        if canonical_type(type_name) in LATCHED_TYPES and not infos:
             qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
         if infos:
             if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
@@ -320,7 +321,7 @@ class Recorder(Node):
             self.skip(topic, type_name, str(exc))
             return
         self.types[topic] = type_name
-        self.subs[topic] = self.readers.create_subscription(cls, topic, lambda _data: None, self.qos_for(topic),
+        self.subs[topic] = self.readers.create_subscription(cls, topic, lambda _data: None, self.qos_for(topic, type_name),
                                                             raw=True)
 
     def discover(self) -> None:

@@ -34,7 +34,7 @@ class SupervisorConfig:
     standing_still_eps: float = 1e-6  # m: d_RL at or below this counts as "= 0"
 
     def __post_init__(self) -> None:
-        check(self.rollout_ticks >= 1, "rollout_ticks must be >= 1")
+        check(1 <= self.rollout_ticks <= 1000, "rollout_ticks must be in [1, 1000]")
         check(self.d_min >= 0, "d_min must be >= 0")
 
 

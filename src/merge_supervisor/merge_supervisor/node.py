@@ -23,11 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
-from merge_world.config import ConfigError, check, from_dict, load_yaml, resolve_path
+from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, TickSequence, profile_problem, world_state_problem
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import RouteInput, guarded, load_params, msg_to_snapshot, param, run_node, snapshot_to_msg, \
-    subscribe_when_connected
+from merge_world.ros_io import ROS_BUILTIN_PARAMS, RouteInput, guarded, load_params, msg_to_snapshot, param, \
+    run_node, snapshot_to_msg, subscribe_when_connected
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
     ST_PLAN_TOPIC, WORLD_TOPIC
@@ -48,15 +48,18 @@ class SupervisorNodeParams:
     strictly_better: bool = param(True, "the 'ST strictly better' comparison (lines 21-23 of Algorithm 1)")
     input_deadline: float = param(0.3, "s wall after the world state: then the fallbacks apply")
     fallback_decel: float = param(2.0, "m/s^2, the brake fallback's target deceleration when no ST plan came")
-    terminal_plan: str = param("local", "where the ST plan from the rollout's terminal state comes from: local "
-                                        "(terminal_planner in this process) or service (st_plan_service: any "
-                                        "planner behind the contract)")
+    terminal_plan: str = param("service", "where the ST plan from the rollout's terminal state comes from: service "
+                                          "(st_plan_service: any planner behind the contract) or local "
+                                          "(terminal_planner in this process: the graph's parameter file sets it)")
     terminal_planner: str = param("st_planner.node:planner_from_params",
                                   "terminal_plan local: MODULE:FUNCTION(params, vehicle_model) -> planner, a "
                                   "plug-in (loaded by name, not a dependency of this package)")
     terminal_planner_params: str = param("package://st_planner/config/st_planner.param.yaml",
                                          "terminal_plan local: the planner node's parameter file ...")
-    terminal_planner_node: str = param("st_planner", "... and the node section of it to read")
+    terminal_planner_node: str = param("st_planner", "... and the node section of it to read (with its /** section)")
+    terminal_planner_overrides: list[str] = param(None, "NAME:=VALUE overrides of that file, as the planner node "
+                                                        "was given them (run_graph.py and replay.py forward them)",
+                                                  default_factory=list)
     vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
                                         "package://merge_world/config/vehicle_model.yaml")
     world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
@@ -114,11 +117,21 @@ def load_terminal_planner(p: SupervisorNodeParams, vehicle):
                           f"or use terminal_plan:=service") from exc
     path = resolve_path(p.terminal_planner_params, "merge_supervisor.terminal_planner_params")
     data = load_yaml(path)
-    try:
-        params = data[p.terminal_planner_node]["ros__parameters"]
-    except (KeyError, TypeError) as exc:
-        raise ConfigError(f"merge_supervisor.terminal_planner_params: {path} has no "
-                          f"{p.terminal_planner_node}.ros__parameters section") from exc
+    node = p.terminal_planner_node
+    # the sections rcl applies to a node of that name: /** first, then the node's own (plain or fully qualified)
+    sections = [data.get(k) for k in ("/**", node, "/" + node)] if isinstance(data, dict) else []
+    params = {}
+    for section in sections:
+        if isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict):
+            params.update(section["ros__parameters"])
+    if not any(isinstance(s, dict) for s in sections):
+        raise ConfigError(f"merge_supervisor.terminal_planner_params: {path} has no {node}.ros__parameters section")
+    for spec in p.terminal_planner_overrides:
+        name, sep, value = spec.partition(":=")
+        if not sep or not name:
+            raise ConfigError(f"merge_supervisor.terminal_planner_overrides: expected NAME:=VALUE, got {spec!r}")
+        params[name] = parse_yaml(value)
+    params = {k: v for k, v in params.items() if k not in ROS_BUILTIN_PARAMS and not k.startswith("qos_overrides.")}
     try:
         return factory(params, vehicle)
     except ValueError as exc:
@@ -146,11 +159,14 @@ class MergeSupervisor(Node):
         if self.p.mode in ("combined", "rl"):
             plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic,
                                                       guarded(self, self.on_rl, self.drops), qos))
-        self.route = RouteInput(self, self.p.route_topic)
-        subscribe_when_connected(self, lambda: self.route.path is not None
+        # the route gives the predicted states their (x, y): only a planner asked over the service may read them
+        needs_route = self.p.mode == "combined" and self.p.terminal_plan == "service"
+        self.route = RouteInput(self, self.p.route_topic) if needs_route else None
+        subscribe_when_connected(self, lambda: (self.route is None or self.route.path is not None)
                                  and self.cmd_pub.get_subscription_count() > 0
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
-                                 "the route, a reader of the command and a writer of each plan", WorldState,
+                                 ("the route, " if needs_route else "") + "a reader of the command and a writer of "
+                                 "each plan", WorldState,
                                  self.p.world_topic, guarded(self, self.on_world, self.drops), qos)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
@@ -182,9 +198,9 @@ class MergeSupervisor(Node):
         if why is not None:
             self.sequence.unusable(msg.episode_id, msg.tick)
         else:
-            why = self.sequence.check(msg.episode_id, msg.tick)
+            why = (self.route and self.route.problem(msg)) or self.sequence.check(msg.episode_id, msg.tick)
         try:
-            snap = None if why else msg_to_snapshot(msg, self.route.path)
+            snap = None if why else msg_to_snapshot(msg, self.route.path if self.route else None)
         except ValueError as exc:
             why = f"invalid: {exc}"
         if why is not None:

@@ -150,7 +150,8 @@ def declare_params(node: Node, cls: type[T], where: str | None = None, fixed: di
 def reject_unknown_params(node: Node) -> None:
     """Stop start-up when the node was given a parameter it does not declare (a typo would otherwise be ignored)."""
     declared = set(node._parameters)
-    unknown = sorted(set(node._parameter_overrides) - declared - ROS_BUILTIN_PARAMS)
+    unknown = sorted(k for k in set(node._parameter_overrides) - declared - ROS_BUILTIN_PARAMS
+                     if not k.startswith("qos_overrides."))   # rclpy's QoS overrides of a publisher or subscription
     if unknown:
         raise ConfigError(f"{node.get_name()}: unknown parameter(s) {', '.join(unknown)}; known: "
                           f"{', '.join(sorted(declared - ROS_BUILTIN_PARAMS))}")
@@ -192,6 +193,7 @@ class RouteInput:
     def __init__(self, node: Node, topic: str) -> None:
         self.node = node
         self.path: EgoPath | None = None
+        self.merge_s = self.goal_s = math.nan
         self.sub = node.create_subscription(EgoRoute, topic, self.on_route, ROUTE_QOS)
 
     def on_route(self, msg: EgoRoute) -> None:
@@ -202,7 +204,14 @@ class RouteInput:
             return
         if self.path is None:
             self.node.get_logger().info(f"route: {len(path.s_points)} points, merge at s={msg.merge_s:.2f} m")
-        self.path = path
+        self.path, self.merge_s, self.goal_s = path, msg.merge_s, msg.goal_s
+
+    def problem(self, world) -> str | None:
+        """Why a world state does not belong to this route (its merge point or goal differ), or None."""
+        if abs(world.merge_s - self.merge_s) > 1e-6 or abs(world.goal_s - self.goal_s) > 1e-6:
+            return (f"route_mismatch: the world state's merge_s/goal_s {world.merge_s:.3f}/{world.goal_s:.3f} m "
+                    f"are not the route's {self.merge_s:.3f}/{self.goal_s:.3f} m")
+        return None
 
 
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,

@@ -44,7 +44,8 @@ class TrafficModel:
     driver: DriverParams = field(default_factory=DriverParams)
 
     def __post_init__(self) -> None:
-        check(0 < self.headway_min <= self.headway_max, f"need 0 < headway_min <= headway_max ({self.name})")
+        check(0 < self.headway_min <= self.headway_max <= 600.0,
+              f"need 0 < headway_min <= headway_max <= 600 s ({self.name})")
         check(0 < self.speed <= 30, f"speed must be in (0, 30] m/s ({self.name})")
         check(self.headway_min * self.speed > self.driver.length,
               f"headway_min * speed must exceed the car length, or cars overlap ({self.name})")

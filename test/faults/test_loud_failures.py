@@ -1,0 +1,64 @@
+"""The launcher fails loudly: bad CLI values get a usage error naming them, a node that stops on a bad parameter
+shows its reason on the console and fails the run, and no node outlives a launcher killed with kill -9."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from graph_helpers import ROOT
+
+pytestmark = pytest.mark.graph
+RUN_GRAPH = [sys.executable, str(ROOT / "scripts" / "run_graph.py")]
+
+
+@pytest.mark.parametrize("args, named", [
+    (["--episodes", "0"], "--episodes: must be >= 1, got 0"),
+    (["--episodes", "-1"], "--episodes: must be >= 1, got -1"),
+    (["--seed", "-3"], "--seed: must be >= 0"),
+    (["--deadline", "nan"], "--deadline: must be a finite number > 0"),
+    (["--param", "nosuchnode:x:=1"], "--param 'nosuchnode:x:=1': expected NODE:NAME:=VALUE with NODE one of"),
+    (["--param", "st_planner:w5=1"], "--param 'st_planner:w5=1': expected NODE:NAME:=VALUE"),
+])
+def test_bad_command_line_values_are_usage_errors(args, named):
+    proc = subprocess.run(RUN_GRAPH + ["--no-record", *args], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and named in proc.stderr, proc.stderr[-2000:]
+
+
+def test_a_node_that_stops_on_a_bad_parameter_fails_the_run_with_its_reason():
+    proc = subprocess.run(RUN_GRAPH + ["--no-record", "--episodes", "1", "--timeout", "120",
+                                       "--param", "ddpg_policy:rollout_ticks:=0"],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode != 0
+    assert "node ddpg_policy exited early with code 2" in proc.stderr, proc.stderr[-3000:]
+    assert "rollout_ticks must be in [1, 1000]" in proc.stderr, proc.stderr[-3000:]
+
+
+def test_no_node_outlives_a_launcher_killed_with_sigkill():
+    launcher = subprocess.Popen(RUN_GRAPH + ["--no-record", "--episodes", "50", "--timeout", "300"],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = ""
+        end = time.monotonic() + 120
+        while "episode   1" not in line and time.monotonic() < end:   # the graph is up and running episodes
+            line = launcher.stdout.readline()
+        assert "episode   1" in line, "the graph did not run an episode"
+        children = [int(p) for p in subprocess.run(["pgrep", "-P", str(launcher.pid)], capture_output=True,
+                                                   text=True).stdout.split()]
+        assert len(children) >= 4, children   # bridge, st_planner, ddpg_policy, supervisor
+        launcher.send_signal(signal.SIGKILL)
+        launcher.wait(timeout=10)
+        end = time.monotonic() + 20
+        alive = children
+        while alive and time.monotonic() < end:
+            time.sleep(0.2)
+            alive = [p for p in alive if os.path.exists(f"/proc/{p}") and
+                     open(f"/proc/{p}/stat").read().split()[2] != "Z"]
+        assert not alive, f"node processes {alive} outlived the launcher"
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
