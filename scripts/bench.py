@@ -80,7 +80,8 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    env = dict(os.environ, ROS_DOMAIN_ID=str(180 + os.getpid() % 40), **(env_extra or {}))
+    from merge_world.ros_io import claim_domain_id
+    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()), **(env_extra or {}))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     rclpy.init(args=[])
     node = rclpy.create_node("bench_observer")

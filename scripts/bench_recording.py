@@ -97,7 +97,8 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
 
     model = model or ROOT / "models" / traffic
     graph = yaml.safe_load((ROOT / "config" / "graph.yaml").read_text())
-    env = dict(os.environ, ROS_DOMAIN_ID=str(140 + os.getpid() % 40))
+    from merge_world.ros_io import claim_domain_id
+    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
     rclpy.init(args=[])
     node = rclpy.create_node("bench_recording_observer")

@@ -7,8 +7,10 @@ export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 # shellcheck disable=SC1091
 set +u; COLCON_TRACE= source "$ROOT/install/setup.bash" 2>/dev/null; set -u 2>/dev/null || true
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
-# keep DDS discovery on this machine (OFF delivers nothing between processes)
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# DDS on this machine only: shared memory and loopback UDP (config/fastdds_localhost.xml binds nothing else)
+export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/config/fastdds_localhost.xml"
+export FASTDDS_DEFAULT_PROFILES_FILE="$FASTRTPS_DEFAULT_PROFILES_FILE"
+unset ROS_AUTOMATIC_DISCOVERY_RANGE
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$ROOT/log/ros}"
 export PYTHONDONTWRITEBYTECODE=1
 export MERGE_CACHE_DIR="${MERGE_CACHE_DIR:-$ROOT/build/cache}"   # generated SUMO network

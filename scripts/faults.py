@@ -14,8 +14,9 @@ little wall time: supervisor input_deadline 0.15 s, bridge command_deadline 0.4 
                    marked degraded, the restarted planner rejoins (ST/RL decisions after it)
   supervisor_lost  kill -9 the supervisor at 20, restart at 40: the bridge's deadline fallback meanwhile, counted;
                    the restarted supervisor rejoins
-  recorder_lost    kill -9 the recorder at 60 (flush_period 0.2 s): the graph goes on; scripts/repair_mcap.py
-                   recovers the file up to that point (the episode's first ticks, in order)
+  recorder_lost    kill -9 the recorder at 60 (flush_period 0.2 s): the graph goes on, the run ends with exit code
+                   3 (recording lost); scripts/repair_mcap.py recovers the file up to that point (the episode's
+                   first ticks, in order)
   rl_plan_drop     30% of the RL plans dropped: those ticks go to ST (rl_missing), no bridge fallback
   world_delay      the ST planner's world states delayed 50 ms (deadlines 3-5 s for this case and its baseline):
                    no fallback, the same episode as without the delay
@@ -40,8 +41,8 @@ def expect(cond: bool, what: str, failures: list[str]) -> None:
         failures.append(what)
 
 
-def finished(run: dict, failures: list[str]) -> dict:
-    expect(run["rc"] == 0 and len(run["episodes"]) == 1, f"run did not finish one episode (rc {run['rc']})",
+def finished(run: dict, failures: list[str], rc: int = 0) -> dict:
+    expect(run["rc"] == rc and len(run["episodes"]) == 1, f"run did not finish one episode (rc {run['rc']})",
            failures)
     ep = run["episodes"][0] if run["episodes"] else {"rules": {}, "outcome": "none"}
     # every tick is accounted for: a command applied for its rule, or the bridge's fallback
@@ -83,7 +84,8 @@ def check_supervisor_lost(run: dict) -> list[str]:
 
 def check_recorder_lost(run: dict) -> list[str]:
     f: list[str] = []
-    ep = finished(run, f)
+    ep = finished(run, f, rc=3)   # the episode finished; the run says the recording was lost
+    expect("recording lost:" in run["log"], "the lost recording was not reported", f)
     expect(ep["outcome"] != "crashed" and ep.get("fallback_commands") == 0, "the graph did not go on cleanly", f)
     # kill -9 loses at most the last flush_period (0.2 s here) of messages: the rest is a readable prefix
     rec = Path(run["recording"])

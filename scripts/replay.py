@@ -535,6 +535,9 @@ def main(argv=None) -> int:
     a = parse_args(argv)
     if a.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(a.domain_id)
+    elif a.check and "ROS_DOMAIN_ID" not in os.environ:   # its own nodes: a domain no other run holds
+        from merge_world.ros_io import claim_domain_id
+        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     from merge_recorder.mcap_io import RecordingError, load_recording
     try:
         rec = load_recording(a.recording)

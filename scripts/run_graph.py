@@ -265,6 +265,9 @@ def start_recording(args, n_agents: int, log_dir: Path, extra: dict,
     path = Path(args.record) if args.record else \
         ROOT / "runs" / "recordings" / (datetime.datetime.now().strftime("%Y%m%d-%H%M%S") + ".mcap")
     path = path if path.is_absolute() else Path.cwd() / path
+    problem = check_recording_writable(path)
+    if problem:
+        sys.exit(problem)
     run_info = [f"output:={path}", f"config_dir:={ROOT / 'config'}", f"traffic_model:={args.traffic}", f"seed:={args.seed}",
                 f"episodes:={args.episodes}", f"agent:={args.agent}", f"wait_for_graph:={n_agents + len(names) - 1}"]
     in_host: list[str] = []
@@ -300,6 +303,37 @@ def stop_recording(markers: str, procs: dict, path: Path | None) -> None:
                   f"{done['seconds']:.1f} s" + (f" ({done['reason']})" if done.get("reason") else ""), flush=True)
         except (RecordingError, OSError) as exc:
             print(f"scene markers not added (the recording is unchanged): {exc}", flush=True)
+
+
+def recording_problem(path: Path, results: list[dict]) -> str | None:
+    """Why the recording does not hold the run (truncated, unreadable, world states or results missing, messages
+    the recorder counted as lost), or None."""
+    from merge_recorder.mcap_io import RecordingError, load_recording
+    try:
+        rec = load_recording(path)
+    except (RecordingError, OSError) as exc:
+        return str(exc)
+    counts = rec.counts()
+    worlds, expected = counts.get("/merge/world_state", 0), sum(r["ticks"] for r in results)
+    if worlds < expected:
+        return f"{path} holds {worlds} of the run's {expected} world states"
+    if counts.get("/merge/episode_result", 0) < len(results):
+        return f"{path} holds {counts.get('/merge/episode_result', 0)} of the run's {len(results)} episode results"
+    lost = {k: v for k, v in json.loads(rec.metadata.get("recorder", {}).get("lost_messages", "{}")).items() if v}
+    if lost:
+        return f"the recorder lost messages: {lost}"
+    return None
+
+
+def check_recording_writable(path: Path) -> str | None:
+    """Why the recording cannot be written at ``path`` (checked before the graph starts), or None."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        return f"cannot write the recording {path}: {exc.strerror or exc}"
+    return None
 # ------------------------------------------------------------------ end of recording
 
 
@@ -329,7 +363,9 @@ def _terminate(signum, frame):
 def main(argv=None) -> int:
     args = parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
-    os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 200))  # isolate concurrent runs
+    if "ROS_DOMAIN_ID" not in os.environ:   # a domain of its own, which no concurrent run holds
+        from merge_world.ros_io import claim_domain_id
+        os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
     log_dir = ROOT / "log" / "graph"
@@ -337,10 +373,13 @@ def main(argv=None) -> int:
     extra = parameter_overrides(args.graph, args.param)
     names = ["sumo_bridge"] + list(args.graph["agents"][args.agent])
     procs: dict[str, subprocess.Popen] = {}
+    recorders = sum(args.graph["nodes"][n]["executable"] == "recorder_node" for n in recording_nodes(args))
     bridge_params = [f"traffic_model:={args.traffic}", f"seed:={args.seed}", f"episodes:={args.episodes}",
                      f"command_deadline:={args.deadline}",
                      f"min_subscribers:={len(names) - 1 + len(recording_nodes(args))}",
-                     "min_result_subscribers:=1"]   # this script: it must see every episode's result
+                     # this script, which must see every episode's result, and the recorders (they subscribe to
+                     # it too: counting only one reader, a recorder's could stand for this script's)
+                     f"min_result_subscribers:={1 + recorders}"]
     results: list[dict] = []
     rclpy.init(args=[])  # our own argv is not ROS arguments
     node = rclpy.create_node("merge_run")
@@ -356,12 +395,14 @@ def main(argv=None) -> int:
         # what drove the ticks, as the bridge applied them (no separate monitor of the decisions that could miss
         # some): the supervisor's rule per commanded tick, the bridge's fallbacks counted in fallback_commands
         r["rules"] = {k: n for k, n in zip(msg.command_reasons, msg.command_reason_counts) if k != "bridge_fallback"}
+        r["dropped_inputs"] = dict(zip(msg.dropped_input_reasons, msg.dropped_input_counts))   # the input guard's
         results.append(r)
         ttm = f"{r['time_to_merge']:6.1f}s" if r["outcome"] == "merged" else "     - "
         print(f"episode {len(results):3d}  seed {r['seed']:6d}  {r['outcome']:9s}  time to merge {ttm}  "
               f"mean|jerk| {r['mean_abs_jerk']:.3f}  closest gap {r['min_gap']:6.2f} m  "
               f"fallbacks {r['fallback_commands']}" + (f"  DEGRADED ({r['degraded_commands']} planner-fallback commands)"
-                                                       if r["degraded"] else ""), flush=True)
+                                                       if r["degraded"] else "")
+              + (f"  dropped inputs {sum(r['dropped_inputs'].values())}" if r["dropped_inputs"] else ""), flush=True)
 
     node.create_subscription(EpisodeResult, "/merge/episode_result", on_result, qos)
     # run ticks (/clock) for the fault schedule, only when there is one: a Python callback and a pass of this loop
@@ -437,12 +478,20 @@ def main(argv=None) -> int:
                 p.kill()
                 p.wait()
         stop_recording(args.markers, rec_procs, rec_path)
+        lost = recording_problem(rec_path, results) if rec_path is not None else None
         node.destroy_node()
         rclpy.try_shutdown()
 
     from sumo_bridge.metrics import format_summary, summarize
     summary = summarize(results)
     print(format_summary(summary, f"{args.agent} on {args.traffic}, seeds {args.seed}..{args.seed + args.episodes - 1}"))
+    dropped: dict[str, int] = {}
+    for r in results:
+        for k, n in r["dropped_inputs"].items():
+            dropped[k] = dropped.get(k, 0) + n
+    summary["dropped_inputs"] = dropped
+    if dropped:
+        print("  dropped inputs   " + ", ".join(f"{k} {n}" for k, n in sorted(dropped.items())))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps({"agent": args.agent, "traffic": args.traffic, "seed": args.seed,
@@ -451,7 +500,9 @@ def main(argv=None) -> int:
                                          "run_ticks": ticks[0] if args.faults else None}, indent=2))
     if interrupted:
         return 130
-    return 0 if len(results) == args.episodes else 1
+    if lost:
+        print(f"recording lost: {lost}", file=sys.stderr)
+    return 1 if len(results) < args.episodes else 3 if lost else 0
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@ bash "$ROOT/scripts/setup.sh"
 source "$ROOT/scripts/env.sh"
 marker=(-m "not slow")
 if [ "${1:-}" = "--full" ]; then marker=(); shift; fi
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$((20 + $$ % 200))}"   # concurrent test runs do not see each other
 
 cd "$ROOT"
 exec python -m pytest "${marker[@]}" "$@"

@@ -9,5 +9,6 @@
   <exec_depend>merge_world</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <export><build_type>ament_python</build_type></export>
 </package>

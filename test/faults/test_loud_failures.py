@@ -62,3 +62,21 @@ def test_no_node_outlives_a_launcher_killed_with_sigkill():
     finally:
         if launcher.poll() is None:
             launcher.kill()
+
+
+def test_an_unwritable_recording_path_stops_the_run_before_it_starts(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    proc = subprocess.run(RUN_GRAPH + ["--record", str(blocker / "rec.mcap"), "--episodes", "1"],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode != 0 and "cannot write the recording" in proc.stderr, proc.stderr[-2000:]
+    assert "graph:" not in proc.stdout   # nothing was started
+
+
+def test_a_recording_that_could_not_be_written_fails_the_run():
+    """/dev/full: every write fails with ENOSPC, as on a full disk. The episode still runs to its end."""
+    proc = subprocess.run(RUN_GRAPH + ["--record", "/dev/full", "--record-in", "process", "--markers", "none",
+                                       "--episodes", "1", "--timeout", "150"],
+                          capture_output=True, text=True, timeout=200)
+    assert proc.returncode == 3, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "episode   1" in proc.stdout and "recording lost:" in proc.stderr, proc.stderr[-2000:]

@@ -104,11 +104,37 @@ def test_the_tick_sequence():
     assert seq.check(5, 16) is None                                  # ... changes nothing either
 
 
+def test_a_consistent_fake_stream_never_mutes_the_real_one():
+    """An injector that answers every real tick k with a copy at k + 50 builds a stream of its own: it is
+    followed too, and every real tick is still acted on."""
+    seq, real = TickSequence(), []
+    for k in range(200):
+        real.append(seq.check(1, k) is None)
+        seq.check(1, k + 50)
+    assert all(real)
+    seq.check(7, 0)                                                  # a fake new episode ...
+    assert seq.check(1, 200) is None                                 # ... does not stop the real one either
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 20)), max_size=40))
-def test_accepted_ticks_only_go_forward(stream):
+def test_accepted_ticks_only_go_forward_in_their_episode(stream):
     seq, accepted = TickSequence(), []
     for e, k in stream:
         if seq.check(e, k) is None:
             accepted.append((e, k))
-    assert accepted == sorted(set(accepted)) and len(accepted) == len(set(accepted))
+    assert len(accepted) == len(set(accepted))                       # no tick acted on twice
+    for e in {e for e, _ in accepted}:                               # and in each episode, only forward
+        ticks = [k for ep, k in accepted if ep == e]
+        assert ticks == sorted(ticks)
+
+
+@settings(max_examples=200, deadline=None)
+@given(world_states(), st.text(max_size=40))
+def test_the_key_read_from_the_bytes_is_the_messages(msg, frame_id):
+    """world_state_key reads (episode_id, tick) from the CDR bytes as deserialization would, whatever the frame id."""
+    from rclpy.serialization import serialize_message
+    from merge_world.guard import world_state_key
+    msg.header.frame_id = frame_id
+    assert world_state_key(serialize_message(msg)) == (msg.episode_id, msg.tick)
+    assert world_state_key(b"\x00\x01\x00\x00" + b"\xff" * 8) is None

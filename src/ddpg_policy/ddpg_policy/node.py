@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
-from merge_world.guard import Drops, TickSequence, world_state_problem
-from merge_world.ros_io import RouteInput, guarded, load_params, msg_to_snapshot, param, run_node, \
+from merge_world.guard import Drops
+from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, load_params, msg_to_snapshot, param, run_node, \
     speed_profile_msg, subscribe_when_connected
 from merge_world.rollout import policy_rollout
 from merge_world.scenes import warmup_snapshot
@@ -59,28 +59,24 @@ class PolicyNode(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
         outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
         self.drops = Drops()
-        self.sequence = TickSequence()
+        self.world = WorldInput(self, self.drops, self.route)
+        DropReport(self, self.drops)
         subscribe_when_connected(self, lambda: self.route.path is not None
                                  and any(p.get_subscription_count() > 0 for p in outputs),
                                  f"the route and a reader of {' or '.join(p.topic_name for p in outputs)}",
-                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops), qos)
+                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops), qos,
+                                 raw=True)
         self.get_logger().info(f"policy from {model_dir}")
 
-    def on_world(self, msg: WorldState) -> None:
-        why = world_state_problem(msg)
-        if why is not None:
-            self.sequence.unusable(msg.episode_id, msg.tick)
-        else:
-            why = self.route.problem(msg) or self.sequence.check(msg.episode_id, msg.tick)
+    def on_world(self, data: bytes) -> None:
+        msg = self.world.take(data)
+        if msg is None:
+            return
         try:
-            traj = None if why else policy_rollout(msg_to_snapshot(msg, self.route.path), self.policy,
-                                                   self.p.rollout_ticks, self.vehicle)
+            traj = policy_rollout(msg_to_snapshot(msg, self.route.path), self.policy, self.p.rollout_ticks,
+                                  self.vehicle)
         except ValueError as exc:
-            why = f"invalid: {exc}"
-        if why is not None:
-            self.drops.add(why)
-            self.get_logger().warning(f"dropped world state episode {msg.episode_id} tick {msg.tick}: {why} "
-                                      f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
+            self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
             return
         self.plan_pub.publish(speed_profile_msg(msg.header, msg.episode_id, msg.tick, "rl", traj))
         if self.cmd_pub is not None:

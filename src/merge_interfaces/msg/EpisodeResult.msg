@@ -21,3 +21,7 @@ bool degraded                # any bridge fallback or degraded command in the ep
 # "bridge_fallback" for the bridge's own fallback; parallel arrays, counts sum to ticks
 string[] command_reasons
 uint32[] command_reason_counts
+# inputs the graph's nodes dropped during the episode (merge_world.guard: "NODE/REASON", e.g.
+# "st_planner/repeated", "merge_supervisor/too_short"), from their /diagnostics reports; parallel arrays
+string[] dropped_input_reasons
+uint32[] dropped_input_counts

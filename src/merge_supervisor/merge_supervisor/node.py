@@ -24,9 +24,9 @@ import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path
-from merge_world.guard import Drops, TickSequence, profile_problem, world_state_problem
+from merge_world.guard import Drops, profile_problem
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import ROS_BUILTIN_PARAMS, RouteInput, guarded, load_params, msg_to_snapshot, param, \
+from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
@@ -151,7 +151,7 @@ class MergeSupervisor(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, qos)
         self.drops = Drops()              # dropped inputs per reason
-        self.sequence = TickSequence()
+        DropReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
             plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic,
@@ -162,12 +162,13 @@ class MergeSupervisor(Node):
         # the route gives the predicted states their (x, y): only a planner asked over the service may read them
         needs_route = self.p.mode == "combined" and self.p.terminal_plan == "service"
         self.route = RouteInput(self, self.p.route_topic) if needs_route else None
+        self.world = WorldInput(self, self.drops, self.route)
         subscribe_when_connected(self, lambda: (self.route is None or self.route.path is not None)
                                  and self.cmd_pub.get_subscription_count() > 0
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
                                  ("the route, " if needs_route else "") + "a reader of the command and a writer of "
                                  "each plan", WorldState,
-                                 self.p.world_topic, guarded(self, self.on_world, self.drops), qos)
+                                 self.p.world_topic, guarded(self, self.on_world, self.drops), qos, raw=True)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.cur: TickInputs | None = None
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
@@ -193,18 +194,14 @@ class MergeSupervisor(Node):
         self.get_logger().warning(f"dropped {what} episode {msg.episode_id} tick {msg.tick}: {why} "
                                   f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
 
-    def on_world(self, msg: WorldState) -> None:
-        why = world_state_problem(msg)
-        if why is not None:
-            self.sequence.unusable(msg.episode_id, msg.tick)
-        else:
-            why = (self.route and self.route.problem(msg)) or self.sequence.check(msg.episode_id, msg.tick)
+    def on_world(self, data: bytes) -> None:
+        msg = self.world.take(data)
+        if msg is None:
+            return
         try:
-            snap = None if why else msg_to_snapshot(msg, self.route.path if self.route else None)
+            snap = msg_to_snapshot(msg, self.route.path if self.route else None)
         except ValueError as exc:
-            why = f"invalid: {exc}"
-        if why is not None:
-            self.drop("world state", msg, why)
+            self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
             return
         self.cur = TickInputs(msg, time.monotonic(), snap)
         early = self.early.pop((msg.episode_id, msg.tick), {})

@@ -28,6 +28,7 @@ class GuardLimits:
     max_dt: float = 1.0                # s, tick length
     max_profile_samples: int = 10_000  # samples of a SpeedProfile
     max_jerk: float = 1.0e3            # m/s^3, |jerk| in a plan or a command (the bridge clips to the limits)
+    max_world_bytes: int = 256 * 1024  # a serialized WorldState larger than this is dropped unread (200 cars: 13 kB)
 
     def __post_init__(self) -> None:
         check(self.max_vehicles >= 0 and self.max_profile_samples >= 2, "guard limits must be positive")
@@ -68,6 +69,21 @@ def world_state_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
     return None
 
 
+def world_state_key(data: bytes) -> tuple[int, int] | None:
+    """(episode_id, tick) of a serialized WorldState, read from its CDR bytes without deserializing the message
+    (encapsulation, header.stamp, header.frame_id, then the two uint32): a repeat in a flood is dropped for the
+    cost of this. None when the bytes cannot be a WorldState."""
+    import struct
+    if len(data) < 24 or data[1] not in (0, 1):
+        return None
+    little = data[1] == 1
+    (n,) = struct.unpack_from("<I" if little else ">I", data, 12)
+    off = 4 + ((16 + n - 4 + 3) & ~3)   # CDR aligns to 4 from the end of the 4-byte encapsulation header
+    if n > 4096 or off + 8 > len(data):
+        return None
+    return struct.unpack_from("<II" if little else ">II", data, off)
+
+
 def profile_problem(msg, min_samples: int = 2, limits: GuardLimits = LIMITS) -> str | None:
     """Why a SpeedProfile must not be used (reason: detail), or None. ``min_samples``: what the reader indexes."""
     n = len(msg.t)
@@ -97,34 +113,49 @@ def command_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
 
 @dataclass
 class TickSequence:
-    """Which (episode, tick) a node may act on next. The first message is taken as it comes (a node may start
-    mid-episode); then, within an episode, tick k + 1 after k, and a new, larger episode id from its tick 0. A jump
-    (ticks skipped, an episode entered after its start) is not acted on when it comes: it is remembered, and taken
-    once the next message continues it (tick + 1 of the same episode), i.e. once the stream itself confirms that the
-    world moved on and the ticks between were lost. A single message from anywhere with a tick far ahead therefore
-    changes nothing, and the real ticks go on being answered. (DDS's publication sequence numbers would confirm a
-    jump sooner, but rclpy's EventsExecutor cannot deliver MessageInfo to a callback.)"""
-    episode: int | None = None
-    tick: int = -1
-    pending: tuple[int, int] | None = None   # a jump seen, waiting for its confirmation
+    """Which (episode, tick) a node may act on: the streams of ticks it follows. A message is acted on when it
+    continues a stream (tick k + 1 after k in that stream's episode), starts a new episode (a larger episode id, at
+    tick 0), or is the first one seen (a node may start mid-episode). A repeated or older tick of a stream is
+    dropped. A jump (ticks skipped, an episode entered after its start) is not acted on when it comes: it is
+    remembered, and it starts a stream of its own once the next message continues it (the ticks between were
+    lost). A message from elsewhere can so start a stream of its own, but never stop the real one: every stream
+    that goes on is answered (an answer to a tick the bridge is not at is rejected there), so no injected tick,
+    however far ahead, and no consistent fake stream, mutes the real ticks. At most ``max_streams`` are followed; the
+    one continued least recently is let go first. (DDS's publication sequence numbers could tell the writers apart,
+    but rclpy's EventsExecutor cannot deliver MessageInfo to a callback.)"""
+    max_streams: int = 4
+    streams: dict = field(default_factory=dict)     # episode -> its stream's last tick (one stream per episode)
+    used: dict = field(default_factory=dict)        # episode -> when the stream was last continued (a counter)
+    pending: tuple[int, int] | None = None          # a jump seen, waiting for its confirmation
+    clock: int = 0
 
     def problem(self, episode: int, tick: int) -> str | None:
         """None when (episode, tick) may be acted on; else the reason it is dropped."""
-        if self.episode is None:
+        if not self.streams:
             return None
-        if episode == self.episode and tick <= self.tick:
-            return f"{'repeated' if tick == self.tick else 'backwards'}: episode {episode} tick {tick} " \
-                   f"(last {self.tick})"
-        if episode < self.episode:
-            return f"backwards: episode {episode} (last {self.episode})"
-        if tick == (self.tick + 1 if episode == self.episode else 0):
-            return None
+        last = self.streams.get(episode)
+        if last is not None:
+            if tick == last + 1:
+                return None
+            if tick <= last:
+                return f"{'repeated' if tick == last else 'backwards'}: episode {episode} tick {tick} (last {last})"
+        elif tick == 0 and episode > max(self.streams):
+            return None                               # a new episode starts
+        elif episode < max(self.streams) and tick == 0:
+            return f"backwards: episode {episode} (last {max(self.streams)})"
         if self.pending == (episode, tick - 1):
             return None   # it continues the jump seen before: the stream confirms it
-        return f"unconfirmed_jump: episode {episode} tick {tick} after episode {self.episode} tick {self.tick}"
+        return f"unconfirmed_jump: episode {episode} tick {tick}" + (
+            f" after tick {last}" if last is not None else f" (episodes followed: {sorted(self.streams)})")
 
     def accept(self, episode: int, tick: int) -> None:
-        self.episode, self.tick, self.pending = episode, tick, None
+        self.clock += 1
+        self.streams[episode] = tick
+        self.used[episode] = self.clock
+        self.pending = None
+        while len(self.streams) > self.max_streams:
+            stale = min(self.used, key=self.used.get)
+            del self.streams[stale], self.used[stale]
 
     def check(self, episode: int, tick: int) -> str | None:
         """problem() and, when there is none, accept(); a jump is remembered for its confirmation."""
@@ -138,7 +169,8 @@ class TickSequence:
     def unusable(self, episode: int, tick: int) -> None:
         """A message of this (episode, tick) came but failed the schema checks: the tick after it is then no jump
         (the stream went on; that tick was broken), however it counts for nothing else."""
-        if self.problem(episode, tick) is None or self.problem(episode, tick).startswith("unconfirmed_jump"):
+        why = self.problem(episode, tick)
+        if why is None or why.startswith("unconfirmed_jump"):
             self.pending = (episode, tick)
 
 

@@ -18,8 +18,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .config import ConfigError
-from .guard import Drops, TickSequence, world_state_problem
-from .ros_io import declare_params, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
+from .guard import Drops, world_state_problem
+from .ros_io import DropReport, WorldInput, declare_params, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
     subscribe_when_read
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
@@ -71,9 +71,10 @@ class PlannerNode(Node):
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
         self.drops = Drops()              # dropped world states (and service requests) per reason
-        self.sequence = TickSequence()
+        self.world = WorldInput(self, self.drops)
+        DropReport(self, self.drops)
         subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
-                            guarded(self, self.on_world, self.drops), qos)
+                            guarded(self, self.on_world, self.drops), qos, raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
 
     def drop(self, msg, why: str) -> None:
@@ -96,14 +97,9 @@ class PlannerNode(Node):
         out.reason = plan.reason or getattr(plan, "source", "")
         return out
 
-    def on_world(self, msg: WorldState) -> None:
-        why = world_state_problem(msg)
-        if why is not None:
-            self.sequence.unusable(msg.episode_id, msg.tick)
-        else:
-            why = self.sequence.check(msg.episode_id, msg.tick)
-        if why is not None:
-            self.drop(msg, why)
+    def on_world(self, data: bytes) -> None:
+        msg = self.world.take(data)
+        if msg is None:
             return
         out = self.plan_msg(msg, checked=True)
         if out is None:

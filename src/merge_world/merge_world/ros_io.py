@@ -237,12 +237,13 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
     timer = node.create_timer(0.02, poll)
 
 
-def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos) -> None:
+def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos, **kwargs) -> None:
     """subscribe_when_connected for a node that answers on any of ``outputs`` (publishers; None entries skipped):
     it subscribes once one of them has a reader."""
     pubs = [p for p in outputs if p is not None]
     subscribe_when_connected(node, lambda: any(p.get_subscription_count() > 0 for p in pubs),
-                             f"a reader of {' or '.join(p.topic_name for p in pubs)}", msg_type, topic, callback, qos)
+                             f"a reader of {' or '.join(p.topic_name for p in pubs)}", msg_type, topic, callback, qos,
+                             **kwargs)
 
 
 EXECUTOR_ENV = "MERGE_ROS_EXECUTOR"
@@ -289,6 +290,125 @@ def guarded(node: Node, callback: Callable, drops=None) -> Callable:
             return None
     wrapped.__name__ = getattr(callback, "__name__", "callback")
     return wrapped
+
+
+class WorldInput:
+    """A node's world-state input through the guard: ``take(data)`` (the raw CDR bytes of a subscription with
+    raw=True) returns the WorldState to act on, or None when it was dropped (counted in ``drops`` and logged,
+    throttled). A repeated or older tick and an oversized message are dropped before they are deserialized, so a
+    flood costs a few microseconds a message; then the schema checks, the route's (when given), and the tick
+    sequence."""
+
+    def __init__(self, node: Node, drops, route: "RouteInput | None" = None, what: str = "world state") -> None:
+        from .guard import LIMITS, TickSequence
+        self.node, self.drops, self.route, self.what = node, drops, route, what
+        self.sequence = TickSequence()
+        self.max_bytes = LIMITS.max_world_bytes
+
+    def drop(self, key, why: str) -> None:
+        self.drops.add(why)
+        self.node.get_logger().warning(f"dropped {self.what} episode {key[0]} tick {key[1]}: {why} "
+                                       f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
+
+    def take(self, data: bytes) -> WorldState | None:
+        from rclpy.serialization import deserialize_message
+
+        from .guard import world_state_key, world_state_problem
+        key = world_state_key(data)
+        if key is None:
+            self.drop(("?", "?"), "malformed: not a WorldState")
+            return None
+        if len(data) > self.max_bytes:
+            self.sequence.unusable(*key)
+            self.drop(key, f"too_many_vehicles: {len(data)} bytes > {self.max_bytes}")
+            return None
+        why = self.sequence.problem(*key)
+        if why is not None and not why.startswith("unconfirmed_jump"):
+            self.drop(key, why)   # repeated or backwards: not even deserialized
+            return None
+        msg = deserialize_message(data, WorldState)
+        problem = world_state_problem(msg) or (self.route.problem(msg) if self.route is not None else None)
+        if problem is not None:
+            self.sequence.unusable(*key)
+            self.drop(key, problem)
+            return None
+        why = self.sequence.check(*key)
+        if why is not None:
+            self.drop(key, why)
+            return None
+        return msg
+
+
+class DropReport:
+    """A node's dropped inputs (a merge_world.guard.Drops) on /diagnostics (diagnostic_msgs/DiagnosticArray, as
+    ROS nodes report their health): one status named after the node, a value per reason, the running totals;
+    sent when they changed, at most every ``period`` s. The bridge puts each episode's share into its
+    EpisodeResult."""
+
+    def __init__(self, node: Node, drops, period: float = 0.1, topic: str = "/diagnostics") -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.node, self.drops, self.sent = node, drops, -1
+        self.pub = node.create_publisher(DiagnosticArray, topic, 10)
+        node.create_timer(period, self.report)
+
+    def report(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+        if self.drops.total == self.sent:
+            return
+        self.sent = self.drops.total
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN, name=self.node.get_name(), hardware_id="merge_stack",
+                                  message=f"{self.sent} inputs dropped",
+                                  values=[KeyValue(key=k, value=str(n)) for k, n in sorted(self.drops.counts.items())])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(msg)
+
+
+class DropTotals:
+    """The graph's dropped inputs from the nodes' DropReports: totals per "node/reason", and what was dropped
+    since a mark (an episode's start)."""
+
+    def __init__(self) -> None:
+        self.totals: dict[str, int] = {}
+        self.marked: dict[str, int] = {}
+
+    def on_diagnostics(self, msg) -> None:
+        for status in msg.status:
+            if status.hardware_id != "merge_stack":
+                continue
+            for kv in status.values:
+                try:
+                    self.totals[f"{status.name}/{kv.key}"] = int(kv.value)
+                except ValueError:
+                    continue
+
+    def mark(self) -> None:
+        self.marked = dict(self.totals)
+
+    def since_mark(self) -> dict[str, int]:
+        return {k: n - self.marked.get(k, 0) for k, n in sorted(self.totals.items()) if n > self.marked.get(k, 0)}
+
+
+_CLAIMED_DOMAIN = None   # the lock file held for this process's lifetime
+
+
+def claim_domain_id(first: int = 20, last: int = 219) -> int:
+    """A ROS_DOMAIN_ID no other run on this machine holds: the first id in [first, last] whose lock file
+    ($TMPDIR/merge_stack_domain_<id>.lock) this process can lock exclusively. The lock lasts as long as the process,
+    and the kernel drops it when the process ends, however it ends, so a crashed run frees its id."""
+    global _CLAIMED_DOMAIN
+    import fcntl
+    import tempfile
+    for domain in range(first, last + 1):
+        f = open(os.path.join(tempfile.gettempdir(), f"merge_stack_domain_{domain}.lock"), "a")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _CLAIMED_DOMAIN = f
+        return domain
+    raise RuntimeError(f"every ROS_DOMAIN_ID in {first}..{last} is held by another run on this machine")
 
 
 def run_node(factory: Callable[[], Node], args=None) -> int:

@@ -28,8 +28,11 @@ from rosgraph_msgs.msg import Clock
 from merge_world.config import ConfigError, check
 from merge_world.kinematics import braking_jerk
 from merge_world.guard import Drops, command_problem
-from merge_world.ros_io import ROUTE_QOS, guarded, load_params, param, route_to_msg, run_node, snapshot_to_msg, to_time
-from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
+from diagnostic_msgs.msg import DiagnosticArray
+from merge_world.ros_io import ROUTE_QOS, DropTotals, guarded, load_params, param, route_to_msg, run_node, \
+    snapshot_to_msg, to_time
+from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, DIAGNOSTICS_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, \
+    WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
 
 from .scenario import load_scenario, load_traffic_models
@@ -95,6 +98,8 @@ class SumoBridge(Node):
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
         self.drops = Drops()
         self.create_subscription(JerkCommand, self.p.command_topic, guarded(self, self.on_command, self.drops), qos)
+        self.dropped = DropTotals()   # the nodes' dropped inputs, per episode into its result
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, guarded(self, self.dropped.on_diagnostics), 50)
         self.create_service(ResetEpisode, self.p.reset_service, self.on_reset)
         self.exit_code = 0
         self.finished = False        # set when the episodes are done: run_node then ends the process
@@ -118,6 +123,7 @@ class SumoBridge(Node):
     def start_episode(self, traffic: str, seed: int) -> None:
         self.sim.reset(traffic, seed)
         self.reason_counts = {}
+        self.dropped.mark()
         self.traffic = traffic
         self.running = True
         self.publish_state()
@@ -160,6 +166,8 @@ class SumoBridge(Node):
                             degraded_commands=m.degraded_commands, degraded=bool(m.degraded),
                             command_reasons=list(self.reason_counts),
                             command_reason_counts=list(self.reason_counts.values()))
+        dropped = self.dropped.since_mark()
+        msg.dropped_input_reasons, msg.dropped_input_counts = list(dropped), list(dropped.values())
         msg.header.stamp = to_time(self.clock_offset + snap.time)
         self.result_pub.publish(msg)
         self.clock_offset += snap.time + snap.dt
@@ -211,8 +219,10 @@ class SumoBridge(Node):
             if self.p.episodes and self.episodes_done == 0 and self.sim.snapshot is None:
                 now = time.monotonic()
                 ready = (self.count_publishers(self.p.command_topic) > 0
-                         and self.count_subscribers(self.p.world_topic) >= self.p.min_subscribers
-                         and self.count_subscribers(self.p.result_topic) >= self.p.min_result_subscribers)
+                         # matched readers of our own writers (endpoint matching), not the graph cache's count:
+                         # a reader the graph knows of can still miss what is published before it matches
+                         and self.world_pub.get_subscription_count() >= self.p.min_subscribers
+                         and self.result_pub.get_subscription_count() >= self.p.min_result_subscribers)
                 if ready and self.ready_since is None:
                     self.ready_since = now
                 if (ready and now - self.ready_since >= self.p.start_delay) or now - self.started_at > self.p.start_timeout:
