@@ -386,8 +386,16 @@ def check(a, rec) -> int:
 
         def silent() -> list[str]:
             """Started nodes that take the world state but publish none of the recorded answer topics (yet)."""
-            return [f"{ns.rstrip('/')}/{n}" for n, ns in listeners()
-                    if not {t for t, _ in node.get_publisher_names_and_types_by_node(n, ns)} & recorded_answers]
+            out = []
+            for n, ns in listeners():
+                ns = ns if ns.startswith("/") else "/" + ns
+                try:
+                    topics_of = {t for t, _ in node.get_publisher_names_and_types_by_node(n, ns)}
+                except Exception:  # noqa: BLE001 - the node left the graph meanwhile: it publishes nothing
+                    topics_of = set()
+                if not topics_of & recorded_answers:
+                    out.append(f"{ns.rstrip('/')}/{n}")
+            return out
 
         def ready():
             if world_pub.get_subscription_count() < expected or silent():

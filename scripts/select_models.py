@@ -97,9 +97,8 @@ def repo_root() -> Path:
 
 
 def repo_relative(path) -> str:
-    """``path`` relative to the checkout when it lies inside it (no machine paths in committed files)."""
-    p = Path(path).resolve()
-    return str(p.relative_to(ROOT)) if p.is_relative_to(ROOT) else str(path)
+    from merge_offline.paths import checkout_relative
+    return checkout_relative(path, ROOT)
 
 
 def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers: int) -> list[dict]:

@@ -46,6 +46,7 @@ class Injector:
         ahead, behind, nan, crowd = (copy.deepcopy(self.last) for _ in range(4))
         ahead.tick = 4 * w.tick + 50   # far ahead, and never the tick after an earlier injected one
         behind.tick = max(0, w.tick - 1)
+        nan.tick = crowd.tick = w.tick + 1   # the real next tick: read, not a mere repeat (which goes unread)
         nan.ego.speed = math.nan
         crowd.vehicles = self.ghosts
         for m in (ahead, behind, nan, crowd):

@@ -76,13 +76,12 @@ def test_an_accepted_profile_has_what_its_reader_indexes(msg, need):
     assert n >= need and len(msg.s) == len(msg.v) == len(msg.a) == len(msg.j) == n
     assert msg.t[0] == 0.0 and all(b > a for a, b in zip(msg.t, msg.t[1:]))
     assert all(math.isfinite(x) for x in (*msg.s, *msg.j, msg.jerk_command))
-    assert abs(msg.jerk_command) <= LIMITS.max_jerk
+    assert all(abs(j) <= LIMITS.max_jerk for j in msg.j)
 
 
 @given(floats)
-def test_a_command_is_finite_and_bounded_or_dropped(jerk):
-    ok = command_problem(JerkCommand(jerk=jerk)) is None
-    assert ok == (math.isfinite(jerk) and abs(jerk) <= LIMITS.max_jerk)
+def test_a_command_is_finite_or_dropped(jerk):
+    assert (command_problem(JerkCommand(jerk=jerk)) is None) == math.isfinite(jerk)
 
 
 def test_the_tick_sequence():

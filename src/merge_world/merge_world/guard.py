@@ -27,7 +27,7 @@ class GuardLimits:
     max_length: float = 50.0           # m
     max_dt: float = 1.0                # s, tick length
     max_profile_samples: int = 10_000  # samples of a SpeedProfile
-    max_jerk: float = 1.0e3            # m/s^3, |jerk| in a plan or a command (the bridge clips to the limits)
+    max_jerk: float = 1.0e3            # m/s^3, |jerk| of a plan's samples (its jerk_command is clipped on use)
     max_world_bytes: int = 256 * 1024  # a serialized WorldState larger than this is dropped unread (200 cars: 13 kB)
 
     def __post_init__(self) -> None:
@@ -41,8 +41,10 @@ def _finite(*values) -> bool:
     return all(isinstance(v, (int, float)) and math.isfinite(v) for v in values)
 
 
-def world_state_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
-    """Why a WorldState must not be acted on (reason: detail), or None when it may."""
+def world_state_problem(msg, limits: GuardLimits = LIMITS, sensed: bool = True) -> str | None:
+    """Why a WorldState must not be acted on (reason: detail), or None when it may. ``sensed``: a state the sensor
+    reported (the vehicles must lie within its range); False for a predicted one (PlanFromState), whose ego has
+    moved on from where the cars were sensed."""
     if not _finite(msg.dt, msg.merge_s, msg.goal_s, msg.sensor_range):
         return "non_finite: dt, merge_s, goal_s or sensor_range"
     if not 0 < msg.dt <= limits.max_dt:
@@ -64,7 +66,7 @@ def world_state_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
         if v.id in ids:
             return f"malformed: duplicate vehicle id {v.id!r}"
         ids.add(v.id)
-        if v is not ego and (v.x - ego.x) ** 2 + (v.y - ego.y) ** 2 > r2:
+        if sensed and v is not ego and (v.x - ego.x) ** 2 + (v.y - ego.y) ** 2 > r2:
             return f"outside_sensor_range: vehicle {v.id!r}"
     return None
 
@@ -95,19 +97,18 @@ def profile_problem(msg, min_samples: int = 2, limits: GuardLimits = LIMITS) -> 
         return f"too_long: {n} samples"
     if not _finite(msg.jerk_command, *msg.t, *msg.s, *msg.v, *msg.a, *msg.j):
         return "non_finite: a sample or jerk_command"
-    if abs(msg.jerk_command) > limits.max_jerk or any(abs(j) > limits.max_jerk for j in msg.j):
-        return f"out_of_range: jerk beyond {limits.max_jerk} m/s^3"
+    if any(abs(j) > limits.max_jerk for j in msg.j):   # the samples are a motion; the command is clipped on use
+        return f"out_of_range: a jerk sample beyond {limits.max_jerk} m/s^3"
     if msg.t[0] != 0.0 or any(b <= a for a, b in zip(msg.t, msg.t[1:])):
         return "malformed: t must start at 0 and increase"
     return None
 
 
-def command_problem(msg, limits: GuardLimits = LIMITS) -> str | None:
-    """Why a JerkCommand must not be applied, or None."""
+def command_problem(msg) -> str | None:
+    """Why a JerkCommand must not be applied, or None. A finite jerk of any size is applied clipped to the vehicle
+    model's limits, as the supervisor checked it (a controller's raw command may be far beyond them)."""
     if not _finite(msg.jerk):
         return f"non_finite: jerk {msg.jerk!r}"
-    if abs(msg.jerk) > limits.max_jerk:
-        return f"out_of_range: jerk {msg.jerk!r}"
     return None
 
 

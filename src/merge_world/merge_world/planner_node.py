@@ -83,7 +83,7 @@ class PlannerNode(Node):
                                   f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
 
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
-        why = None if checked else world_state_problem(msg)
+        why = None if checked else world_state_problem(msg, sensed=False)   # a service request: a predicted state
         if why is not None:
             self.drop(msg, why)
             return None
