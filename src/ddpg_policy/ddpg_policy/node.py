@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
 from merge_world.guard import Drops
-from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, load_params, msg_to_snapshot, param, run_node, \
+from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
     speed_profile_msg, subscribe_when_connected
 from merge_world.rollout import policy_rollout
 from merge_world.scenes import warmup_snapshot
@@ -31,8 +31,7 @@ class PolicyNodeParams:
                            "absolute path, or a path relative to the working directory")
     rollout_ticks: int = param(5, "n of Algorithm 1: the planned trajectory's length in ticks", range=(1, 1000))
     publish_command: bool = param(False, "also command the ego with the policy's jerk (the RL agent alone)")
-    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
-                                        "package://merge_world/config/vehicle_model.yaml")
+    vehicle_model_file: str = vehicle_model_file_param()
     world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "input, latched: the ego's route (EgoRoute)")
     plan_topic: str = param(RL_PLAN_TOPIC, "output: the policy's rollout (SpeedProfile)")

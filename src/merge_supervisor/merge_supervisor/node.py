@@ -26,7 +26,7 @@ from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, profile_problem
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, load_params, msg_to_snapshot, param, \
+from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
@@ -60,8 +60,7 @@ class SupervisorNodeParams:
     terminal_planner_overrides: list[str] = param(None, "NAME:=VALUE overrides of that file, as the planner node "
                                                         "was given them (run_graph.py and replay.py forward them)",
                                                   default_factory=list)
-    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
-                                        "package://merge_world/config/vehicle_model.yaml")
+    vehicle_model_file: str = vehicle_model_file_param()
     world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "input, latched: the ego's route (EgoRoute)")
     st_plan_topic: str = param(ST_PLAN_TOPIC, "input: the ST plan from the current state (SpeedProfile)")

@@ -19,7 +19,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .config import ConfigError
 from .guard import Drops, world_state_problem
-from .ros_io import DropReport, WorldInput, declare_params, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
+from .ros_io import DropReport, WorldInput, declare_params, vehicle_model_file_param, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
     subscribe_when_read
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
@@ -34,8 +34,7 @@ class PlannerNodeParams:
     publish_command: bool = param(False, "also command the ego with the plan's first jerk (the planner alone, no "
                                          "supervisor)")
     command_topic: str = param(COMMAND_TOPIC, "output with publish_command: the jerk command (JerkCommand)")
-    vehicle_model_file: str = param("", "the shared vehicle model (limits, f-hat); empty: "
-                                        "package://merge_world/config/vehicle_model.yaml")
+    vehicle_model_file: str = vehicle_model_file_param()
 
 
 NODE_KEYS = frozenset(f.name for f in fields(PlannerNodeParams))
@@ -77,21 +76,16 @@ class PlannerNode(Node):
                             guarded(self, self.on_world, self.drops), qos, raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
 
-    def drop(self, msg, why: str) -> None:
-        self.drops.add(why)
-        self.get_logger().warning(f"dropped world state episode {msg.episode_id} tick {msg.tick}: {why} "
-                                  f"(dropped so far: {self.drops.counts})", throttle_duration_sec=1.0)
-
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
         why = None if checked else world_state_problem(msg, sensed=False)   # a service request: a predicted state
         if why is not None:
-            self.drop(msg, why)
+            self.world.drop((msg.episode_id, msg.tick), why)
             return None
         try:
             snap = msg_to_snapshot(msg)
             plan = self.planner.plan(snap)
         except ValueError as exc:
-            self.drop(msg, f"invalid: {exc}")
+            self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
             return None
         out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
         out.reason = plan.reason or getattr(plan, "source", "")

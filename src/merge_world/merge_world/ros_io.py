@@ -86,6 +86,12 @@ def param(default, description: str, *, range: tuple | None = None, default_fact
     return dataclasses.field(default=default, metadata=meta)
 
 
+def vehicle_model_file_param() -> dataclasses.Field:
+    """The ``vehicle_model_file`` parameter every node that moves or predicts the ego declares."""
+    return param("", "the shared vehicle model (the ego's limits, f-hat); empty: "
+                     "package://merge_world/config/vehicle_model.yaml")
+
+
 _PARAM_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
                 float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING}
 _ARRAY_TYPES = {bool: ParameterType.PARAMETER_BOOL_ARRAY, int: ParameterType.PARAMETER_INTEGER_ARRAY,

@@ -29,7 +29,7 @@ from merge_world.config import ConfigError, check
 from merge_world.kinematics import braking_jerk
 from merge_world.guard import Drops, command_problem
 from diagnostic_msgs.msg import DiagnosticArray
-from merge_world.ros_io import ROUTE_QOS, DropTotals, guarded, load_params, param, route_to_msg, run_node, \
+from merge_world.ros_io import ROUTE_QOS, DropTotals, guarded, vehicle_model_file_param, load_params, param, route_to_msg, run_node, \
     snapshot_to_msg, to_time
 from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, DIAGNOSTICS_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, \
     WORLD_TOPIC
@@ -58,8 +58,7 @@ class BridgeParams:
     start_delay: float = param(0.5, "s wall after they appear, for the rest of the graph's discovery")
     scenario_file: str = param("", "episode rules; empty: package://sumo_bridge/config/scenario.yaml")
     traffic_file: str = param("", "traffic models; empty: package://sumo_bridge/config/traffic_models.yaml")
-    vehicle_model_file: str = param("", "the shared vehicle model (the ego's limits); empty: "
-                                        "package://merge_world/config/vehicle_model.yaml")
+    vehicle_model_file: str = vehicle_model_file_param()
     world_topic: str = param(WORLD_TOPIC, "output: the world state every tick (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "output, latched: the ego's route (EgoRoute)")
     command_topic: str = param(COMMAND_TOPIC, "input: the ego's jerk per tick (JerkCommand)")
