@@ -11,5 +11,6 @@
   <exec_depend>ddpg_policy</exec_depend>
   <exec_depend>merge_supervisor</exec_depend>
   <exec_depend>gap_planner</exec_depend>
+  <exec_depend>merge_launch</exec_depend>
   <export><build_type>ament_python</build_type></export>
 </package>

@@ -14,5 +14,15 @@ setup(
     zip_safe=True,
     description='Offline tools on the simulator: in-process evaluation (local processes or Ray), the agents it runs, DDPG training.',
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": [
+        "merge_evaluate = merge_offline.evaluate_cli:main",
+        "merge_train = merge_offline.train_cli:main",
+        "merge_select_models = merge_offline.selection:main",
+        "merge_reproduce_paper = merge_offline.paper_tables:main",
+        "merge_combined_breakdown = merge_offline.combined_breakdown:main",
+        "merge_pareto_st = merge_offline.pareto:main",
+        "merge_plot_st_graph = merge_offline.plot_st_graph:main",
+        "merge_bench_st = merge_offline.bench_st:main",
+        "merge_bench = merge_offline.bench:main",
+    ]},
 )

@@ -15,5 +15,8 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": ["recorder_node = merge_recorder.recorder_node:main",
                                       "scene_markers_node = merge_recorder.scene_markers_node:main",
-                                      "recording_container = merge_recorder.recording_container:main"]},
+                                      "recording_container = merge_recorder.recording_container:main",
+                                      "merge_replay = merge_recorder.replay:main",
+                                      "merge_recording_metrics = merge_recorder.recording_metrics:main",
+                                      "merge_repair_mcap = merge_recorder.repair:main"]},
 )

@@ -4,7 +4,6 @@ Fast (well under a minute): the SB3 models are trained for a few hundred steps o
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import shutil
@@ -350,10 +349,9 @@ def test_run_episodes_matches_the_gym_env(tmp_path):
 
 
 def test_train_script_end_to_end(tmp_path):
-    """scripts/train.py with tiny budgets: in-process periodic evaluation, checkpoints, resume, export, plot."""
-    spec = importlib.util.spec_from_file_location("train_script", ROOT / "scripts" / "train.py")
-    train = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(train)
+    """merge_offline.train_cli (scripts/train.py) with tiny budgets: in-process periodic evaluation, checkpoints,
+    resume, export, plot."""
+    from merge_offline import train_cli as train
     out = tmp_path / "run"
     common = ["--learning_starts", "100", "--replay_size", "2000", "--batch_size", "32", "--eval_every", "150",
               "--eval_episodes", "2", "--final_eval_episodes", "3", "--checkpoint_every", "200",

@@ -1,15 +1,9 @@
-"""Faults injected into the running graph (scripts/faults.py holds the scenarios and what each must show): a lost
+"""Faults injected into the running graph (merge_launch.fault_scenarios holds the scenarios and what each must show): a lost
 policy, ST planner, supervisor or recorder, restarted nodes rejoining, dropped and delayed messages."""
 from __future__ import annotations
 
-import sys
-
 import pytest
-
-from graph_helpers import ROOT
-
-sys.path.insert(0, str(ROOT / "scripts"))
-import faults  # noqa: E402
+from merge_launch import fault_scenarios as faults
 
 pytestmark = pytest.mark.graph
 

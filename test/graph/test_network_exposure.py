@@ -47,3 +47,21 @@ def test_concurrent_runs_claim_different_domains():
     finally:
         for p in procs:
             p.communicate("\n", timeout=10)
+
+
+def test_this_fast_dds_build_has_no_dds_security(tmp_path):
+    """Why the graph has no secured mode (docs/hardening.md): the PyPI wheels' Fast DDS is built without DDS
+    Security, so rcl refuses any node given an SROS2 keystore. Should a wheel gain it, this fails: then a secured
+    graph mode (per-enclave certificates, a participant without them unable to publish) is due."""
+    import os
+    enclave = tmp_path / "keystore" / "enclaves" / "merge"
+    enclave.mkdir(parents=True)
+    for f in ("identity_ca.cert.pem", "cert.pem", "key.pem", "permissions_ca.cert.pem", "governance.p7s",
+              "permissions.p7s"):
+        (enclave / f).write_text("")   # rcl checks that they exist; the RMW refuses before reading them
+    env = dict(os.environ, ROS_SECURITY_ENABLE="true", ROS_SECURITY_STRATEGY="Enforce",
+               ROS_SECURITY_KEYSTORE=str(tmp_path / "keystore"), ROS_SECURITY_ENCLAVE_OVERRIDE="/merge")
+    code = "import rclpy\nrclpy.init()\nrclpy.create_node('secured_probe')\nprint('created')"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert "created" not in out.stdout
+    assert "This Fast DDS version doesn't have the security libraries" in out.stderr, out.stderr[-2000:]

@@ -1,5 +1,6 @@
 """The package structure as a rule: a node package imports nothing of ours but merge_interfaces and merge_world
-(and itself), merge_world imports none of our packages, nobody but the tools imports sumo_bridge, and each
+(and itself), merge_world imports none of our packages, nobody but the tools (the offline tools and the launcher,
+whose benchmarks and summaries run the simulator or its metrics) imports sumo_bridge, and each
 package.xml declares exactly the packages of ours its code imports."""
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ def test_the_world_model_imports_none_of_our_packages_and_no_simulator():
 
 def test_only_the_tools_import_the_simulator_bridge():
     importers = [p for p in OURS - {"sumo_bridge"} if "sumo_bridge" in imported_top_levels(p)]
-    assert importers == ["merge_offline"], importers
+    assert sorted(importers) == ["merge_launch", "merge_offline"], importers
 
 
 @pytest.mark.parametrize("package", sorted(OURS - {"merge_interfaces"}))

@@ -388,7 +388,7 @@ def test_record_in_names_a_node_that_cannot_host_the_recorder():
     from graph_helpers import ROOT
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--record-in", "st_planner",
                            "--episodes", "1"], capture_output=True, text=True, timeout=60)
-    assert proc.returncode == 2 and "st_planner: config/graph.yaml gives it no node_class" in proc.stderr
+    assert proc.returncode == 2 and "st_planner: graph.yaml gives it no node_class" in proc.stderr
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--record-in", "gap_planner",
                            "--episodes", "1"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "gap_planner: not a node of agent combined" in proc.stderr

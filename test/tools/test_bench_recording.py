@@ -1,7 +1,6 @@
-"""scripts/bench_recording.py's accounting: a process tree's CPU time from /proc, and the per-arm figures."""
+"""merge_launch.bench_recording's accounting: a process tree's CPU time from /proc, and the per-arm figures."""
 from __future__ import annotations
 
-import importlib.util
 import os
 import signal
 import subprocess
@@ -9,10 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("bench_recording", ROOT / "scripts" / "bench_recording.py")
-bench_recording = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(bench_recording)
+from merge_launch import bench_recording
 
 BURN = "import time\nt = time.process_time()\nwhile time.process_time() - t < 0.5:\n    pass\ntime.sleep(60)\n"
 

@@ -1,25 +1,19 @@
-"""scripts/combined_breakdown.py accounts for every tick and every bit of jerk the evaluator measures."""
+"""merge_offline.combined_breakdown (scripts/combined_breakdown.py) accounts for every tick and every bit of jerk the
+evaluator measures."""
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
 
+from merge_offline.combined_breakdown import breakdown
 from merge_offline.evaluation import evaluate
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def load_script():
-    spec = importlib.util.spec_from_file_location("combined_breakdown", ROOT / "scripts" / "combined_breakdown.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_breakdown_matches_the_evaluator():
-    r = load_script().breakdown(ROOT / "models" / "heavy", "heavy", 2, 7, True)
+    r = breakdown(ROOT / "models" / "heavy", "heavy", 2, 7, True)
     ev = evaluate("combined", "heavy", 2, 7, 1, {"trained_on": "heavy"})
     assert r["ticks"] == sum(e["ticks"] for e in ev)
     assert r["mean_abs_jerk"] == pytest.approx(sum(e["mean_abs_jerk"] * e["ticks"] for e in ev) / r["ticks"])

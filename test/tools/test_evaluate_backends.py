@@ -1,6 +1,10 @@
 """Evaluation results are identical whatever the backend (local processes, a local Ray instance) and worker count."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 from merge_offline.evaluation import evaluate
 
 
@@ -45,3 +49,17 @@ def test_workers_take_the_callers_environment_and_fail_loudly_when_they_cannot_s
         evaluate("st", "low", 2, 123, workers=2)
     monkeypatch.undo()
     assert len(evaluate("st", "low", 2, 123, workers=2)) == 2   # the next call's workers start again
+
+
+def test_a_local_ray_instance_keeps_token_authentication():
+    """A user's RAY_AUTH_MODE=disabled is overridden, with one line, before a local Ray instance starts: its servers
+    listen on every interface (a fresh process: Ray's configuration is read once per process)."""
+    code = ("import os; from merge_offline.evaluation import _require_ray_token_auth; "
+            "from ray._raylet import AuthenticationMode, get_authentication_mode; _require_ray_token_auth(); "
+            "print(os.environ['RAY_AUTH_MODE'], get_authentication_mode() == AuthenticationMode.TOKEN)")
+    for mode, overridden in (("disabled", 1), ("token", 0)):
+        out = subprocess.run([sys.executable, "-c", code], env={**os.environ, "RAY_AUTH_MODE": mode},
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.split() == ["token", "True"], out.stdout
+        assert out.stderr.count("overridden to 'token'") == overridden, out.stderr

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from merge_offline.paper_tables import planner_hash
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -22,8 +24,6 @@ def test_tables_from_cached_cells(tmp_path):
     assert len(cells) == 5 + 9 + 9   # ST once per traffic model; RL and combined per (traffic, trained on)
     assert all(json.loads((cache / c).read_text())["workers"] == 1 for c in cells)
     # ST and combined cells are keyed by the planner configuration too (a changed default is evaluated afresh)
-    sys.path.insert(0, str(ROOT / "scripts"))
-    from reproduce_paper import planner_hash
     assert len({planner_hash("st"), planner_hash("combined")}) == 2 and planner_hash("rl") == ""
     assert all(f"-p{planner_hash(c.split('-')[0])}-" in c for c in cells if not c.startswith("rl-"))
     # (paper) values sit beside ours: heavy's ST crash rate cell

@@ -1,18 +1,16 @@
-"""scripts/select_models.py: the best seed by the held-out final evaluation is shipped; the shipped model competes
-with new runs even when its own run folder is gone (runs/ is not kept in git)."""
+"""merge_offline.selection (scripts/select_models.py): the best seed by the held-out final evaluation is shipped; the
+shipped model competes with new runs even when its own run folder is gone (runs/ is not kept in git)."""
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 from pathlib import Path
 
 import pytest
 
+from merge_offline import selection as select_models
+
 ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("select_models", ROOT / "scripts" / "select_models.py")
-select_models = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(select_models)
 
 
 def fake_run(runs: Path, seed: int, crash: float, ttm: float) -> None:

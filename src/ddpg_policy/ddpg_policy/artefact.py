@@ -12,11 +12,9 @@ with a message that names the problem.
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import json
 import math
 import os
-import subprocess
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,7 @@ import torch
 from torch import nn
 
 from merge_world.observation import PAPER_SPEC, ObservationSpec
+from merge_world.provenance import code_revision, sha256_file
 
 from .policy import JerkActor, TorchPolicy
 
@@ -129,25 +128,6 @@ def write_artefact(actor: JerkActor, directory: str | os.PathLike, meta: dict | 
     tmp.write_text(json.dumps(jsonable(metadata), indent=2, sort_keys=False) + "\n")
     os.replace(tmp, meta_path)
     return directory
-
-
-def code_revision() -> str:
-    """``git rev-parse HEAD`` of the checkout this package's source lives in (symlink install), else "unknown"."""
-    cwd = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    rev = out.stdout.strip()
-    return rev if out.returncode == 0 and rev else "unknown"
-
-
-def sha256_file(path: str | os.PathLike) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def jsonable(x: Any) -> Any:

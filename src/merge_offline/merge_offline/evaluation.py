@@ -101,6 +101,23 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
     return sorted(results, key=lambda r: r["seed"])
 
 
+def _require_ray_token_auth() -> None:
+    """RAY_AUTH_MODE=token for the local Ray instance this process starts (and the servers it spawns), whatever the
+    user's environment says: a RAY_AUTH_MODE=disabled (or any value but "token") is overridden, with one line."""
+    mode = os.environ.get("RAY_AUTH_MODE")
+    if mode == "token":
+        return
+    if mode is not None:
+        print(f"evaluation: RAY_AUTH_MODE={mode!r} overridden to 'token': a local Ray instance is never started "
+              f"without token authentication", file=sys.stderr, flush=True)
+    os.environ["RAY_AUTH_MODE"] = "token"
+    # the driver's RayConfig was read from the environment when ray was imported: without a refresh it would still
+    # say "disabled" and fail to talk to its own (token-mode) GCS; Ray's own default-on path does the same
+    # (ray/_private/authentication/authentication_token_setup.py _enable_token_auth)
+    from ray._raylet import Config
+    Config.initialize("")
+
+
 def _run_on_ray(jobs: list, workers: int, address: str | None) -> list[dict]:
     """Each job is a Ray task (one libsumo per worker process). address: an existing cluster, else a local one."""
     import ray
@@ -111,6 +128,11 @@ def _run_on_ray(jobs: list, workers: int, address: str | None) -> list[dict]:
         if address:
             ray.init(address=address, runtime_env=env, log_to_driver=False)
         else:
+            # A local instance: its servers cannot be bound to 127.0.0.1 in Ray 2.60 (ray.init maps a loopback node
+            # address to the machine's address, ray/_private/services.py resolve_ip_for_localhost, called by
+            # ray/_private/worker.py init for _node_ip_address; gcs_server and raylet listen on every interface),
+            # so anyone who can reach this machine could submit tasks to it: never without token authentication.
+            _require_ray_token_auth()
             ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, runtime_env=env)
     try:
         task = ray.remote(num_cpus=1)(_worker)

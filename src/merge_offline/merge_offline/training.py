@@ -19,8 +19,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import NormalActionNoise
 from torch import nn
 
-import sumo_bridge.gym_env  # noqa: F401  (registers the env id)
-from sumo_bridge.gym_env import ENV_ID, MergeEnv
+from sumo_bridge.gym_env import ENV_ID, MergeEnv   # importing sumo_bridge.gym_env registers the env id
 from merge_world.observation import build_observation
 
 from ddpg_policy.artefact import policy_from_sb3

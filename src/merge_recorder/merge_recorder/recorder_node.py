@@ -57,11 +57,9 @@ from __future__ import annotations
 
 import datetime as dt
 import fnmatch
-import hashlib
 import json
 import os
 import socket
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -74,6 +72,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from merge_world.config import ConfigError, share_dir
+from merge_world.provenance import code_revision, sha256_file
 from merge_world.ros_io import declare_params, make_executor, reject_unknown_params, stop_on_signals
 
 from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
@@ -162,23 +161,6 @@ class RecorderParams:
             raise ConfigError(f"recorder: must be > 0: {', '.join(bad)}")
 
 
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-def code_revision(root: Path) -> str:
-    try:
-        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5)
-        return out.stdout.strip() if out.returncode == 0 else f"unknown ({out.stderr.strip()[:200]})"
-    except (OSError, subprocess.SubprocessError) as exc:
-        return f"unknown ({exc})"
-
-
 class SequenceGaps:
     """Messages lost per topic, from the publication sequence numbers DDS gives every take: a publisher numbers its
     messages 1, 2, 3, ..., so on a topic with one publisher a jump from n to n + k means k - 1 messages never arrived.
@@ -245,7 +227,11 @@ class Recorder(Node):
         self.last_flush = time.monotonic()
         self.bridge_params_state = "pending"
         self._param_futures = None
-        self.write_start_metadata()
+        try:
+            self.write_start_metadata()
+        except OSError as exc:   # a full disk: the node goes on (the graph must not stall on it) and fails at close
+            self.errors += 1
+            self.get_logger().error(f"recorder: cannot write {self.path}: {exc}")
         self.gated: str | None = None      # the world-state type while its subscription is held back
         self.paused_topics: dict[str, str] | None = None   # while paused: topic -> type, to subscribe on resume
         self.pauses: list[list[int | None]] = []          # [start_ns, end_ns] of every pause
@@ -456,7 +442,7 @@ class Recorder(Node):
             "seeds": (f"{self.p.seed}..{self.p.seed + self.p.episodes - 1}"
                       if self.p.seed >= 0 and self.p.episodes > 0 else ""),
             "agent": self.p.agent,
-            "code_revision": code_revision(Path(__file__).resolve().parent),
+            "code_revision": code_revision(),
             "recorder_start_time": dt.datetime.fromtimestamp(self.started_ns * 1e-9, tz=dt.timezone.utc).isoformat(),
             "recorder_start_time_ns": str(self.started_ns),
             "host": socket.gethostname(),

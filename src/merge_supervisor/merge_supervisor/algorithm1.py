@@ -103,24 +103,39 @@ def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: Sup
     return "rl_safe"
 
 
+def rule_of(rollout: tuple | None, terminal_ok: bool | None, st_plan, cfg: SupervisorConfig) -> str | None:
+    """The rules of Algorithm 1 in their order, over what is known of a tick so far: ``rollout`` is rollout_check's
+    (states, commands, applied, unsafe step), ``terminal_ok`` terminal_check's verdict on the ST plan from x_n,
+    ``st_plan`` the ST plan from x_0. None while an input that the next rule reads is not known yet. The one
+    implementation of the rule order: decide() calls it with everything known, the node as its inputs arrive."""
+    if rollout is None or st_plan is None:
+        return None
+    if rollout[3] is not None:
+        return "rl_rollout_unsafe"
+    if terminal_ok is None:
+        return None
+    if not terminal_ok:
+        return "rl_terminal_unsafe"
+    return compare(rollout[0], rollout[2], st_plan, cfg)
+
+
+def controller_of(rule: str) -> str:
+    """Whose command a rule sends: the policy's for rl_safe, the ST plan's otherwise."""
+    return "rl" if rule == "rl_safe" else "st"
+
+
 def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_from: Callable[[WorldSnapshot], object],
            cfg: SupervisorConfig = SupervisorConfig(), model=None) -> Decision:
     """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command);
-    ``model``: the vehicle model (default the paper's)."""
+    ``model``: the vehicle model (default the paper's). The planner plans from x_n (a safe rollout only), then from
+    x_0."""
     t0 = time.perf_counter()
-    states, commands, applied, unsafe = rollout_check(x0, policy, cfg, model=model)
-    st0 = None
+    rollout = states, commands, _, unsafe = rollout_check(x0, policy, cfg, model=model)
     prediction = model.prediction if model is not None else PredictionParams()
-    if unsafe is not None:
-        rule = "rl_rollout_unsafe"
-    elif not terminal_check(states[-1], st_plan_from(states[-1]), cfg, prediction):
-        rule = "rl_terminal_unsafe"
-    else:
-        st0 = st_plan_from(x0)
-        rule = compare(states, applied, st0, cfg)
-    if rule == "rl_safe":
-        controller, jerk = "rl", commands[0]
-    else:
-        st0 = st0 if st0 is not None else st_plan_from(x0)
-        controller, jerk = "st", float(st0.jerk_command)
+    terminal_ok = None if unsafe is not None else \
+        terminal_check(states[-1], st_plan_from(states[-1]), cfg, prediction)
+    st0 = st_plan_from(x0)
+    rule = rule_of(rollout, terminal_ok, st0, cfg)
+    controller = controller_of(rule)
+    jerk = commands[0] if controller == "rl" else float(st0.jerk_command)
     return Decision(controller, rule, jerk, commands, states, unsafe, st0, time.perf_counter() - t0)

@@ -35,7 +35,8 @@ from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from .algorithm1 import SupervisorConfig, compare, plan_min_centre_clearance, rollout_check, terminal_check
+from .algorithm1 import SupervisorConfig, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
+    terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
 
@@ -234,7 +235,7 @@ class MergeSupervisor(Node):
     def try_decide(self) -> None:
         """Algorithm 1 as its inputs come: the rollout check and the terminal-state plan (lines 1-11) need only the
         world state and the RL plan, so they run while the ST planner is still planning; the ST plan decides
-        the rest. The rules and their order are decide()'s: the same command, earlier."""
+        the rest. The rules and their order are rule_of's, which decide() runs too: the same command, earlier."""
         c = self.cur
         if c is None or c.done:
             return
@@ -248,20 +249,13 @@ class MergeSupervisor(Node):
             return
         if c.rl is not None and c.rollout is None:
             self.check_rollout(c)
-        if c.st is None or c.rollout is None:
-            return
         t0 = time.perf_counter()
-        states, _, applied, unsafe = c.rollout
-        if unsafe is not None:
-            self.publish(c.st.jerk_command, "st", "rl_rollout_unsafe", t0)
-        elif c.terminal_ok is None:
-            return   # waiting for PlanFromState
-        elif not c.terminal_ok:
-            self.publish(c.st.jerk_command, "st", "rl_terminal_unsafe", t0)
-        else:
-            rule = compare(states, applied, Profile.from_msg(c.st), self.cfg)
-            self.publish(c.rl.jerk_command if rule == "rl_safe" else c.st.jerk_command,
-                         "rl" if rule == "rl_safe" else "st", rule, t0)
+        st = Profile.from_msg(c.st) if c.st is not None and c.rollout is not None else None
+        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg)
+        if rule is None:
+            return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
+        controller = controller_of(rule)
+        self.publish(c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
 
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""

@@ -1,0 +1,58 @@
+"""Evaluate an agent in-process over N episodes of a traffic model (parallel worker processes, one libsumo each).
+
+    scripts/evaluate.py --agent st --traffic heavy --episodes 500 --seed 0 --workers 2 --json runs/eval/st-heavy.json
+
+Episode k uses scenario seed seed + k, so results are identical whatever the worker count, and two agents evaluated
+with the same --seed see the same traffic (paired comparison).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from merge_world.cli import at_least
+from merge_world.provenance import provenance
+
+
+def main(argv=None) -> int:
+    from merge_offline.agents import AGENTS
+    from merge_offline.evaluation import evaluate
+    from sumo_bridge.metrics import format_summary, summarize
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--agent", default="st", choices=AGENTS + ("all",),
+                    help="'all': rl, st and combined on the same episodes (paired)")
+    ap.add_argument("--model", type=Path, help="RL artefact folder (default: models/<--trained-on>)")
+    ap.add_argument("--trained-on", default=None, help="traffic model whose shipped RL weights to use (default: --traffic)")
+    ap.add_argument("--traffic", default="heavy")
+    ap.add_argument("--episodes", type=at_least(1), default=100)
+    ap.add_argument("--seed", type=at_least(0), default=0)
+    ap.add_argument("--workers", type=at_least(1), default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--backend", default="local", choices=("local", "ray"))
+    ap.add_argument("--address", help="Ray cluster address (with --backend ray); default: a local Ray instance")
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args(argv)
+    prov = provenance(sys.argv if argv is None else [ap.prog, *argv])
+    options = {"trained_on": a.trained_on or a.traffic}
+    if a.model:
+        options["model_dir"] = str(a.model)
+    docs = []
+    for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
+        t0 = time.perf_counter()
+        results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address)
+        wall = time.perf_counter() - t0
+        s = summarize(results)
+        print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))
+        print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
+        docs.append({"agent": agent, "traffic": a.traffic, "episodes": a.episodes, "seed": a.seed,
+                     "rl_model": options.get("model_dir") or f"models/{options['trained_on']}" if agent != "st" else None,
+                     "workers": a.workers, "wall_s": wall, "code_revision": prov["code_revision"],
+                     "provenance": prov, **s,
+                     "per_episode": results})
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(docs[0] if len(docs) == 1 else docs, indent=1))
+    return 0

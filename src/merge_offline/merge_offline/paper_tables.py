@@ -1,0 +1,148 @@
+"""Reproduce the paper's Tables I, II and III: each cell (crash rate, mean absolute jerk, time to merge for RL, the
+ST solver and the combination) beside the paper's value, N episodes per cell, the three agents on the same seeds.
+
+    scripts/reproduce_paper.py --episodes 4000 --workers 2 --out docs/paper_tables.md
+
+Table III evaluates RL trained on medium on heavy and low traffic, and RL trained on moderate on slow and fast.
+The RL weights are the shipped models/<traffic>/ artefacts. Results are cached per evaluation in --cache so an
+interrupted run resumes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+from merge_world.cli import at_least
+
+# the paper's values: (crash rate %, mean abs jerk, time to merge) per agent
+PAPER = {
+    ("heavy", "heavy"): {"rl": (0.225, 0.352, 25.00), "st": (0.0, 1.105, 29.84), "combined": (0.0, 0.780, 28.79)},
+    ("medium", "medium"): {"rl": (0.8, 0.428, 22.13), "st": (0.0, 1.262, 28.64), "combined": (0.0, 0.686, 26.56)},
+    ("low", "low"): {"rl": (0.325, 0.288, 22.05), "st": (0.0, 1.074, 25.66), "combined": (0.0, 0.535, 23.70)},
+    ("slow", "heavy"): {"rl": (0.225, 0.352, 25.00), "st": (0.0, 1.105, 29.84), "combined": (0.0, 0.780, 28.79)},
+    ("moderate", "moderate"): {"rl": (0.55, 0.325, 17.43), "st": (0.0, 1.280, 20.34),
+                               "combined": (0.0, 0.561, 18.09)},
+    ("fast", "fast"): {"rl": (0.225, 0.431, 13.72), "st": (0.0, 1.153, 14.48), "combined": (0.0, 0.737, 14.43)},
+    ("heavy", "medium"): {"rl": (21.20, 0.479, 23.29), "st": (0.0, 1.105, 29.84), "combined": (0.175, 1.128, 24.70)},
+    ("low", "medium"): {"rl": (1.025, 0.545, 21.43), "st": (0.0, 1.074, 25.66), "combined": (0.05, 1.047, 22.80)},
+    ("slow", "moderate"): {"rl": (85.1, 0.838, 23.81), "st": (0.0, 1.105, 29.84), "combined": (0.0, 1.196, 24.40)},
+    ("fast", "moderate"): {"rl": (18.8, 0.558, 15.29), "st": (0.0, 1.153, 14.48), "combined": (0.0, 0.651, 15.48)},
+}
+TABLES = [
+    ("Table I: traffic density", [("heavy", "heavy"), ("medium", "medium"), ("low", "low")]),
+    ("Table II: traffic speed", [("slow", "heavy"), ("moderate", "moderate"), ("fast", "fast")]),
+    ("Table III: out of distribution (evaluated on / RL trained on)",
+     [("heavy", "medium"), ("low", "medium"), ("slow", "moderate"), ("fast", "moderate")]),
+]
+AGENTS = ("rl", "st", "combined")
+SAME_AS = {"slow": "heavy"}   # config/traffic_models.yaml: "slow" is an alias of "heavy": evaluated once
+
+
+def model_hash(trained_on: str) -> str:
+    """First 12 hex digits of the sha256 of the shipped actor for a traffic model."""
+    import hashlib
+
+    from merge_offline.agents import default_model_dir
+    return hashlib.sha256((default_model_dir(trained_on) / "actor.pt").read_bytes()).hexdigest()[:12]
+
+
+def planner_hash(agent: str) -> str:
+    """First 12 hex digits of the sha256 of the ST planner's and the supervisor's configuration an agent plans with
+    ('' for RL alone): a changed planner default is evaluated afresh, not served from an old cell."""
+    import dataclasses
+    import hashlib
+
+    from merge_offline.agents import default_st_config
+    from merge_supervisor.algorithm1 import SupervisorConfig
+    if agent == "rl":
+        return ""
+    cfg = {"st": dataclasses.asdict(dataclasses.replace(default_st_config(), warmup=False))}
+    if agent == "combined":
+        cfg["supervisor"] = dataclasses.asdict(SupervisorConfig())
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def main(argv=None) -> int:
+    from merge_offline.evaluation import evaluate
+    from merge_world.provenance import code_revision
+    from sumo_bridge.metrics import summarize
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=at_least(1), default=4000, help="episodes per cell (the paper: 4000)")
+    ap.add_argument("--seed", type=at_least(0), default=1_000_000,
+                    help="first scenario seed (held out from training evals)")
+    ap.add_argument("--workers", type=at_least(1), default=2)
+    ap.add_argument("--out", type=Path, default=Path("docs/paper_tables.md"))
+    ap.add_argument("--cache", type=Path, default=Path("runs/paper"))
+    ap.add_argument("--agents", nargs="+", choices=AGENTS, default=list(AGENTS),
+                    help="evaluate only these (e.g. st while the RL weights train); the report needs all three")
+    ap.add_argument("--trained-on", nargs="+", default=None, metavar="TRAFFIC",
+                    help="evaluate only the cells whose RL was trained on these models (the others stay cached)")
+    a = ap.parse_args(argv)
+    a.cache.mkdir(parents=True, exist_ok=True)
+    summaries: dict = {}
+    t_start = time.perf_counter()
+    for _, cells in TABLES:
+        for traffic, trained_on in cells:
+            for agent in AGENTS:
+                # the ST solver has no training distribution: one evaluation per traffic model serves every table
+                key = (SAME_AS.get(traffic, traffic), "-" if agent == "st" else trained_on, agent)
+                if key in summaries or agent not in a.agents or \
+                        (a.trained_on and agent != "st" and trained_on not in a.trained_on):
+                    continue
+                # cached per weights and planner configuration: a re-trained model or a changed planner default
+                # is evaluated afresh
+                weights = "" if agent == "st" else "-w" + model_hash(trained_on)
+                planner = (h := planner_hash(agent)) and "-p" + h
+                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-n{a.episodes}-s{a.seed}.json"
+                if f.is_file():
+                    summaries[key] = json.loads(f.read_text())
+                    continue
+                t0 = time.perf_counter()
+                res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on})
+                s = summarize(res)
+                s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
+                         trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None)
+                f.write_text(json.dumps(s, indent=1))
+                summaries[key] = s
+                print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
+                      f"jerk {s['mean_abs_jerk']:.3f}  ttm {s['time_to_merge']:.2f}  ({s['wall_s']:.0f} s)",
+                      flush=True)
+    if set(a.agents) != set(AGENTS) or a.trained_on:
+        print("partial run (--agents): no report written")
+        return 0
+    lines = ["# The paper's tables, reproduced", "",
+             f"{a.episodes} episodes per cell, scenario seeds {a.seed}..{a.seed + a.episodes - 1} (the same episodes "
+             f"for the three agents), code revision `{code_revision()}`, "
+             f"generated by `scripts/reproduce_paper.py --episodes {a.episodes} --seed {a.seed}`, "
+             f"{(time.perf_counter() - t_start) / 60:.0f} min of this run's wall time; the cells' own evaluations "
+             f"(each cell's wall_s, whichever run computed it) {sum(v.get('wall_s', 0) for v in summaries.values()) / 60:.0f}"
+             f" min in all (worker counts: {', '.join(sorted({str(v.get('workers', 'not recorded')) for v in summaries.values()}))})."
+             " Each cell: ours (paper). "
+             "Crash-rate intervals are 95% Wilson intervals.", ""]
+
+    def fmt(v, digits):
+        return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+    for title, cells in TABLES:
+        lines += [f"## {title}", "", "| traffic | metric | RL | ST | Combined |", "|---|---|---|---|---|"]
+        for traffic, trained_on in cells:
+            label = traffic if traffic == trained_on else f"{traffic} (= {trained_on})" \
+                if SAME_AS.get(traffic) == trained_on else f"{traffic} (RL trained on {trained_on})"
+            ss = {ag: summaries[(SAME_AS.get(traffic, traffic), "-" if ag == "st" else trained_on, ag)] for ag in AGENTS}
+            paper = PAPER[(traffic, trained_on)]
+            crash = []
+            for ag in AGENTS:
+                lo, hi = ss[ag]["crash_rate_ci95"]
+                crash.append(f"{100 * ss[ag]['crash_rate']:.3f}% [{100 * lo:.2f}, {100 * hi:.2f}] ({paper[ag][0]}%)")
+            lines.append(f"| {label} | crash rate | " + " | ".join(crash) + " |")
+            lines.append("| | mean abs jerk | " + " | ".join(
+                f"{fmt(ss[ag]['mean_abs_jerk'], 3)} ({paper[ag][1]})" for ag in AGENTS) + " |")
+            lines.append("| | time to merge (s) | " + " | ".join(
+                f"{fmt(ss[ag]['time_to_merge'], 2)} ({paper[ag][2]})" for ag in AGENTS) + " |")
+        lines.append("")
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    a.out.write_text("\n".join(lines))
+    print(f"wrote {a.out}")
+    return 0
