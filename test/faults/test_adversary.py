@@ -2,9 +2,11 @@
 ticks ahead, behind and repeated, NaN, 10,000 vehicles, a flood of repeats; empty, mismatched and too short plans;
 a plan with a huge jerk_command. Every node survives, and the episodes' outcomes, ticks and jerks equal the same
 seeds' run without the injector (the in-process agent, which the graph equals). Quick: generous deadlines and a
-200 msg/s flood; --full: the default deadlines and 1000 msg/s. Not covered: a consistent fake stream of valid world
-states (k + 50 after every real k), which the planners follow beside the real one but which still displaces the
-supervisor's current tick; only authenticated writers (DDS security) rule that out."""
+200 msg/s flood; --full: the default deadlines and 1000 msg/s. Not passed yet, so off (FAKE_STREAM): a consistent
+fake stream of valid world states (ticks k + 1000 and k + 1001 after every real k, which confirms itself). The
+nodes follow it beside the real one and the supervisor decides both, but in about one run in three a real tick
+still misses a plan (a bridge fallback) or an episode's jerk differs; only authenticated writers (DDS security,
+which the wheels lack) rule such a writer out."""
 from __future__ import annotations
 
 import copy
@@ -18,12 +20,14 @@ import pytest
 import rclpy
 from merge_interfaces.msg import SpeedProfile, VehicleState, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 
 from graph_helpers import ROOT
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TRAFFIC, SEED, EPISODES = "heavy", 7, 2
+FAKE_STREAM = False   # the consistent fake stream: see the module doc
 
 
 class Injector:
@@ -35,7 +39,15 @@ class Injector:
                        for i in range(10_000)]
         self.world = node.create_publisher(WorldState, "/merge/world_state", QOS)
         self.plans = [node.create_publisher(SpeedProfile, t, QOS) for t in ("/merge/st_plan", "/merge/rl_plan")]
-        self.sub = node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS)
+        # it listens from the run's first tick on: were it among the world state's readers when the bridge starts,
+        # the bridge could start before a node, whose first tick could then be an injected one (nodes trust the
+        # first tick they see; see merge_world.guard.TickSequence)
+        self.sub = None
+        self.clock = node.create_subscription(Clock, "/clock", self.on_clock, QOS)
+
+    def on_clock(self, _msg) -> None:
+        if self.sub is None:
+            self.sub = self.node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS)
 
     def on_world(self, w: WorldState) -> None:
         if w.header.frame_id == "injected" or (self.last is not None and (w.episode_id, w.tick) ==
@@ -49,7 +61,10 @@ class Injector:
         nan.tick = crowd.tick = w.tick + 1   # the real next tick: read, not a mere repeat (which goes unread)
         nan.ego.speed = math.nan
         crowd.vehicles = self.ghosts
-        for m in (ahead, behind, nan, crowd):
+        fake = [copy.deepcopy(self.last) for _ in range(2 if FAKE_STREAM else 0)]
+        for i, m in enumerate(fake):
+            m.tick = w.tick + 1000 + i
+        for m in (ahead, behind, nan, crowd, *fake):
             self.world.publish(m)
         empty = SpeedProfile(episode_id=w.episode_id, tick=w.tick, planner="x", feasible=True)
         mismatched = SpeedProfile(episode_id=w.episode_id, tick=w.tick, planner="x", feasible=True,
@@ -104,7 +119,9 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, deadlines):
     finally:
         if run.poll() is None:
             run.kill()
-        ros.destroy_subscription(inj.sub)
+        ros.destroy_subscription(inj.clock)
+        if inj.sub is not None:
+            ros.destroy_subscription(inj.sub)
     assert run.returncode == 0, log[-4000:]
     assert inj.sent > 500, f"the injector sent only {inj.sent} messages"
     graph = json.loads(out.read_text())
@@ -112,7 +129,7 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, deadlines):
     for g, l in zip(graph["episodes"], reference, strict=True):
         assert (g["seed"], g["outcome"], g["ticks"]) == (l["seed"], l["outcome"], l["ticks"]), (g, l)
         assert g["mean_abs_jerk"] == pytest.approx(l["mean_abs_jerk"], abs=1e-9)
-        assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0, g
+        assert g["fallback_commands"] == 0 and (g["rejected_commands"] > 0) == FAKE_STREAM, g
     dropped = graph["summary"]["dropped_inputs"]
     for reason in ("st_planner/unconfirmed_jump", "st_planner/backwards", "st_planner/non_finite",
                    "st_planner/too_many_vehicles", "st_planner/repeated", "merge_supervisor/too_short",

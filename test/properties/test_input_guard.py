@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from hypothesis import given, settings, strategies as st
 from merge_interfaces.msg import JerkCommand, SpeedProfile, VehicleState, WorldState
 
@@ -97,35 +99,69 @@ def test_the_tick_sequence():
     assert seq.check(4, 3).startswith("unconfirmed_jump")            # ticks 2 and 3 lost ...
     assert seq.check(4, 4) is None                                   # ... the next one confirms the jump
     assert seq.check(5, 12).startswith("unconfirmed_jump") and seq.check(5, 13) is None
-    seq.unusable(5, 14)                                              # tick 14 came broken (NaN) ...
+    seq.refuse(5, 14)                                                # tick 14 came broken (NaN) ...
     assert seq.check(5, 15) is None                                  # ... so 15 is no jump
-    seq.unusable(5, 90)                                              # a broken message far ahead ...
+    seq.refuse(5, 90)                                                # a broken message far ahead ...
     assert seq.check(5, 16) is None                                  # ... changes nothing either
+    assert seq.check(5, 10).startswith("backwards")                  # ticks behind are never acted on ...
+    assert seq.check(5, 11).startswith("backwards")                  # ... even when they go on
+    assert seq.check(5, 17) is None
 
 
-def test_a_consistent_fake_stream_never_mutes_the_real_one():
-    """An injector that answers every real tick k with a copy at k + 50 builds a stream of its own: it is
-    followed too, and every real tick is still acted on."""
-    seq, real = TickSequence(), []
+@pytest.mark.parametrize("burst", [1, 2, 3])
+def test_a_consistent_fake_stream_never_mutes_the_real_one(burst):
+    """An injector that answers every real tick k with copies at k + 50 (a burst of consecutive ones, which
+    confirms its own jump) builds a stream of its own: it is followed beside the real one, and every real tick is
+    still acted on."""
+    seq, real, fake = TickSequence(), [], []
     for k in range(200):
         real.append(seq.check(1, k) is None)
-        seq.check(1, k + 50)
+        fake += [seq.check(1, k + 50 + i) is None for i in range(burst)]
     assert all(real)
     seq.check(7, 0)                                                  # a fake new episode ...
     assert seq.check(1, 200) is None                                 # ... does not stop the real one either
+    for e in range(100, 120):                                        # nor does a burst of them
+        seq.check(e, 0)
+    assert seq.check(1, 201) is None
+
+
+def test_streams_are_bounded_and_the_least_established_goes_first():
+    seq = TickSequence(max_streams=3)
+    for k in range(10):
+        assert seq.check(1, k) is None
+    for e in (5, 6, 7, 8):
+        assert seq.check(e, 0) is None
+    assert len(seq.streams) == 3 and seq.check(1, 10) is None        # the established stream stayed
 
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 20)), max_size=40))
-def test_accepted_ticks_only_go_forward_in_their_episode(stream):
-    seq, accepted = TickSequence(), []
+def test_a_message_is_acted_on_only_when_it_continues_a_stream_or_goes_beyond_its_episodes_streams(stream):
+    seq = TickSequence()
     for e, k in stream:
+        before = [list(s) for s in seq.streams.values()]
         if seq.check(e, k) is None:
-            accepted.append((e, k))
-    assert len(accepted) == len(set(accepted))                       # no tick acted on twice
-    for e in {e for e, _ in accepted}:                               # and in each episode, only forward
-        ticks = [k for ep, k in accepted if ep == e]
-        assert ticks == sorted(ticks)
+            continues = any(s[0] == e and s[1] == k - 1 for s in before)
+            assert continues or all(s[1] < k for s in before if s[0] == e), (e, k, before)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.integers(1, 40), st.integers(0, 2), st.integers(0, 90)), max_size=30))
+def test_every_real_tick_is_acted_on_whatever_else_arrives(noise):
+    """The bridge's ticks 0..40 of episode 1, with other messages (any episode 0..2, any tick) in between once it
+    has begun: every real (episode, tick) is acted on, by the real message or by an identical copy before it. (A
+    node trusts the first message it sees: a writer there before the bridge's first tick is not covered.)"""
+    seq, acted = TickSequence(), set()
+    at = {}
+    for pos, e, k in noise:
+        at.setdefault(pos, []).append((e, k))
+    for k in range(41):
+        for e2, k2 in at.get(k, []):
+            if seq.check(e2, k2) is None:
+                acted.add((e2, k2))
+        if seq.check(1, k) is None:
+            acted.add((1, k))
+    assert {(1, k) for k in range(41)} <= acted
 
 
 @settings(max_examples=200, deadline=None)

@@ -13,7 +13,7 @@ from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
 from merge_world.guard import Drops
 from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
-    speed_profile_msg, subscribe_when_connected
+    speed_profile_msg, subscribe_when_connected, world_qos
 from merge_world.rollout import policy_rollout
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
@@ -63,8 +63,8 @@ class PolicyNode(Node):
         subscribe_when_connected(self, lambda: self.route.path is not None
                                  and any(p.get_subscription_count() > 0 for p in outputs),
                                  f"the route and a reader of {' or '.join(p.topic_name for p in outputs)}",
-                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops), qos,
-                                 raw=True)
+                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops),
+                                 world_qos(), raw=True)
         self.get_logger().info(f"policy from {model_dir}")
 
     def on_world(self, data: bytes) -> None:

@@ -7,8 +7,10 @@ local: the ``terminal_planner`` plug-in, by default st_planner's, configured fro
 file: the same plan without a DDS round trip per tick).
 Out: command_topic (JerkCommand) and decision_topic (MergeDecision: controller and rule).
 
-Only plans that answer the current (episode, tick) are used; a plan that overtakes its world state is kept for it
-(the planners can get the state first). Fallbacks, each counted and reported in the decision's
+Only plans that answer a pending (episode, tick) are used; a plan that overtakes its world state is kept for it
+(the planners can get the state first). Every tick of every stream the world input follows is decided on its own
+(a writer beside the bridge cannot displace the bridge's tick); a newer tick of the same stream supersedes an
+undecided older one. Fallbacks, each counted and reported in the decision's
 rule: no RL plan by ``input_deadline`` -> the ST plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
 -fallback_decel ("st_missing"); the terminal-state service unanswered by the deadline -> treated as unsafe -> ST
 ("rl_terminal_unanswered"); an infeasible ST plan is still the ST plan (it is the planner's safe braking profile).
@@ -16,6 +18,7 @@ mode "st" / "rl" passes one planner's command through the same checks of tick an
 """
 from __future__ import annotations
 
+import collections
 import importlib
 import time
 from dataclasses import dataclass
@@ -27,7 +30,7 @@ from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_y
 from merge_world.guard import Drops, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
-    run_node, snapshot_to_msg, subscribe_when_connected
+    run_node, snapshot_to_msg, subscribe_when_connected, world_qos
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
     ST_PLAN_TOPIC, WORLD_TOPIC
@@ -39,6 +42,7 @@ from .algorithm1 import SupervisorConfig, controller_of, plan_min_centre_clearan
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
+TICKS_PENDING = 8      # undecided ticks held at once: one per tick stream the world input follows
 
 
 @dataclass(frozen=True)
@@ -168,9 +172,10 @@ class MergeSupervisor(Node):
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
                                  ("the route, " if needs_route else "") + "a reader of the command and a writer of "
                                  "each plan", WorldState,
-                                 self.p.world_topic, guarded(self, self.on_world, self.drops), qos, raw=True)
+                                 self.p.world_topic, guarded(self, self.on_world, self.drops), world_qos(), raw=True)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
-        self.cur: TickInputs | None = None
+        self.pending: dict[tuple[int, int], TickInputs] = {}   # undecided ticks, oldest first
+        self.decided: collections.deque = collections.deque(maxlen=TICKS_PENDING)   # the newest decided ticks
         self.early: dict[tuple[int, int], dict[str, SpeedProfile]] = {}   # plans that came before their world state
         self.last_plan_tick: dict[str, int] = {}   # the newest plan's tick per input, for the fallback warnings
         self.create_timer(0.005, guarded(self, self.on_timer, self.drops))
@@ -185,9 +190,9 @@ class MergeSupervisor(Node):
             self.local_planner.plan(states[-1])
 
     # ------------------------------------------------------------------ inputs
-    def matches(self, m) -> bool:
-        return self.cur is not None and not self.cur.done and (m.episode_id, m.tick) == (
-            self.cur.world.episode_id, self.cur.world.tick)
+    def tick_of(self, m) -> TickInputs | None:
+        """The pending tick a message answers, or None."""
+        return self.pending.get((m.episode_id, m.tick))
 
     def drop(self, what: str, msg, why: str) -> None:
         self.drops.add(why)
@@ -203,10 +208,14 @@ class MergeSupervisor(Node):
         except ValueError as exc:
             self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
             return
-        self.cur = TickInputs(msg, time.monotonic(), snap)
-        early = self.early.pop((msg.episode_id, msg.tick), {})
-        self.cur.st, self.cur.rl = early.get("st"), early.get("rl")
-        self.try_decide()
+        key = (msg.episode_id, msg.tick)
+        self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick: superseded
+        c = self.pending[key] = TickInputs(msg, time.monotonic(), snap)
+        while len(self.pending) > TICKS_PENDING:
+            self.pending.pop(next(iter(self.pending)))
+        early = self.early.pop(key, {})
+        c.st, c.rl = early.get("st"), early.get("rl")
+        self.try_decide(c)
 
     def on_st(self, msg: SpeedProfile) -> None:
         self.on_plan(msg, "st")
@@ -221,10 +230,11 @@ class MergeSupervisor(Node):
             self.drop(f"{which} plan", msg, why)
             return
         self.last_plan_tick[which] = msg.tick
-        if self.matches(msg):
-            setattr(self.cur, which, msg)
-            self.try_decide()
-        elif self.cur is None or (msg.episode_id, msg.tick) != (self.cur.world.episode_id, self.cur.world.tick):
+        c = self.tick_of(msg)
+        if c is not None:
+            setattr(c, which, msg)
+            self.try_decide(c)
+        elif (msg.episode_id, msg.tick) not in self.decided:   # a plan of a decided tick came late: unused
             # A plan can overtake the world state it answers (the planners got it first): kept for that tick.
             # Plans of ticks that never come (stale, or another episode's) leave with the oldest entries.
             self.early.setdefault((msg.episode_id, msg.tick), {})[which] = msg
@@ -232,20 +242,19 @@ class MergeSupervisor(Node):
                 self.early.pop(next(iter(self.early)))
 
     # ------------------------------------------------------------------ decision
-    def try_decide(self) -> None:
+    def try_decide(self, c: TickInputs) -> None:
         """Algorithm 1 as its inputs come: the rollout check and the terminal-state plan (lines 1-11) need only the
         world state and the RL plan, so they run while the ST planner is still planning; the ST plan decides
         the rest. The rules and their order are rule_of's, which decide() runs too: the same command, earlier."""
-        c = self.cur
-        if c is None or c.done:
+        if c.done:
             return
         if self.p.mode == "st":
             if c.st is not None:
-                self.publish(c.st.jerk_command, "st", "st_only")
+                self.publish(c, c.st.jerk_command, "st", "st_only")
             return
         if self.p.mode == "rl":
             if c.rl is not None:
-                self.publish(c.rl.jerk_command, "rl", "rl_only")
+                self.publish(c, c.rl.jerk_command, "rl", "rl_only")
             return
         if c.rl is not None and c.rollout is None:
             self.check_rollout(c)
@@ -255,7 +264,7 @@ class MergeSupervisor(Node):
         if rule is None:
             return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
         controller = controller_of(rule)
-        self.publish(c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
+        self.publish(c, c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
 
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""
@@ -274,15 +283,14 @@ class MergeSupervisor(Node):
         elif unsafe is None:
             c.waiting_terminal = True
             c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
-            self.send_terminal_request()
+            self.send_terminal_request(c)
         c.compute_s += time.perf_counter() - t0
 
-    def send_terminal_request(self) -> None:
+    def send_terminal_request(self, c: TickInputs) -> None:
         # Service discovery can finish after topic discovery (first ticks, a restarted planner): the request waits
         # for the server until the input deadline instead of being declared unanswered at once, so the decision does
         # not depend on discovery timing.
-        c = self.cur
-        if c is None or c.done or c.terminal_request is None or not self.terminal_client.service_is_ready():
+        if c.done or c.terminal_request is None or not self.terminal_client.service_is_ready():
             return
         key = (c.world.episode_id, c.world.tick)
         fut = self.terminal_client.call_async(c.terminal_request)
@@ -290,9 +298,9 @@ class MergeSupervisor(Node):
         fut.add_done_callback(guarded(self, lambda f, key=key: self.on_terminal(f, key), self.drops))
 
     def on_terminal(self, future, key) -> None:
-        c = self.cur
-        if c is None or c.done or (c.world.episode_id, c.world.tick) != key:
-            return  # answered too late: the tick was already decided
+        c = self.pending.get(key)
+        if c is None or c.done:
+            return  # answered too late: the tick was already decided (or superseded)
         c.waiting_terminal = False
         t0 = time.perf_counter()
         plan = future.result().plan
@@ -302,28 +310,32 @@ class MergeSupervisor(Node):
         c.terminal_ok = why is None and terminal_check(c.rollout[0][-1], Profile.from_msg(plan), self.cfg,
                                                        self.vehicle.prediction)
         c.compute_s += time.perf_counter() - t0
-        self.try_decide()
+        self.try_decide(c)
 
     def on_timer(self) -> None:
-        self.send_terminal_request()
-        c = self.cur
-        if c is None or c.done or time.monotonic() - c.received < self.p.input_deadline:
-            return
+        for c in list(self.pending.values()):
+            self.send_terminal_request(c)
+            if not c.done and time.monotonic() - c.received >= self.p.input_deadline:
+                self.fall_back(c)
+
+    def fall_back(self, c: TickInputs) -> None:
+        """The input deadline passed: the ST plan when it came, else a jerk-limited brake."""
         missing = [w for w in ("rl", "st") if getattr(c, w) is None and self.p.mode in ("combined", w)]
         self.get_logger().warning(
             f"episode {c.world.episode_id} tick {c.world.tick}: deadline {self.p.input_deadline} s passed without "
             f"{' and '.join(missing) + ' plan' if missing else 'the terminal-state plan'} (newest plan ticks "
             f"{self.last_plan_tick}, early plans held for {sorted(self.early)})", throttle_duration_sec=1.0)
         if c.st is not None:
-            self.publish(c.st.jerk_command, "st", "rl_terminal_unanswered" if c.waiting_terminal else "rl_missing")
+            self.publish(c, c.st.jerk_command, "st", "rl_terminal_unanswered" if c.waiting_terminal else "rl_missing")
         else:  # nothing safe to follow (and RL never runs unsupervised in combined mode): brake within the limits
             e = c.snapshot.ego
-            self.publish(braking_jerk(e.accel, self.p.fallback_decel, c.snapshot.dt, self.vehicle.limits), "fallback",
-                         "rl_missing" if self.p.mode == "rl" else "st_missing")
+            self.publish(c, braking_jerk(e.accel, self.p.fallback_decel, c.snapshot.dt, self.vehicle.limits),
+                         "fallback", "rl_missing" if self.p.mode == "rl" else "st_missing")
 
-    def publish(self, jerk: float, controller: str, rule: str, t0: float | None = None) -> None:
-        c = self.cur
+    def publish(self, c: TickInputs, jerk: float, controller: str, rule: str, t0: float | None = None) -> None:
         c.done = True
+        self.pending.pop((c.world.episode_id, c.world.tick), None)
+        self.decided.append((c.world.episode_id, c.world.tick))
         w = c.world
         cmd = JerkCommand(episode_id=w.episode_id, tick=w.tick, jerk=float(jerk), source=controller, reason=rule)
         cmd.header = w.header

@@ -49,7 +49,7 @@ def world_state_problem(msg, limits: GuardLimits = LIMITS, sensed: bool = True) 
         return "non_finite: dt, merge_s, goal_s or sensor_range"
     if not 0 < msg.dt <= limits.max_dt:
         return f"out_of_range: dt {msg.dt!r}"
-    if not (0 < msg.sensor_range and abs(msg.merge_s) <= limits.max_coordinate and
+    if not (0 < msg.sensor_range <= limits.max_coordinate and abs(msg.merge_s) <= limits.max_coordinate and
             abs(msg.goal_s) <= limits.max_coordinate and msg.merge_s < msg.goal_s):
         return "out_of_range: sensor_range, merge_s or goal_s"
     if len(msg.vehicles) > limits.max_vehicles:
@@ -115,64 +115,81 @@ def command_problem(msg) -> str | None:
 @dataclass
 class TickSequence:
     """Which (episode, tick) a node may act on: the streams of ticks it follows. A message is acted on when it
-    continues a stream (tick k + 1 after k in that stream's episode), starts a new episode (a larger episode id, at
-    tick 0), or is the first one seen (a node may start mid-episode). A repeated or older tick of a stream is
-    dropped. A jump (ticks skipped, an episode entered after its start) is not acted on when it comes: it is
-    remembered, and it starts a stream of its own once the next message continues it (the ticks between were
-    lost). A message from elsewhere can so start a stream of its own, but never stop the real one: every stream
-    that goes on is answered (an answer to a tick the bridge is not at is rejected there), so no injected tick,
-    however far ahead, and no consistent fake stream, mutes the real ticks. At most ``max_streams`` are followed; the
-    one continued least recently is let go first. (DDS's publication sequence numbers could tell the writers apart,
-    but rclpy's EventsExecutor cannot deliver MessageInfo to a callback.)"""
-    max_streams: int = 4
-    streams: dict = field(default_factory=dict)     # episode -> its stream's last tick (one stream per episode)
-    used: dict = field(default_factory=dict)        # episode -> when the stream was last continued (a counter)
-    pending: tuple[int, int] | None = None          # a jump seen, waiting for its confirmation
+    continues a stream (tick k + 1 of a stream at k, in its episode), starts a new episode (a larger episode id than
+    any followed, at tick 0), or is the first one seen (a node may start mid-episode). A tick that repeats or goes
+    behind the streams of its episode is dropped. A jump (ticks skipped, an episode entered after its start) is not
+    acted on when it comes: it is remembered, and it starts a stream of its own once the next message continues it
+    (the ticks between were lost). Jumps only go forward: above every stream of the episode.
+
+    A writer other than the bridge can so start a stream of its own, but never stop the real one: several streams
+    of one episode are followed side by side, and every one that goes on is answered (an answer to a tick the bridge
+    is not at is rejected there), so no injected tick, however far ahead, and no consistent fake stream, mutes the
+    real ticks (a node trusts the first tick it sees: a writer that reaches a node before the bridge's first tick
+    can hold it until the next episode; the bridge starts only once every node subscribes). At most
+    ``max_streams`` are followed; the one continued least often is let go first, then the one continued least
+    recently, so that a burst of short streams never displaces an established one. The last ``max_candidates``
+    unconfirmed ticks are remembered. (DDS's publication sequence numbers could tell the writers apart, but rclpy's
+    EventsExecutor cannot deliver MessageInfo to a callback.)"""
+    max_streams: int = 8
+    max_candidates: int = 16
+    streams: dict = field(default_factory=dict)     # stream id -> [episode, last tick, messages, last use]
+    candidates: list = field(default_factory=list)  # unconfirmed (episode, tick), oldest first
     clock: int = 0
+
+    def _continued(self, episode: int, tick: int):
+        return next((sid for sid, s in self.streams.items() if s[0] == episode and s[1] == tick - 1), None)
 
     def problem(self, episode: int, tick: int) -> str | None:
         """None when (episode, tick) may be acted on; else the reason it is dropped."""
-        if not self.streams:
+        if not self.streams or self._continued(episode, tick) is not None:
             return None
-        last = self.streams.get(episode)
-        if last is not None:
-            if tick == last + 1:
-                return None
-            if tick <= last:
-                return f"{'repeated' if tick == last else 'backwards'}: episode {episode} tick {tick} (last {last})"
-        elif tick == 0 and episode > max(self.streams):
+        lasts = [s[1] for s in self.streams.values() if s[0] == episode]
+        newest = max(s[0] for s in self.streams.values())
+        if tick in lasts:
+            return f"repeated: episode {episode} tick {tick}"
+        if not lasts and tick == 0 and episode > newest:
             return None                               # a new episode starts
-        elif episode < max(self.streams) and tick == 0:
-            return f"backwards: episode {episode} (last {max(self.streams)})"
-        if self.pending == (episode, tick - 1):
-            return None   # it continues the jump seen before: the stream confirms it
+        if (lasts and tick < max(lasts)) or (not lasts and episode < newest):
+            # never a stream: its ticks would be those the streams ahead already had, each planned afresh from
+            # another world (the key (episode, tick) is what every answer is matched by)
+            return f"backwards: episode {episode} tick {tick} (" + (
+                f"last {max(lasts)})" if lasts else f"newest episode {newest})")
+        if (episode, tick - 1) in self.candidates:
+            return None   # it continues a jump seen before: a stream confirms it
         return f"unconfirmed_jump: episode {episode} tick {tick}" + (
-            f" after tick {last}" if last is not None else f" (episodes followed: {sorted(self.streams)})")
+            f" after tick {max(lasts)}" if lasts else f" (episodes followed: {sorted({s[0] for s in self.streams.values()})})")
 
     def accept(self, episode: int, tick: int) -> None:
         self.clock += 1
-        self.streams[episode] = tick
-        self.used[episode] = self.clock
-        self.pending = None
+        sid = self._continued(episode, tick)
+        if sid is None:
+            sid = self.clock
+            self.streams[sid] = [episode, tick, 0, 0]
+        s = self.streams[sid]
+        s[1], s[2], s[3] = tick, s[2] + 1, self.clock
+        if (episode, tick - 1) in self.candidates:
+            self.candidates.remove((episode, tick - 1))
         while len(self.streams) > self.max_streams:
-            stale = min(self.used, key=self.used.get)
-            del self.streams[stale], self.used[stale]
+            others = [k for k in self.streams if k != sid]
+            del self.streams[min(others, key=lambda k: (self.streams[k][2], self.streams[k][3]))]
+
+    def refuse(self, episode: int, tick: int) -> None:
+        """A message of this (episode, tick) is not acted on (out of sequence, or broken): a jump, or a broken tick
+        of a stream, is remembered, so that the next tick continues it into a stream (a broken tick of the real
+        stream so makes the one after it no jump)."""
+        why = self.problem(episode, tick)
+        if (why is None or why.startswith("unconfirmed_jump")) and (episode, tick) not in self.candidates:
+            self.candidates.append((episode, tick))
+            del self.candidates[:-self.max_candidates]
 
     def check(self, episode: int, tick: int) -> str | None:
-        """problem() and, when there is none, accept(); a jump is remembered for its confirmation."""
+        """problem() and, when there is none, accept(); else refuse()."""
         why = self.problem(episode, tick)
         if why is None:
             self.accept(episode, tick)
-        elif why.startswith("unconfirmed_jump"):
-            self.pending = (episode, tick)
+        else:
+            self.refuse(episode, tick)
         return why
-
-    def unusable(self, episode: int, tick: int) -> None:
-        """A message of this (episode, tick) came but failed the schema checks: the tick after it is then no jump
-        (the stream went on; that tick was broken), however it counts for nothing else."""
-        why = self.problem(episode, tick)
-        if why is None or why.startswith("unconfirmed_jump"):
-            self.pending = (episode, tick)
 
 
 @dataclass

@@ -20,7 +20,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from .config import ConfigError
 from .guard import Drops, world_state_problem
 from .ros_io import DropReport, WorldInput, declare_params, vehicle_model_file_param, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
-    subscribe_when_read
+    subscribe_when_read, world_qos
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
 from .vehicle import VehicleModel, load_vehicle_model
@@ -73,7 +73,7 @@ class PlannerNode(Node):
         self.world = WorldInput(self, self.drops)
         DropReport(self, self.drops)
         subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
-                            guarded(self, self.on_world, self.drops), qos, raw=True)
+                            guarded(self, self.on_world, self.drops), world_qos(), raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
 
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:

@@ -220,6 +220,14 @@ class RouteInput:
         return None
 
 
+def world_qos():
+    """The QoS of a node's world-state input: reliable, and a history deep enough that a flood from another writer
+    (a keyless topic's history is shared by every writer) cannot push the bridge's tick out before it is taken;
+    repeats are dropped unread (WorldInput), so the depth costs microseconds a message."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
                              qos, **kwargs) -> None:
     """Create the subscription that drives ``node`` (its trigger input) once ``connected()`` holds: the node's outputs
@@ -325,23 +333,21 @@ class WorldInput:
             self.drop(("?", "?"), "malformed: not a WorldState")
             return None
         if len(data) > self.max_bytes:
-            self.sequence.unusable(*key)
+            self.sequence.refuse(*key)
             self.drop(key, f"too_many_vehicles: {len(data)} bytes > {self.max_bytes}")
             return None
         why = self.sequence.problem(*key)
-        if why is not None and not why.startswith("unconfirmed_jump"):
-            self.drop(key, why)   # repeated or backwards: not even deserialized
+        if why is not None:   # not even deserialized: a repeat, or a tick that a later one may confirm
+            self.sequence.refuse(*key)
+            self.drop(key, why)
             return None
         msg = deserialize_message(data, WorldState)
         problem = world_state_problem(msg) or (self.route.problem(msg) if self.route is not None else None)
         if problem is not None:
-            self.sequence.unusable(*key)
+            self.sequence.refuse(*key)
             self.drop(key, problem)
             return None
-        why = self.sequence.check(*key)
-        if why is not None:
-            self.drop(key, why)
-            return None
+        self.sequence.accept(*key)
         return msg
 
 
