@@ -253,3 +253,23 @@ def test_metrics_from_world_states_equal_the_simulations(policy, traffic, seed, 
     r = recompute(states, commands, sim.limits, sim.params.time_limit)
     assert compare(res, r, Tolerances()) == []
     assert r.ticks == m.ticks and r.mean_abs_jerk == pytest.approx(m.mean_abs_jerk, abs=1e-9)
+
+
+def test_a_recording_of_another_definition_is_refused_by_name(tmp_path):
+    """A WorldState recorded with another definition of the type (an older or newer merge_interfaces) would be
+    misread by the installed class: the metrics and the replay refuse it, exit 2, naming the type."""
+    path = tmp_path / "other.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        w.start(profile="ros2", library="test")
+        other = message_definition("merge_interfaces/msg/WorldState").replace("float64 dt", "float32 dt", 1)
+        assert other != message_definition("merge_interfaces/msg/WorldState")
+        sid = w.register_schema("merge_interfaces/msg/WorldState", "ros2msg", other.encode())
+        cid = w.register_channel("/merge/world_state", "cdr", sid)
+        for k in range(5):
+            w.add_message(cid, log_time=k, data=serialize_message(world(k)), publish_time=k, sequence=k)
+        w.finish()
+    for script, args in (("recording_metrics.py", []), ("replay.py", ["--rate", "100"])):
+        proc = run_script(script, path, *args)
+        assert proc.returncode == 2, (script, proc.stdout, proc.stderr)
+        assert "recorded with another definition than the installed one" in proc.stdout + proc.stderr, script

@@ -249,19 +249,27 @@ def load_recording(path: str | Path) -> Recording:
 
 # ---------------------------------------------------------------------------------------------------- decoding
 class Decoders:
-    """Deserialise recorded messages: the generated rclpy class where importable, else mcap_ros2's dynamic decoder
-    from the schema text. ``skipped`` collects the schema names neither could handle."""
+    """Deserialise recorded messages with the generated rclpy class of their type, when it is importable and its
+    definition is the one recorded (the schema text): a message recorded with another definition of the type would
+    be misread by the installed class, so it is refused, never decoded or republished. ``skipped`` collects the
+    schema names that could not be used, with the reason."""
 
     def __init__(self, rec: Recording):
         self.rec = rec
         self.skipped: dict[str, str] = {}
         self._fn: dict[str, object] = {}
+        self._recorded = {s.name: bytes(s.data) for s in rec.schemas.values()}
 
     def typed(self, schema_name: str):
         """The rclpy message class of a schema name, or None (and listed in ``skipped``)."""
         try:
-            return import_message_type(schema_name)
-        except UnknownType as exc:
+            cls = import_message_type(schema_name)
+            recorded = self._recorded.get(schema_name)
+            if recorded is not None and recorded.decode(errors="replace").strip() != \
+                    message_definition(schema_name).strip():
+                raise UnknownType(f"{schema_name}: recorded with another definition than the installed one")
+            return cls
+        except (UnknownType, LookupError, OSError) as exc:
             self.skipped.setdefault(schema_name, str(exc))
             return None
 

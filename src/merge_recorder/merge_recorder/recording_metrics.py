@@ -54,6 +54,11 @@ def main(argv=None) -> int:
         print(f"recording_metrics: {a.recording} has no {WORLD} messages (topics: {', '.join(sorted(topics))})",
               file=sys.stderr)
         return 2
+    unusable = {t: dec.skipped[topics[t]] for t in (WORLD, RESULT) if t in topics and dec.typed(topics[t]) is None}
+    if unusable:   # another definition of the type, or none installed: the messages cannot be read as recorded
+        print(f"recording_metrics: {a.recording}: cannot read " + "; ".join(f"{t}: {why}" for t, why in unusable.items()),
+              file=sys.stderr)
+        return 2
     states, results, commands = [], [], []
     for m in rec.messages:
         if m.topic in (WORLD, RESULT, COMMAND):

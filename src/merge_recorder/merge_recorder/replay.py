@@ -181,7 +181,11 @@ def replay(a, rec) -> int:
         pubs[t] = (node.create_publisher(cls, t, latched_qos() if t == ROUTE else make_qos(100 if t == "/clock" else 10)),
                    cls)
     if skipped:
-        print("skipped (unknown message types): " + ", ".join(f"{t} ({s})" for t, s in sorted(skipped.items())))
+        print("not replayed (unknown type, or recorded with another definition than the installed one): "
+              + ", ".join(f"{t} ({dec.skipped.get(s, s)})" for t, s in sorted(skipped.items())))
+    if WORLD in skipped:
+        print(f"replay: {WORLD} cannot be replayed: {dec.skipped.get(skipped[WORLD])}", file=sys.stderr)
+        return 2
     msgs = [m for m in rec.messages if m.topic in pubs]
     if not msgs:
         print("replay: nothing to publish", file=sys.stderr)
