@@ -4,9 +4,10 @@ a plan with a huge jerk_command. Every node survives, and the episodes' outcomes
 seeds' run without the injector (the in-process agent, which the graph equals). Quick: generous deadlines and a
 200 msg/s flood; --full: the default deadlines and 1000 msg/s. Not passed yet, so off (FAKE_STREAM): a consistent
 fake stream of valid world states (ticks k + 1000 and k + 1001 after every real k, which confirms itself). The
-nodes follow it beside the real one and the supervisor decides both, but in about one run in three a real tick
-still misses a plan (a bridge fallback) or an episode's jerk differs; only authenticated writers (DDS security,
-which the wheels lack) rule such a writer out."""
+nodes follow it beside the real one and the supervisor decides both, but in about one run in four a real tick's
+plans never reach the supervisor (the policy's log shows the plan published; the supervisor's plan callback never
+runs for it), the supervisor falls back and the episode differs: a loss below the input guard, in transit under
+the doubled load. Only authenticated writers (DDS security, which the wheels lack) rule such a writer out."""
 from __future__ import annotations
 
 import copy
@@ -20,7 +21,6 @@ import pytest
 import rclpy
 from merge_interfaces.msg import SpeedProfile, VehicleState, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
 
 from graph_helpers import ROOT
 
@@ -39,15 +39,7 @@ class Injector:
                        for i in range(10_000)]
         self.world = node.create_publisher(WorldState, "/merge/world_state", QOS)
         self.plans = [node.create_publisher(SpeedProfile, t, QOS) for t in ("/merge/st_plan", "/merge/rl_plan")]
-        # it listens from the run's first tick on: were it among the world state's readers when the bridge starts,
-        # the bridge could start before a node, whose first tick could then be an injected one (nodes trust the
-        # first tick they see; see merge_world.guard.TickSequence)
-        self.sub = None
-        self.clock = node.create_subscription(Clock, "/clock", self.on_clock, QOS)
-
-    def on_clock(self, _msg) -> None:
-        if self.sub is None:
-            self.sub = self.node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS)
+        self.sub = node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS)
 
     def on_world(self, w: WorldState) -> None:
         if w.header.frame_id == "injected" or (self.last is not None and (w.episode_id, w.tick) ==
@@ -104,7 +96,11 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, deadlines):
     out = tmp_path / "run.json"
     run = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
                             "--traffic", TRAFFIC, "--episodes", str(EPISODES), "--seed", str(SEED), "--no-record",
-                            "--json", str(out), "--timeout", "120", *deadlines],
+                            "--json", str(out), "--timeout", "120", *deadlines,
+                            # the injector reads the world state too: the bridge waits for it and the three nodes,
+                            # so that each node's first tick is the bridge's (nodes trust the first tick they see;
+                            # merge_world.guard.TickSequence)
+                            "--param", "sumo_bridge:min_subscribers:=4"],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     inj = Injector(ros)
     period, next_flood = 1.0 / rate, time.monotonic()
@@ -119,9 +115,7 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, deadlines):
     finally:
         if run.poll() is None:
             run.kill()
-        ros.destroy_subscription(inj.clock)
-        if inj.sub is not None:
-            ros.destroy_subscription(inj.sub)
+        ros.destroy_subscription(inj.sub)
     assert run.returncode == 0, log[-4000:]
     assert inj.sent > 500, f"the injector sent only {inj.sent} messages"
     graph = json.loads(out.read_text())
