@@ -2,9 +2,9 @@
 
 The tick time of a lockstep graph depends on what the planners see (heavy traffic with many cars costs more than an
 empty road), and on this 2-core machine it drifts by more than the 5% target over tens of seconds. So the two arms
-run the *same* episodes: one long combined-agent graph (run_graph.py, the bridge started with episodes:=0 so that
-this script chooses every episode through /merge/reset) with its recorder where run_graph.py --record puts it (in
-the supervisor's process; --record-in process: a process of its own, started as run_graph.py starts it, same
+run the *same* episodes: one long combined-agent graph (merge_run, the bridge started with episodes:=0 so that
+this script chooses every episode through /merge/reset) with its recorder where merge_run --record puts it (in
+the supervisor's process; --record-in process: a process of its own, started as merge_run starts it, same
 parameters and priority). With --compare-process a second recorder in its own process (namespace /compare, with
 --compare-param's overrides) records in a third arm of every seed. For each pair this script runs episode seed
 s twice, once with the recorder paused (``~/pause``: it unsubscribes everything, so the graph pays nothing for it)
@@ -77,8 +77,8 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
             compare: bool = False) -> dict:
     """Run the paired-episode comparison (see the module doc) and return its figures. ``a_a``: the recorder stays
     paused in both arms, so the "overhead" is the design's noise floor on this machine. ``priority``: the recorder's
-    (run_graph.py --record-priority; default run_graph's), ``recorder_params``: "name:=value" overrides of its
-    parameters. ``record_in``: the graph node in whose process the first recorder runs (run_graph.py --record-in,
+    (merge_run --record-priority; default merge_run's), ``recorder_params``: "name:=value" overrides of its
+    parameters. ``record_in``: the graph node in whose process the first recorder runs (merge_run --record-in,
     whose default for the combined agent is the supervisor; its CPU is then the graph's), "" for its own process.
     ``compare`` (or ``compare_params``): a second recorder in its own process (namespace /compare) with these
     overrides on top, and a third arm per seed in which it records instead: two recorder designs measured against
@@ -373,14 +373,14 @@ def main(argv=None) -> int:
     ap.add_argument("--a-a", action="store_true",
                     help="A/A run: the recorder paused in both arms; what the design reports when nothing differs")
     ap.add_argument("--record-priority", type=record_priority, default=None, metavar="idle|nice:N|normal",
-                    help="the recorder's CPU priority (default: run_graph.py --record's)")
+                    help="the recorder's CPU priority (default: merge_run --record's)")
     ap.add_argument("--recorder-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="override one of the recorder's parameters (repeatable)")
     ap.add_argument("--compare-param", action="append", default=[], metavar="NAME:=VALUE",
                     help="a second recorder with this override (repeatable) records in a third arm of every seed")
     ap.add_argument("--record-in", default="supervisor", metavar="NODE|process",
-                    help="the graph node in whose process the recorder runs (run_graph.py --record-in; default "
-                         "supervisor, run_graph's for the combined agent), or process: its own")
+                    help="the graph node in whose process the recorder runs (merge_run --record-in; default "
+                         "supervisor, merge_run's for the combined agent), or process: its own")
     ap.add_argument("--compare-process", action="store_true",
                     help="a second recorder in its own process (with --compare-param's overrides) records in a "
                          "third arm of every seed")

@@ -1,5 +1,5 @@
 """MCAP files of the merge graph: ros2msg schema text from the ament prefixes, message type import, and reading
-with a clear error on a truncated or corrupt file (the shared code of the recorder node and scripts/replay.py,
+with a clear error on a truncated or corrupt file (the shared code of the recorder node and the replay,
 scripts/recording_metrics.py, scripts/repair_mcap.py).
 
 Schema text is the standard ROS 2 MCAP ("ros2msg") concatenation that rosbag2 writes: the type's .msg file, then

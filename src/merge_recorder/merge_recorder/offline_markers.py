@@ -2,7 +2,7 @@
 
 The live scene_markers node costs the lockstep graph about 2 ms of CPU a tick on a 2-core machine (building a
 MarkerArray in Python for every world state), more than the bridge itself. A recording holds everything the markers
-are drawn from, so ``scripts/run_graph.py`` records without the node and calls :func:`add_scene_markers` once the
+are drawn from, so ``merge_run`` records without the node and calls :func:`add_scene_markers` once the
 recorder has closed the file: the same ``scene_markers`` drawing, one MarkerArray per world state at the world
 state's log time, with the plan that answers that tick (else the latest one at most ``max_plan_age_ticks`` older,
 as the live node draws). The file is rewritten beside the original and moved over it only when complete, so a

@@ -13,7 +13,7 @@ Log time = the DDS receive timestamp, publish time = the writer's source timesta
 info of each take).
 
 Where it runs: this module's main() is the recorder in a process of its own; recording_container.py runs it in the
-process of a graph node (run_graph.py's default: the supervisor), where its readers share that node's DDS participant
+process of a graph node (merge_run's default: the supervisor), where its readers share that node's DDS participant
 and are not woken per message.
 
 Reliability (``reliability``): "best_effort" (the default) subscribes every volatile topic best effort, so the
@@ -35,7 +35,7 @@ Metadata records: "run" (scenario, traffic model, seeds, agent, code revision, s
 (the contents of config/*.yaml), "models" (sha256 of models/**/actor.pt), "bridge_parameters" (read from the
 running /sumo_bridge node's parameter service), and at close "recorder" (message counts, skipped topics, stop time).
 
-Start-up gate (``wait_for_graph`` > 0, set by run_graph.py --record): the bridge starts its first episode once
+Start-up gate (``wait_for_graph`` > 0, set by merge_run --record): the bridge starts its first episode once
 ``min_subscribers`` nodes subscribe the world state, but each process discovers the others at its own pace, so a
 recorder could still be blind to a planner's publishers when tick 0 goes out. With the gate, the recorder subscribes
 the world state (and so counts for the bridge) only once it sees ``wait_for_graph`` other world-state subscribers
@@ -138,7 +138,7 @@ class RecorderParams:
     seed: int = -1
     episodes: int = -1
     agent: str = ""
-    config_dir: str = ""             # a folder whose *.yaml are recorded too (run_graph.py: the checkout's config/)
+    config_dir: str = ""             # a folder whose *.yaml are recorded too (merge_run: the graph description's folder)
     models_dir: str = ""             # a folder whose */actor.pt hashes are recorded (default: the installed models)
     bridge_node: str = "/sumo_bridge"
     # start-up gate: > 0 holds the world-state subscription back until this many other nodes subscribe the world

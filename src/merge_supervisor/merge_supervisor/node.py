@@ -63,7 +63,7 @@ class SupervisorNodeParams:
                                          "terminal_plan local: the planner node's parameter file ...")
     terminal_planner_node: str = param("st_planner", "... and the node section of it to read (with its /** section)")
     terminal_planner_overrides: list[str] = param(None, "NAME:=VALUE overrides of that file, as the planner node "
-                                                        "was given them (run_graph.py and replay.py forward them)",
+                                                        "was given them (merge_run and merge_check forward them)",
                                                   default_factory=list)
     vehicle_model_file: str = vehicle_model_file_param()
     world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")

@@ -1,5 +1,5 @@
 """fault_relay node: republishes one topic on another, dropping a seeded random fraction of the messages and
-delaying the rest (fault injection for tests and scripts/faults.py; no node of the graph needs a code change).
+delaying the rest (fault injection for tests and merge_faults; no node of the graph needs a code change).
 
     fault_relay_node --ros-args -p input_topic:=/merge/world_state -p output_topic:=/merge/world_state_faulty \\
         -p drop_fraction:=0.3 -p delay:=0.05 -p delay_jitter:=0.02 -p seed:=1

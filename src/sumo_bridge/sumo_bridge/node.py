@@ -52,7 +52,7 @@ class BridgeParams:
     fallback_decel: float = param(2.0, "m/s^2, the deceleration the brake fallback moves towards")
     start_timeout: float = param(20.0, "s wall to wait for the graph before the first episode")
     min_subscribers: int = param(1, "world-state subscribers to wait for before the first episode")
-    min_result_subscribers: int = param(0, "episode-result subscribers to wait for too (run_graph.py: itself, so "
+    min_result_subscribers: int = param(0, "episode-result subscribers to wait for too (merge_run: itself, so "
                                            "that a short first episode's result cannot go out before it is "
                                            "discovered)")
     start_delay: float = param(0.5, "s wall after they appear, for the rest of the graph's discovery")
