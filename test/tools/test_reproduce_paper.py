@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_tables_from_cached_cells(tmp_path):
     out, cache = tmp_path / "tables.md", tmp_path / "cache"
     cmd = [sys.executable, str(ROOT / "scripts" / "reproduce_paper.py"), "--episodes", "2", "--workers", "1",
+           "--seed", "10000000",   # the validation range: CI does not look at the test range
            "--out", str(out), "--cache", str(cache)]
     first = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
     assert first.returncode == 0, first.stdout + first.stderr

@@ -2,7 +2,7 @@
 mean |applied jerk|, and how often the controller switches, over N in-process episodes.
 
     source scripts/env.sh && python scripts/combined_breakdown.py --model models/heavy --traffic heavy --episodes 40 \\
-        [--seed 1000000] [--no-strictly-better]
+        [--seed 10000000] [--no-strictly-better]
 """
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import math
 from pathlib import Path
 
 from merge_world.cli import at_least
+from merge_world.seeds import VALIDATION, guard_test_range
 
 
 def breakdown(model: Path, traffic: str, episodes: int, seed: int, strictly_better: bool) -> dict:
@@ -55,10 +56,11 @@ def main(argv=None) -> int:
     ap.add_argument("--model", type=Path, required=True, help="RL artefact folder")
     ap.add_argument("--traffic", default="heavy")
     ap.add_argument("--episodes", type=at_least(1), default=40)
-    ap.add_argument("--seed", type=at_least(0), default=1_000_000)
+    ap.add_argument("--seed", type=at_least(0), default=VALIDATION.start, help="first seed (default: the validation range)")
     ap.add_argument("--no-strictly-better", dest="strictly_better", action="store_false")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
+    guard_test_range("combined_breakdown", a.seed, a.episodes, decides=True)
     r = breakdown(a.model, a.traffic, a.episodes, a.seed, a.strictly_better)
     print(f"{r['episodes']} episodes ({r['merged']} merged), {r['ticks']} ticks, mean |jerk| {r['mean_abs_jerk']:.3f}, "
           f"{r['switches_per_episode']:.1f} controller switches per episode")

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from merge_world.cli import at_least
+from merge_world.seeds import guard_test_range
 from merge_world.provenance import provenance
 
 
@@ -35,6 +36,7 @@ def main(argv=None) -> int:
     ap.add_argument("--address", help="Ray cluster address (with --backend ray); default: a local Ray instance")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
+    guard_test_range("evaluate", a.seed, a.episodes, decides=False)
     prov = provenance(sys.argv if argv is None else [ap.prog, *argv])
     options = {"trained_on": a.trained_on or a.traffic}
     if a.model:

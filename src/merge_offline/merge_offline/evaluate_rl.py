@@ -21,9 +21,10 @@ from sumo_bridge.episodes import PolicyAgent, run_episode
 from sumo_bridge.metrics import summarize  # noqa: F401  (re-exported: the summary every tool prints)
 from sumo_bridge.reward import RewardWeights
 from sumo_bridge.simulation import MergeSimulation
+from merge_world.seeds import VALIDATION
 from merge_world.world import WorldSnapshot
 
-EVAL_SEED_BASE = 10_000_000  # held-out scenario seeds: training draws its seeds at random from [0, 2^62)
+EVAL_SEED_BASE = VALIDATION.start  # held-out scenario seeds (merge_world.seeds)
 
 
 def eval_seeds(n: int, base: int = EVAL_SEED_BASE) -> list[int]:

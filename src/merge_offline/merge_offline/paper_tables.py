@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from merge_world.cli import at_least
+from merge_world.seeds import TEST, guard_test_range
 
 # the paper's values: (crash rate %, mean abs jerk, time to merge) per agent
 PAPER = {
@@ -71,8 +72,9 @@ def main(argv=None) -> int:
     from sumo_bridge.metrics import summarize
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=at_least(1), default=4000, help="episodes per cell (the paper: 4000)")
-    ap.add_argument("--seed", type=at_least(0), default=1_000_000,
-                    help="first scenario seed (held out from training evals)")
+    ap.add_argument("--seed", type=at_least(0), default=TEST.start,
+                    help="first scenario seed (default: the test range, merge_world.seeds: looked at once, for the "
+                         "report)")
     ap.add_argument("--workers", type=at_least(1), default=2)
     ap.add_argument("--out", type=Path, default=Path("docs/paper_tables.md"))
     ap.add_argument("--cache", type=Path, default=Path("runs/paper"))
@@ -81,6 +83,7 @@ def main(argv=None) -> int:
     ap.add_argument("--trained-on", nargs="+", default=None, metavar="TRAFFIC",
                     help="evaluate only the cells whose RL was trained on these models (the others stay cached)")
     a = ap.parse_args(argv)
+    guard_test_range("reproduce_paper", a.seed, a.episodes, decides=False)
     a.cache.mkdir(parents=True, exist_ok=True)
     summaries: dict = {}
     t_start = time.perf_counter()

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from merge_world.cli import at_least
+from merge_world.seeds import VALIDATION, guard_test_range
 
 GRID = {  # the paper's configuration is w3 0.5, w4 10, w5 10, d_c 5, v* 30
     "v_star": [20.0, 25.0, 30.0],
@@ -58,12 +59,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--traffic", default="heavy")
     ap.add_argument("--episodes", type=at_least(1), default=20)
-    ap.add_argument("--seed", type=at_least(0), default=2_000_000)
+    ap.add_argument("--seed", type=at_least(0), default=VALIDATION.start + 2_000_000,
+                    help="first seed (default: in the validation range)")
     ap.add_argument("--workers", type=at_least(1), default=2)
     ap.add_argument("--limit", type=int, default=0, help="evaluate only the first K configurations (smoke test)")
     ap.add_argument("--rl-models", nargs="*", default=None, help="artefact folders to overlay (default: the shipped ones)")
     ap.add_argument("--out", type=Path, default=Path("docs/pareto"))
     a = ap.parse_args(argv)
+    guard_test_range("pareto_st", a.seed, a.episodes, decides=True)   # it chooses planner parameters
     seeds = list(range(a.seed, a.seed + a.episodes))
     configs = [dict(zip(GRID, values)) for values in itertools.product(*GRID.values())]
     if a.limit:

@@ -43,6 +43,7 @@ from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy
 from merge_offline.paper_tables import planner_hash
 from merge_offline.paths import checkout_relative
 from merge_world.cli import at_least
+from merge_world.seeds import guard_test_range
 
 TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
 RUN_FILES = ("config.yaml", "train_episodes.csv", "eval.csv", "final_eval.json", "final_eval_episodes.csv",
@@ -83,6 +84,7 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, ag
     from merge_offline.evaluation import evaluate
     from sumo_bridge.metrics import summarize
     base = eval_seed_base(run)
+    guard_test_range(f"select_models ({run})", base, episodes, decides=True)   # the selection rule decides
     rows = evaluate(agent, traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
     out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
     cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
@@ -107,6 +109,7 @@ def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers
         if int(f.stem.rsplit("_n", 1)[1]) >= episodes:
             return json.loads(f.read_text())[:episodes]
     from merge_offline.evaluation import evaluate
+    guard_test_range("select_models (ST reference)", base, episodes, decides=True)
     rows = evaluate("st", traffic, episodes, base, workers)
     (runs_dir / f"{stem}{episodes}.json").write_text(json.dumps(jsonable(rows)) + "\n")
     return rows

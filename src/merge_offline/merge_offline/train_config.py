@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path, share_file
+from merge_world.seeds import VALIDATION
 from sumo_bridge.reward import RewardWeights
 
 ALGORITHMS = ("ddpg", "td3", "sac")
@@ -52,7 +53,7 @@ class TrainConfig:
     eval_every: int = 10_000         # steps between deterministic evaluations (run at the next episode end)
     eval_episodes: int = 30          # episodes per periodic evaluation, scenario seeds eval_seed_base + k
     final_eval_episodes: int = 200   # episodes of the final evaluation of the exported actor
-    eval_seed_base: int = 10_000_000  # held-out scenario seeds; training draws its seeds from [0, 2^62) at random
+    eval_seed_base: int = 10_000_000  # held-out scenario seeds: the validation range (merge_world.seeds)
     checkpoint_every: int = 25_000   # steps between SB3 checkpoints (0: none)
     save_replay_buffer: bool = False  # also pickle the replay buffer with each checkpoint (large)
     output_dir: str = ""             # empty: runs/train/<traffic>-<algorithm>-s<seed>
@@ -74,7 +75,7 @@ class TrainConfig:
         check(self.train_freq > 0 and self.gradient_steps > 0, "train_freq and gradient_steps must be > 0")
         check(self.eval_every > 0 and self.eval_episodes > 0, "eval_every and eval_episodes must be > 0")
         check(self.final_eval_episodes >= 0, "final_eval_episodes must be >= 0")
-        check(self.eval_seed_base >= 0, "eval_seed_base must be >= 0")
+        check(self.eval_seed_base in VALIDATION, f"eval_seed_base must lie in the validation range {VALIDATION.start}..{VALIDATION.stop - 1} (merge_world.seeds), got {self.eval_seed_base}")
         check(self.checkpoint_every >= 0, "checkpoint_every must be >= 0")
         check(self.torch_threads >= 1, "torch_threads must be >= 1")
         check(min(self.reward_success, self.reward_per_step, self.reward_jerk) >= 0, "reward weights must be >= 0")

@@ -5,6 +5,7 @@ import gymnasium as gym
 import numpy as np
 
 from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
+from merge_world.seeds import training_seed
 from .reward import RewardWeights, reward
 from .scenario import ScenarioParams
 from .simulation import MergeSimulation, Outcome
@@ -34,7 +35,7 @@ class MergeEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         traffic = (options or {}).get("traffic", self.traffic)
-        self.episode_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**62))
+        self.episode_seed = int(seed) if seed is not None else training_seed(self.np_random)
         snap = self.sim.reset(traffic, self.episode_seed)
         return build_observation(snap, self.obs_spec), {"episode_seed": self.episode_seed, "traffic": traffic}
 
