@@ -278,7 +278,7 @@ Gaussian exploration noise of std 0.5 m/s^3 on the jerk, actor and critic 400-30
 0.2 s tick, observation = the paper's 20 scaled components (`PAPER_SPEC`), reward r = w1 s - w2 - w3 u^2 with
 the paper's w1 = 10 and w3 = 0.02.
 
-Differences from the authors' run (see ../shared/notes/paper-vs-original-code.md), all deliberate or forced:
+Differences from the authors' run, all deliberate or forced:
 - **Time penalty w2 = 0.1 per tick, 5x the paper's 0.02.** With the paper's w2 and this budget the policies were
   smooth and safe but merged about 3 s later than our ST planner (README, "DDPG policy": the reward experiments).
 - **Far fewer steps.** The authors trained 1e6 steps and then 1e6 more at lr 2e-5; here a run has 150k steps

@@ -1,7 +1,7 @@
 """Everything one training run needs, in one flat dataclass (CleanRL style): read it top to bottom.
 
-Defaults are the paper's DDPG implementation (Section VII; the authors used autonomous-learning-library's DDPG,
-see ../shared/notes/paper-vs-original-code.md). Load with :func:`load_train_config` from
+Defaults are the paper's DDPG implementation (Section VII; the authors used autonomous-learning-library's DDPG;
+where this differs from their code is listed in models/README.md). Load with :func:`load_train_config` from
 ``config/ddpg_default.yaml`` (unknown keys are rejected with a ConfigError naming the key), then apply
 command-line overrides (``--total_steps 90000 --traffic medium``), see :func:`add_override_arguments`.
 """
