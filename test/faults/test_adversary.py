@@ -1,13 +1,11 @@
 """An injector on the graph's own ROS domain sends every class of bad message during a run: world states with
-ticks ahead, behind and repeated, NaN, 10,000 vehicles, a flood of repeats; empty, mismatched and too short plans;
-a plan with a huge jerk_command. Every node survives, and the episodes' outcomes, ticks and jerks equal the same
-seeds' run without the injector (the in-process agent, which the graph equals). Quick: generous deadlines and a
-200 msg/s flood; --full: the default deadlines and 1000 msg/s. Not passed yet, so off (FAKE_STREAM): a consistent
-fake stream of valid world states (ticks k + 1000 and k + 1001 after every real k, which confirms itself). The
-nodes follow it beside the real one and the supervisor decides both, but in about one run in four a real tick's
-plans never reach the supervisor (the policy's log shows the plan published; the supervisor's plan callback never
-runs for it), the supervisor falls back and the episode differs: a loss below the input guard, in transit under
-the doubled load. Only authenticated writers (DDS security, which the wheels lack) rule such a writer out."""
+ticks ahead, behind and repeated, NaN, 10,000 vehicles, a flood of repeats, and a consistent fake stream of valid
+world states (ticks k + 1000 and k + 1001 after every real k, which confirms itself); empty, mismatched and too short
+plans; a plan with a huge jerk_command. Every node survives, and the episodes' outcomes, ticks and jerks equal the
+same seeds' run without the injector (the in-process agent, which the graph equals). The nodes follow the fake stream
+beside the real one and the supervisor decides both; the bridge rejects the fake ticks' commands. Quick: generous
+deadlines and a 200 msg/s flood; --full: the default deadlines and 1000 msg/s. Only authenticated writers (DDS
+security, which the wheels lack) rule such a writer out (docs/hardening.md)."""
 from __future__ import annotations
 
 import copy
@@ -23,11 +21,11 @@ from merge_interfaces.msg import SpeedProfile, VehicleState, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT
+from merge_world.ros_io import answer_qos
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 TRAFFIC, SEED, EPISODES = "heavy", 7, 2
-FAKE_STREAM = False   # the consistent fake stream: see the module doc
 
 
 class Injector:
@@ -38,10 +36,18 @@ class Injector:
         self.ghosts = [VehicleState(id=f"ghost{i}", x=float(i), s=float(i), length=5.0, speed=10.0)
                        for i in range(10_000)]
         self.world = node.create_publisher(WorldState, "/merge/world_state", QOS)
-        self.plans = [node.create_publisher(SpeedProfile, t, QOS) for t in ("/merge/st_plan", "/merge/rl_plan")]
+        # the answers' QoS (transient local): what the supervisor's plan inputs request
+        self.plans = [node.create_publisher(SpeedProfile, t, answer_qos()) for t in ("/merge/st_plan", "/merge/rl_plan")]
         self.sub = node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS)
 
+    def matched(self) -> bool:
+        """Its writers matched the nodes' readers (discovery is not symmetric: the bridge waits for this injector's
+        reader, not for its writers): what it sends before is lost, and would test nothing."""
+        return self.world.get_subscription_count() >= 3 and all(p.get_subscription_count() >= 1 for p in self.plans)
+
     def on_world(self, w: WorldState) -> None:
+        if not self.matched():
+            return
         if w.header.frame_id == "injected" or (self.last is not None and (w.episode_id, w.tick) ==
                                                (self.last.episode_id, self.last.tick)):
             return   # one of ours (the nodes do not look at frame_id: to them they are the bridge's)
@@ -53,7 +59,7 @@ class Injector:
         nan.tick = crowd.tick = w.tick + 1   # the real next tick: read, not a mere repeat (which goes unread)
         nan.ego.speed = math.nan
         crowd.vehicles = self.ghosts
-        fake = [copy.deepcopy(self.last) for _ in range(2 if FAKE_STREAM else 0)]
+        fake = [copy.deepcopy(self.last) for _ in range(2)]
         for i, m in enumerate(fake):
             m.tick = w.tick + 1000 + i
         self.answered += 1
@@ -91,9 +97,8 @@ def in_process_results():
 
 
 @pytest.mark.parametrize("rate, crowd_every, deadlines", [
-    # the 0.7 MB crowd state every 5th tick (every tick made no difference to the failure below)
-    # in --full until it holds: about one run in four loses a real tick's plans in transit (docs/hardening.md)
-    pytest.param(200, 5, ["--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0"], marks=pytest.mark.slow),
+    # the 0.7 MB crowd state every 5th tick
+    pytest.param(200, 5, ["--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0"]),
     pytest.param(1000, 1, [], marks=pytest.mark.slow),
 ])
 def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, crowd_every, deadlines):
@@ -127,7 +132,7 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, crowd_every
     for g, l in zip(graph["episodes"], reference, strict=True):
         assert (g["seed"], g["outcome"], g["ticks"]) == (l["seed"], l["outcome"], l["ticks"]), (g, l)
         assert g["mean_abs_jerk"] == pytest.approx(l["mean_abs_jerk"], abs=1e-9)
-        assert g["fallback_commands"] == 0 and (g["rejected_commands"] > 0) == FAKE_STREAM, g
+        assert g["fallback_commands"] == 0 and g["rejected_commands"] > 0, g   # the fake ticks' commands
     dropped = graph["summary"]["dropped_inputs"]
     for reason in ("st_planner/unconfirmed_jump", "st_planner/backwards", "st_planner/non_finite",
                    "st_planner/too_many_vehicles", "st_planner/repeated", "merge_supervisor/too_short",

@@ -10,8 +10,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, call_service, spin_until, start_node, stop
 from gap_planner.gap_seeking import gap_seeking_jerk
-from merge_world.ros_io import msg_to_snapshot
 from sumo_bridge.simulation import MergeSimulation
+from merge_world.ros_io import answer_qos, msg_to_snapshot
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -33,7 +33,7 @@ class Client:
         self.node, self.policy = node, policy
         self.states: list[WorldState] = []
         self.results: list[EpisodeResult] = []
-        self.pub = node.create_publisher(JerkCommand, "/merge/jerk_command", QOS)
+        self.pub = node.create_publisher(JerkCommand, "/merge/jerk_command", answer_qos())
         self.subs = [node.create_subscription(WorldState, "/merge/world_state", self.on_world, QOS),
                      node.create_subscription(EpisodeResult, "/merge/episode_result", self.results.append, QOS)]
         self.reset = node.create_client(ResetEpisode, "/merge/reset")

@@ -9,8 +9,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Int32
 
 from graph_helpers import spin_until, start_node, stop, publish_route
-from merge_world.ros_io import snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
+from merge_world.ros_io import answer_qos, snapshot_to_msg
 
 pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,7 +63,7 @@ def test_planner_waits_for_a_reader_of_its_plan(ros):
 def test_supervisor_waits_for_the_command_reader(ros):
     sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st", "input_deadline": 30.0},
                      params_file="package://merge_supervisor/config/merge_supervisor.param.yaml", log_name="gate_sup")
-    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
+    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", answer_qos())
     route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
     commands: list[JerkCommand] = []
     plan = SpeedProfile(episode_id=21, tick=0, planner="st", feasible=True, jerk_command=0.5,

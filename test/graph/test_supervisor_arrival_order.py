@@ -10,7 +10,7 @@ from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, World
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import ROOT, spin_until, start_node, stop, publish_route
-from merge_world.ros_io import snapshot_to_msg
+from merge_world.ros_io import answer_qos, snapshot_to_msg
 from sumo_bridge.simulation import MergeSimulation
 
 pytestmark = pytest.mark.graph
@@ -70,7 +70,7 @@ def test_a_plan_that_overtakes_its_world_state_is_used(ros):
     ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
     world_pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
     route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
-    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)
+    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", answer_qos())
     sim = MergeSimulation()
     snap = sim.reset("heavy", 3)
     sim.close()
@@ -89,6 +89,52 @@ def test_a_plan_that_overtakes_its_world_state_is_used(ros):
             assert spin_until(ros, lambda: len(decisions) == tick + 1, 10), f"no decision for tick {tick}"
             d = decisions[-1]
             assert (d.tick, d.rule, d.jerk) == (tick, "st_only", 0.25 * (tick + 1))
+        assert sup.poll() is None
+    finally:
+        stop(sup, timeout=15)
+
+
+@pytest.mark.parametrize("durability, rule", [("transient_local", "st_only"), ("volatile", "st_missing")])
+def test_a_plan_sent_before_its_writer_matched_the_supervisor_still_decides(ros, durability, rule):
+    """Discovery is not symmetric: a planner can see its first reader (a recorder, a checker), take tick 0 and
+    publish its plan before its writer has matched the supervisor's reader. A transient local reader (the default)
+    gets that plan on matching; a volatile one never does, and tick 0 falls back."""
+    plan_pub = ros.create_publisher(SpeedProfile, "/merge/st_plan", answer_qos())
+    plan_pub.publish(SpeedProfile(episode_id=13, tick=0, planner="st", feasible=True, jerk_command=0.75,
+                                  t=[0.0, 0.2], s=[0.0, 1.0], v=[5.0, 5.0], a=[0.0, 0.0], j=[0.0, 0.0]))
+    sup = start_node("merge_supervisor", "merge_supervisor_node",
+                     {"mode": "st", "input_deadline": 2.0, "plan_durability": durability},
+                     params_file="package://merge_supervisor/config/merge_supervisor.param.yaml",
+                     log_name=f"late_match_{durability}")
+    decisions: list[MergeDecision] = []
+    ros.create_subscription(MergeDecision, "/merge/decision", decisions.append, QOS)
+    ros.create_subscription(JerkCommand, "/merge/jerk_command", lambda m: None, QOS)   # the bridge's end
+    world_pub = ros.create_publisher(WorldState, "/merge/world_state", QOS)
+    route_pub = publish_route(ros)  # noqa: F841 (latched: kept while the nodes run)
+    sim = MergeSimulation()
+    world = snapshot_to_msg(sim.reset("heavy", 3))
+    sim.close()
+    world.episode_id, world.tick = 13, 0
+    try:
+        assert spin_until(ros, lambda: world_pub.get_subscription_count() >= 1, 60), "the supervisor did not subscribe"
+        spin_until(ros, lambda: False, 0.5)
+        world_pub.publish(world)
+        assert spin_until(ros, lambda: decisions, 10), "no decision for tick 0"
+        assert (decisions[0].tick, decisions[0].rule) == (0, rule)
+        assert sup.poll() is None
+    finally:
+        stop(sup, timeout=15)
+
+
+def test_a_writer_the_plan_input_cannot_match_is_named_with_the_remedy(ros):
+    sup = start_node("merge_supervisor", "merge_supervisor_node", {"mode": "st"},
+                     params_file="package://merge_supervisor/config/merge_supervisor.param.yaml",
+                     log_name="incompatible_plan_writer")
+    volatile = ros.create_publisher(SpeedProfile, "/merge/st_plan", QOS)  # noqa: F841 (a planner publishing volatile)
+    log = ROOT / "log" / "test" / "incompatible_plan_writer.log"
+    try:
+        assert spin_until(ros, lambda: log.exists() and "plan_durability:=volatile" in log.read_text(), 30), \
+            log.read_text() if log.exists() else "no log"
         assert sup.poll() is None
     finally:
         stop(sup, timeout=15)

@@ -134,27 +134,45 @@ def test_streams_are_bounded_and_the_least_established_goes_first():
     assert len(seq.streams) == 3 and seq.check(1, 10) is None        # the established stream stayed
 
 
+def test_a_copy_that_overtakes_the_bridges_first_tick_does_not_hold_the_node():
+    """DDS orders no two writers' messages: another writer's copy of tick 0 moved far ahead can arrive first."""
+    seq = TickSequence()
+    assert seq.check(1, 50) is None                                  # the copy, first: trusted for now ...
+    assert seq.check(1, 0) is None                                   # ... and the bridge's tick 0 is acted on too
+    assert seq.check(1, 1) is None and seq.check(1, 2) is None       # its stream goes on
+    assert seq.check(1, 60).startswith("unconfirmed_jump")           # start-up is over: the usual rules
+    assert seq.check(1, 1).startswith("backwards")
+    assert seq.check(2, 1000).startswith("unconfirmed_jump")         # the next episode: a consistent fake stream's
+    assert seq.check(2, 1001) is None                                # two copies overtake the bridge's tick 0 ...
+    assert seq.check(2, 0) is None and seq.check(2, 1) is None       # ... which is acted on all the same
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 20)), max_size=40))
 def test_a_message_is_acted_on_only_when_it_continues_a_stream_or_goes_beyond_its_episodes_streams(stream):
+    """... or, before any stream has gone on (start-up), comes earlier than every message seen."""
     seq = TickSequence()
     for e, k in stream:
         before = [list(s) for s in seq.streams.values()]
         if seq.check(e, k) is None:
             continues = any(s[0] == e and s[1] == k - 1 for s in before)
-            assert continues or all(s[1] < k for s in before if s[0] == e), (e, k, before)
+            starting = [s for s in before if s[0] == e] or before
+            earliest = all(s[2] == 1 and (e, k) < (s[0], s[1]) for s in starting)
+            assert continues or earliest or all(s[1] < k for s in before if s[0] == e), (e, k, before)
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.tuples(st.integers(1, 40), st.integers(0, 2), st.integers(0, 90)), max_size=30))
+@given(st.lists(st.tuples(st.integers(0, 40), st.integers(0, 2), st.integers(0, 90)), max_size=30))
 def test_every_real_tick_is_acted_on_whatever_else_arrives(noise):
-    """The bridge's ticks 0..40 of episode 1, with other messages (any episode 0..2, any tick) in between once it
-    has begun: every real (episode, tick) is acted on, by the real message or by an identical copy before it. (A
-    node trusts the first message it sees: a writer there before the bridge's first tick is not covered.)"""
+    """The bridge's ticks 0..40 of episode 1, with other messages (any episode 0..2, any tick) in between, and one
+    before its first tick: every real (episode, tick) is acted on, by the real message or by an identical copy
+    before it. (Not covered: a stream of its own, two consecutive ticks, that a writer completes before the bridge's
+    first tick reaches the node.)"""
     seq, acted = TickSequence(), set()
     at = {}
     for pos, e, k in noise:
-        at.setdefault(pos, []).append((e, k))
+        if pos > 0 or not at.get(0):
+            at.setdefault(pos, []).append((e, k))
     for k in range(41):
         for e2, k2 in at.get(k, []):
             if seq.check(e2, k2) is None:

@@ -34,9 +34,10 @@ def gentle_planner(node, seen: list[int]):
     """A slow planner that brakes gently, so the episode goes on for a while: answers every world state (its tick
     appended to ``seen``). Returns a function that removes it."""
     from merge_interfaces.msg import JerkCommand, WorldState
+    from merge_world.ros_io import answer_qos
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(JerkCommand, "/merge/jerk_command", qos)
+    pub = node.create_publisher(JerkCommand, "/merge/jerk_command", answer_qos())
 
     def answer(m: WorldState) -> None:
         seen.append(m.tick)

@@ -13,13 +13,12 @@ from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
 from merge_world.guard import Drops
 from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
-    speed_profile_msg, subscribe_when_connected, world_qos
+    speed_profile_msg, subscribe_when_connected, answer_qos, input_qos
 from merge_world.rollout import policy_rollout
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .artefact import ArtefactError, load_policy
 
@@ -52,10 +51,10 @@ class PolicyNode(Node):
             raise ConfigError(f"ddpg_policy.model_dir: {exc}") from exc
         self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
         policy_rollout(warmup_snapshot(), self.policy, self.p.rollout_ticks, self.vehicle)  # JIT caches, first
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.route = RouteInput(self, self.p.route_topic)
-        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
-        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
+        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, answer_qos())
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos()) \
+            if self.p.publish_command else None
         outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
         self.drops = Drops()
         self.world = WorldInput(self, self.drops, self.route)
@@ -64,7 +63,7 @@ class PolicyNode(Node):
                                  and any(p.get_subscription_count() > 0 for p in outputs),
                                  f"the route and a reader of {' or '.join(p.topic_name for p in outputs)}",
                                  WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops),
-                                 world_qos(), raw=True)
+                                 input_qos(), raw=True)
         self.get_logger().info(f"policy from {model_dir}")
 
     def on_world(self, data: bytes) -> None:

@@ -9,10 +9,9 @@ from dataclasses import dataclass
 
 from merge_interfaces.msg import JerkCommand, WorldState
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from merge_world.config import from_dict
-from merge_world.ros_io import load_params, msg_to_snapshot, param, run_node
+from merge_world.ros_io import answer_qos, input_qos, load_params, msg_to_snapshot, param, run_node
 from merge_world.topics import COMMAND_TOPIC, WORLD_TOPIC
 
 from .gap_seeking import GapSeekingParams, gap_seeking_jerk
@@ -32,9 +31,8 @@ class GapSeekingNode(Node):
         self.p = load_params(self, GapSeekingNodeParams)
         self.ctrl = from_dict(GapSeekingParams, {"desired_speed": self.p.desired_speed,
                                                  "time_gap": self.p.time_gap}, "gap_seeking")
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
-        self.create_subscription(WorldState, self.p.world_topic, self.on_world, qos)
+        self.pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
+        self.create_subscription(WorldState, self.p.world_topic, self.on_world, input_qos())
 
     def on_world(self, msg: WorldState) -> None:
         try:

@@ -66,14 +66,14 @@ def lockstep(ticks: int) -> dict:
     from merge_interfaces.srv import ResetEpisode
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from gap_planner.gap_seeking import gap_seeking_jerk
-    from merge_world.ros_io import msg_to_snapshot
+    from merge_world.ros_io import answer_qos, msg_to_snapshot
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     procs = Processes(Path(os.environ.get("MERGE_LOG_DIR") or Path.cwd() / "log") / "bench")
     procs.start("sumo_bridge", node_command(load_graph(), "sumo_bridge", ["command_deadline:=1.0"]))
     rclpy.init()
     node = rclpy.create_node("bench_client")
     arrivals: list[float] = []
-    pub = node.create_publisher(JerkCommand, "/merge/jerk_command", qos)
+    pub = node.create_publisher(JerkCommand, "/merge/jerk_command", answer_qos())
 
     def on_world(msg):
         arrivals.append(time.perf_counter())

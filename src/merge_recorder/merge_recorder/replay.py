@@ -154,6 +154,13 @@ def make_qos(depth: int = 10):
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def answers_qos(reader: bool = False):
+    """The QoS of the answer topics (merge_world.ros_io: transient local): a replayed answer reaches a live node's
+    answer input, and a reader of this tool gets an answer that was sent before the two ends matched."""
+    from merge_world.ros_io import answer_qos, input_qos
+    return input_qos(transient_local=True) if reader else answer_qos()
+
+
 def latched_qos():
     """The route's QoS (transient local, depth 1): a node started after it was published still gets it."""
     from merge_world.ros_io import ROUTE_QOS
@@ -178,8 +185,9 @@ def replay(a, rec) -> int:
         if cls is None:
             skipped[t] = schema
             continue
-        pubs[t] = (node.create_publisher(cls, t, latched_qos() if t == ROUTE else make_qos(100 if t == "/clock" else 10)),
-                   cls)
+        qos = latched_qos() if t == ROUTE else answers_qos() if t in ANSWER_TOPICS else \
+            make_qos(100 if t == "/clock" else 10)
+        pubs[t] = (node.create_publisher(cls, t, qos), cls)
     if skipped:
         print("not replayed (unknown type, or recorded with another definition than the installed one): "
               + ", ".join(f"{t} ({dec.skipped.get(s, s)})" for t, s in sorted(skipped.items())))
@@ -202,7 +210,7 @@ def replay(a, rec) -> int:
                 cls = import_message_type(schema)
             except LookupError:
                 continue
-            subs.append(node.create_subscription(cls, t, lambda m, t=t: seen[t].add(key_of(m)), make_qos()))
+            subs.append(node.create_subscription(cls, t, lambda m, t=t: seen[t].add(key_of(m)), answers_qos(reader=True)))
     if WORLD in pubs:
         spin_until(node, lambda: pubs[WORLD][0].get_subscription_count() > 0, a.wait_subscribers)
     # the writer can see a reader before the reader has matched the writer (discovery is not symmetric in time):
@@ -333,7 +341,9 @@ def check(a, rec, nodes: NodeLauncher) -> int:
             k = key_of(deserialize_message(data, out_cls[t]))
             got.setdefault((t, k), data)
         return cb
-    subs = {t: node.create_subscription(out_cls[t], t, on_output(t), make_qos(100), raw=True) for t in out_cls}
+    subs = {t: node.create_subscription(out_cls[t], t, on_output(t),
+                                        answers_qos(reader=True) if t in ANSWER_TOPICS else make_qos(100), raw=True)
+            for t in out_cls}
     world_pub = node.create_publisher(world_cls, WORLD, make_qos())
     clock_pub = node.create_publisher(Clock, "/clock", make_qos())
     if ROUTE in topics and dec.typed(topics[ROUTE]) is not None:   # latched: the nodes that need it wait for it

@@ -18,3 +18,6 @@ merge_supervisor:
     terminal_planner_params: package://st_planner/config/st_planner.param.yaml
     terminal_planner_node: st_planner
     rl_plan_topic: /merge/rl_plan
+    # what the plan inputs request of the planners' writers: transient_local (an answer sent before the two ends
+    # matched still arrives; merge_world.ros_io.answer_qos) or volatile (for a planner that publishes only that)
+    plan_durability: transient_local

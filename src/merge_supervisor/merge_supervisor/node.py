@@ -30,13 +30,13 @@ from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_y
 from merge_world.guard import Drops, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
-    run_node, snapshot_to_msg, subscribe_when_connected, world_qos
+    run_node, snapshot_to_msg, subscribe_when_connected, answer_input, answer_qos, durability_param, input_qos, \
+    DURABILITIES
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
     ST_PLAN_TOPIC, WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .algorithm1 import SupervisorConfig, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
     terminal_check
@@ -71,12 +71,15 @@ class SupervisorNodeParams:
     st_plan_topic: str = param(ST_PLAN_TOPIC, "input: the ST plan from the current state (SpeedProfile)")
     st_plan_service: str = param(ST_PLAN_SERVICE, "terminal_plan service: PlanFromState of the planner")
     rl_plan_topic: str = param(RL_PLAN_TOPIC, "input: the policy's rollout (SpeedProfile)")
+    plan_durability: str = durability_param("the plan inputs")
     command_topic: str = param(COMMAND_TOPIC, "output: the ego's jerk (JerkCommand)")
     decision_topic: str = param(DECISION_TOPIC, "output: the rule that decided each tick (MergeDecision)")
 
     def __post_init__(self) -> None:
         check(self.mode in ("combined", "st", "rl"), f"mode must be combined, st or rl, got {self.mode!r}")
         check(self.input_deadline > 0, "input_deadline must be > 0")
+        check(self.plan_durability in DURABILITIES, f"plan_durability must be one of {', '.join(DURABILITIES)}, "
+                                                    f"got {self.plan_durability!r}")
         check(self.terminal_plan in ("service", "local"), f"terminal_plan must be service or local, got "
                                                           f"{self.terminal_plan!r}")
 
@@ -151,18 +154,17 @@ class MergeSupervisor(Node):
                                                 "strictly_better": self.p.strictly_better}, "merge_supervisor")
         self.local_planner = load_terminal_planner(self.p, self.vehicle) if self.p.terminal_plan == "local" else None
         self.warm_up()  # before subscribing: the bridge starts once every node listens, so no tick waits on a JIT
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos)
-        self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, qos)
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
+        self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, answer_qos())
         self.drops = Drops()              # dropped inputs per reason
         DropReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
-            plan_subs.append(self.create_subscription(SpeedProfile, self.p.st_plan_topic,
-                                                      guarded(self, self.on_st, self.drops), qos))
+            plan_subs.append(answer_input(self, SpeedProfile, self.p.st_plan_topic, guarded(self, self.on_st, self.drops),
+                                          self.p.plan_durability, "plan_durability"))
         if self.p.mode in ("combined", "rl"):
-            plan_subs.append(self.create_subscription(SpeedProfile, self.p.rl_plan_topic,
-                                                      guarded(self, self.on_rl, self.drops), qos))
+            plan_subs.append(answer_input(self, SpeedProfile, self.p.rl_plan_topic, guarded(self, self.on_rl, self.drops),
+                                          self.p.plan_durability, "plan_durability"))
         # the route gives the predicted states their (x, y): only a planner asked over the service may read them
         needs_route = self.p.mode == "combined" and self.p.terminal_plan == "service"
         self.route = RouteInput(self, self.p.route_topic) if needs_route else None
@@ -172,7 +174,7 @@ class MergeSupervisor(Node):
                                  and all(s.get_publisher_count() > 0 for s in plan_subs),
                                  ("the route, " if needs_route else "") + "a reader of the command and a writer of "
                                  "each plan", WorldState,
-                                 self.p.world_topic, guarded(self, self.on_world, self.drops), world_qos(), raw=True)
+                                 self.p.world_topic, guarded(self, self.on_world, self.drops), input_qos(), raw=True)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.pending: dict[tuple[int, int], TickInputs] = {}   # undecided ticks, oldest first
         self.decided: collections.deque = collections.deque(maxlen=TICKS_PENDING)   # the newest decided ticks

@@ -124,8 +124,10 @@ class TickSequence:
     A writer other than the bridge can so start a stream of its own, but never stop the real one: several streams
     of one episode are followed side by side, and every one that goes on is answered (an answer to a tick the bridge
     is not at is rejected there), so no injected tick, however far ahead, and no consistent fake stream, mutes the
-    real ticks (a node trusts the first tick it sees: a writer that reaches a node before the bridge's first tick
-    can hold it until the next episode; the bridge starts only once every node subscribes). At most
+    real ticks. Until a stream of an episode has been continued (its start-up; before any stream, the node's), a tick
+    earlier than every one of its streams is acted on too: DDS orders no two writers' messages, so another writer's
+    copy (a tick far ahead) can reach a node before the bridge's first tick of the episode does, and would otherwise
+    make that tick "backwards". At most
     ``max_streams`` are followed; the one continued least often is let go first, then the one continued least
     recently, so that a burst of short streams never displaces an established one. The last ``max_candidates``
     unconfirmed ticks are remembered. (DDS's publication sequence numbers could tell the writers apart, but rclpy's
@@ -149,6 +151,9 @@ class TickSequence:
             return f"repeated: episode {episode} tick {tick}"
         if not lasts and tick == 0 and episode > newest:
             return None                               # a new episode starts
+        starting = [s for s in self.streams.values() if s[0] == episode] or list(self.streams.values())
+        if all(s[2] == 1 for s in starting) and (episode, tick) < min((s[0], s[1]) for s in starting):
+            return None                               # start-up: the earliest tick seen starts a stream
         if (lasts and tick < max(lasts)) or (not lasts and episode < newest):
             # never a stream: its ticks would be those the streams ahead already had, each planned afresh from
             # another world (the key (episode, tick) is what every answer is matched by)

@@ -15,12 +15,11 @@ from dataclasses import dataclass, fields
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .config import ConfigError
 from .guard import Drops, world_state_problem
 from .ros_io import DropReport, WorldInput, declare_params, vehicle_model_file_param, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
-    subscribe_when_read, world_qos
+    subscribe_when_read, answer_qos, input_qos
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
 from .vehicle import VehicleModel, load_vehicle_model
@@ -66,14 +65,14 @@ class PlannerNode(Node):
         except ValueError as exc:
             raise ConfigError(f"{node_name}: {exc}") from exc
         self.planner_name = planner_name
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, qos)
-        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, qos) if self.p.publish_command else None
+        self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, answer_qos())
+        self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos()) \
+            if self.p.publish_command else None
         self.drops = Drops()              # dropped world states (and service requests) per reason
         self.world = WorldInput(self, self.drops)
         DropReport(self, self.drops)
         subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
-                            guarded(self, self.on_world, self.drops), world_qos(), raw=True)
+                            guarded(self, self.on_world, self.drops), input_qos(), raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
 
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:

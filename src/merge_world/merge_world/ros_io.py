@@ -220,13 +220,51 @@ class RouteInput:
         return None
 
 
-def world_qos():
-    """The QoS of a node's world-state input: reliable, and a history deep enough that a flood from another writer
-    (a keyless topic's history is shared by every writer) cannot push the bridge's tick out before it is taken;
-    repeats are dropped unread (WorldInput), so the depth costs microseconds a message. (With 10, the adversarial
-    test lost a real tick in 3 of 6 runs; with 100, in about 1 in 5.)"""
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+INPUT_DEPTH = 100   # messages an input's history holds
+ANSWER_DEPTH = 10   # answers a publisher keeps for a reader matched late
+DURABILITIES = ("transient_local", "volatile")
+
+
+def input_qos(transient_local: bool = False) -> QoSProfile:
+    """The QoS of an input a node acts on (the world state, the plans, the commands): reliable, and a history deep
+    enough that a burst from another writer (a keyless topic's one history is shared by every writer) cannot push the
+    input out before it is taken; a repeat is dropped unread (WorldInput), so the depth costs microseconds a message.
+    (test/faults/test_adversary.py: with 10 on the plan inputs, a real plan was lost in 4 of 8 runs; with 100, in none
+    of 8.) ``transient_local``: also the answers published before the two ends matched. Discovery is not symmetric: a
+    writer can see its first reader (a recorder, a checker) and publish tick 0 before it sees the reader that needs
+    it; a volatile reader matched a moment later never gets that tick."""
+    return QoSProfile(depth=INPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE)
+
+
+def answer_qos() -> QoSProfile:
+    """The QoS of an answer to a tick (a plan, a command, a decision): reliable and transient local with the last
+    ANSWER_DEPTH answers, so a reader that matches late still gets the answer to the tick it waits for (input_qos).
+    It serves volatile readers too (a publisher's transient local satisfies a reader's volatile)."""
+    return QoSProfile(depth=ANSWER_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def durability_param(what: str) -> dataclasses.Field:
+    """A node's ``*_durability`` parameter: what durability its input ``what`` requests of the writers."""
+    return param("transient_local", f"{what}: transient_local (the writers must offer it, as the answer QoS of "
+                                    f"merge_world does: an answer published before the match is not lost) or "
+                                    f"volatile (for writers that offer only that; tick 0 can then be lost)")
+
+
+def answer_input(node: Node, msg_type, topic: str, callback, durability: str, parameter: str, **kwargs):
+    """A subscription to answers (plans, commands) with input_qos(durability); a writer whose QoS cannot match it
+    is named in the log with the parameter that would let it in (rclpy's own warning does not say what to do)."""
+    from rclpy.event_handler import SubscriptionEventCallbacks
+
+    def incompatible(info) -> None:
+        node.get_logger().error(
+            f"a writer of {topic} offers a QoS this reader cannot match (policy {info.last_policy_kind}); its "
+            f"messages are not received: publish with merge_world.ros_io.answer_qos() (reliable, transient local) "
+            f"or set {node.get_name()}:{parameter}:=volatile", throttle_duration_sec=5.0)
+    return node.create_subscription(msg_type, topic, callback, input_qos(durability == "transient_local"),
+                                    event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible),
+                                    **kwargs)
 
 
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,

@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from merge_world.config import ConfigError, check
 from merge_world.ros_io import load_params, run_node, subscribe_when_connected
@@ -70,7 +70,10 @@ class FaultRelay(Node):
         self.received = self.dropped = self.forwarded = 0
         self.queue: list[tuple[float, int, bytes]] = []   # (due, seq, data)
         qos = QoSProfile(depth=self.p.depth, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub = self.create_publisher(msg_type, self.p.output_topic, qos)
+        # transient local out, as the answers are published (merge_world.ros_io.answer_qos): it serves every reader
+        out_qos = QoSProfile(depth=self.p.depth, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub = self.create_publisher(msg_type, self.p.output_topic, out_qos)
         subscribe_when_connected(self, lambda: self.pub.get_subscription_count() >= self.p.min_output_readers,
                                  f"{self.p.min_output_readers} reader(s) of {self.p.output_topic}", msg_type,
                                  self.p.input_topic, self.on_msg, qos, raw=True)

@@ -29,8 +29,8 @@ from merge_world.config import ConfigError, check
 from merge_world.kinematics import braking_jerk
 from merge_world.guard import Drops, command_problem
 from diagnostic_msgs.msg import DiagnosticArray
-from merge_world.ros_io import ROUTE_QOS, DropTotals, guarded, vehicle_model_file_param, load_params, param, route_to_msg, run_node, \
-    snapshot_to_msg, to_time
+from merge_world.ros_io import DURABILITIES, ROUTE_QOS, DropTotals, answer_input, durability_param, guarded, \
+    vehicle_model_file_param, load_params, param, route_to_msg, run_node, snapshot_to_msg, to_time
 from merge_world.topics import CLOCK_TOPIC, COMMAND_TOPIC, DIAGNOSTICS_TOPIC, RESET_SERVICE, RESULT_TOPIC, ROUTE_TOPIC, \
     WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
@@ -62,12 +62,15 @@ class BridgeParams:
     world_topic: str = param(WORLD_TOPIC, "output: the world state every tick (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "output, latched: the ego's route (EgoRoute)")
     command_topic: str = param(COMMAND_TOPIC, "input: the ego's jerk per tick (JerkCommand)")
+    command_durability: str = durability_param("the command input")
     result_topic: str = param(RESULT_TOPIC, "output: each finished episode's outcome and metrics (EpisodeResult)")
     reset_service: str = param(RESET_SERVICE, "service: start a new episode (ResetEpisode)")
 
     def __post_init__(self) -> None:
         check(self.mode in ("lockstep", "free_running"), f"mode must be lockstep or free_running, got {self.mode!r}")
         check(self.fallback in ("brake", "hold"), f"fallback must be brake or hold, got {self.fallback!r}")
+        check(self.command_durability in DURABILITIES, f"command_durability must be one of "
+                                                       f"{', '.join(DURABILITIES)}, got {self.command_durability!r}")
         check(self.command_deadline > 0, "command_deadline must be > 0")
         check(self.real_time_factor > 0, "real_time_factor must be > 0")
         check(self.episodes >= 0 and self.seed >= 0, "episodes and seed must be >= 0")
@@ -96,7 +99,8 @@ class SumoBridge(Node):
         self.result_pub = self.create_publisher(EpisodeResult, self.p.result_topic, qos)
         self.clock_pub = self.create_publisher(Clock, CLOCK_TOPIC, 10)
         self.drops = Drops()
-        self.create_subscription(JerkCommand, self.p.command_topic, guarded(self, self.on_command, self.drops), qos)
+        answer_input(self, JerkCommand, self.p.command_topic, guarded(self, self.on_command, self.drops),
+                     self.p.command_durability, "command_durability")
         self.dropped = DropTotals()   # the nodes' dropped inputs, per episode into its result
         self.create_subscription(DiagnosticArray, DIAGNOSTICS_TOPIC, guarded(self, self.dropped.on_diagnostics), 50)
         self.create_service(ResetEpisode, self.p.reset_service, self.on_reset)
