@@ -221,16 +221,28 @@ def rec_root():
     return ROOT
 
 
+FLUSH_PERIOD, TAKE_PERIOD = 0.3, 0.2
+# the recorder gets a world state a little after this test does (another process, a loaded machine): the bound
+# below is measured from when this test saw each tick, less this much
+ARRIVAL_SLACK = 0.15
+
+
 def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
+    """After a kill -9 the file holds everything but the last flush_period + take_period (the recorder's documented
+    bound): every world state this test saw earlier than that before the kill is recovered, in order."""
     out = tmp_path / "killed.mcap"
     seen: list[int] = []
-    rec = start_recorder(ros, out, flush_period=0.3, log_name="rec_kill9")
+    seen_at: dict[int, float] = {}
+    rec = start_recorder(ros, out, flush_period=FLUSH_PERIOD, take_period=TAKE_PERIOD, log_name="rec_kill9")
+    ros.create_subscription(WorldState, WORLD, lambda m: seen_at.setdefault(m.tick, time.monotonic()),
+                            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     remove_planner = gentle_planner(ros, seen)
-    bridge = start_bridge("heavy", 1, min_subscribers=2, log_name="rec_bridge_k9")
+    bridge = start_bridge("heavy", 1, min_subscribers=3, log_name="rec_bridge_k9")
     try:
         assert spin_until(ros, lambda: len(seen) >= 1, 25), "no world state"
         t_first = time.monotonic()
-        spin_until(ros, lambda: time.monotonic() - t_first > 1.2, 5)
+        spin_until(ros, lambda: time.monotonic() - t_first > 2.0, 5)
+        t_kill = time.monotonic()
         rec.send_signal(signal.SIGKILL)
         rec.wait()
     finally:
@@ -251,6 +263,12 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
     assert f"recovered {len(truncated.messages)} messages in {truncated.chunks} chunks" in res.stdout
     rep = load_recording(fixed)
     assert rep.complete and len(rep.messages) == len(truncated.messages) > 0
+    from merge_recorder.mcap_io import Decoders
+    dec = Decoders(rep)
+    ticks = [dec.decode(m).tick for m in rep.on(WORLD)]
+    due = sorted(k for k, t in seen_at.items() if t < t_kill - FLUSH_PERIOD - TAKE_PERIOD - ARRIVAL_SLACK)
+    assert len(due) >= 5, f"too few ticks before the bound to test it: {due}"
+    assert ticks == list(range(len(ticks))) and set(due) <= set(ticks), (due, ticks)
     assert rep.counts().get("/merge/world_state", 0) > 0 and "run" in rep.metadata and "repair" in rep.metadata
     with open(fixed, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])

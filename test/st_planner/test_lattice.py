@@ -71,11 +71,14 @@ def random_small_scene(rng):
 
 
 @pytest.mark.parametrize("n_layers,n_scenes,seed", [(5, 250, 1), (6, 60, 2)])
-def test_dp_with_fallback_matches_brute_force(n_layers, n_scenes, seed):
+def test_dp_with_fallback_finds_a_path_exactly_when_brute_force_does(n_layers, n_scenes, seed):
+    """Completeness (the exact fallback), validity (a path's reported cost is its true cost, never below the
+    brute-force optimum). The fast DP is approximate by design (lattice.py), so its cost is not asserted equal to
+    the optimum: it was above it in 1 of 203 feasible scenes (5 layers) and 5 of 49 (6 layers), printed below."""
     spec = LatticeSpec(n_layers=n_layers, **SMALL)
     lat = STLattice(spec)
     rng = np.random.default_rng(seed)
-    counts = {"feasible": 0, "infeasible": 0, "exact_used": 0, "dp_suboptimal": 0}
+    counts = {"feasible": 0, "infeasible": 0, "dp_suboptimal": 0}
     for _ in range(n_scenes):
         v0, a0, ego_s, cars, merge_s = random_small_scene(rng)
         opt, n_paths = brute_force(spec, v0, a0, ego_s, 5.0, cars, merge_s)
@@ -90,7 +93,6 @@ def test_dp_with_fallback_matches_brute_force(n_layers, n_scenes, seed):
                 assert r.cost >= opt - 1e-6 * max(1.0, abs(opt))
                 # the returned path is valid and its reported cost is its true cost
                 assert lat.path_cost(r.cells, v0, a0, 5.0, F, R, on) == pytest.approx(r.cost, rel=1e-12)
-            counts["exact_used"] += res.source == "exact_search"
             counts["dp_suboptimal"] += res.cost > opt * (1 + 1e-9) + 1e-9
         else:
             counts["infeasible"] += 1

@@ -71,7 +71,8 @@ def test_closed_loop_under_fhat_stays_safe(planner):
     """Driving f-hat with the plans' jerk commands: once a plan is feasible, the ego never overlaps a car."""
     cfg = planner.cfg
     rng = np.random.default_rng(11)
-    for _ in range(4):
+    checked = 0
+    for scene in range(4):
         snap = random_scene(rng, ego_a=0.0)
         was_feasible = False
         for _ in range(120):
@@ -80,10 +81,13 @@ def test_closed_loop_under_fhat_stays_safe(planner):
             was_feasible |= p.feasible
             snap = step_world(snap, p.jerk_command, snap.dt)
             if was_feasible:
+                checked += 1
                 for o in snap.others:
                     assert route_gap(snap.ego.s, snap.ego.length, o.s, o.length, snap.merge_s) >= -1e-9
             if snap.ego.s >= snap.goal_s:
                 break
+        assert was_feasible, f"scene {scene}: no plan was ever feasible, so nothing was checked"
+    assert checked >= 100, f"only {checked} steps checked"
 
 
 def test_infeasible_scene_brakes_within_jerk_limits(planner):
@@ -120,10 +124,14 @@ def test_exact_fallback_reported(planner):
     Slat = predict_obstacles(snap, planner.t_lat)[0]
     F = Slat - snap.ego.s
     R = np.maximum(Slat - 5.0, MERGE_S) - snap.ego.s
-    r = planner.lattice.solve(12.0, 0.0, 5.0, F, R, Slat > MERGE_S, force_exact=True)
+    on = Slat > MERGE_S
+    r = planner.lattice.solve(12.0, 0.0, 5.0, F, R, on, force_exact=True)
     assert r.found and r.source == "exact_search"
-    r2 = planner.lattice.solve(12.0, 0.0, 5.0, F, R, Slat > MERGE_S)
-    assert r2.cost <= r.cost + 1e-9 or r2.source == "exact_search"
+    # validated: its path keeps every limit and clears every car (path_cost is inf otherwise), at the cost reported
+    assert planner.lattice.path_cost(r.cells, 12.0, 0.0, 5.0, F, R, on) == pytest.approx(r.cost, rel=1e-12)
+    # the search is for feasibility, not cost: the DP's optimised path here is no costlier
+    r2 = planner.lattice.solve(12.0, 0.0, 5.0, F, R, on)
+    assert r2.source == "dp" and r2.cost <= r.cost + 1e-9
 
 
 # ---------------------------------------------------------------------------------------------- input validation
