@@ -125,7 +125,7 @@ def _failure(s: dict) -> float:
 
 
 def targets_missed(rl: dict, st_rl: dict, comb: dict, st_comb: dict) -> int:
-    """How many of the product's targets a candidate misses on held-out seeds (issues #4 and #5): RL alone with a
+    """How many of the product's targets a candidate misses on held-out seeds: RL alone with a
     failure rate <= 1% and lower mean |jerk| and time to merge than ST on the same seeds; Algorithm 1 over it
     with no failure and lower mean |jerk| and time to merge than ST on the same seeds."""
     def not_better(s, st):
