@@ -261,7 +261,7 @@ def answer_input(node: Node, msg_type, topic: str, callback, durability: str, pa
         node.get_logger().error(
             f"a writer of {topic} offers a QoS this reader cannot match (policy {info.last_policy_kind}); its "
             f"messages are not received: publish with merge_world.ros_io.answer_qos() (reliable, transient local) "
-            f"or set {node.get_name()}:{parameter}:=volatile", throttle_duration_sec=5.0)
+            f"or give {node.get_name()} the parameter {parameter}:=volatile", throttle_duration_sec=5.0)
     return node.create_subscription(msg_type, topic, callback, input_qos(durability == "transient_local"),
                                     event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible),
                                     **kwargs)
