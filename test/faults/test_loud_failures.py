@@ -58,10 +58,24 @@ def test_no_node_outlives_a_launcher_killed_with_sigkill():
             time.sleep(0.2)
             alive = [p for p in alive if os.path.exists(f"/proc/{p}") and
                      open(f"/proc/{p}/stat").read().split()[2] != "Z"]
-        assert not alive, f"node processes {alive} outlived the launcher"
+        assert not alive, f"node processes outlived the launcher: {[describe(p) for p in alive]}"
     finally:
         if launcher.poll() is None:
             launcher.kill()
+        for p in children if "children" in locals() else []:
+            if os.path.exists(f"/proc/{p}"):
+                os.kill(p, signal.SIGKILL)   # a survivor must not run on into the next test
+
+
+def describe(pid: int) -> str:
+    """What a surviving process is and where it waits (for the failure message)."""
+    def read(name: str) -> str:
+        try:
+            return open(f"/proc/{pid}/{name}").read()
+        except OSError as exc:
+            return f"({exc.strerror})"
+    state = next((line for line in read("status").splitlines() if line.startswith("State:")), "State: ?")
+    return f"{pid} {read('cmdline').replace(chr(0), ' ')[:160]} {state} wchan={read('wchan')}"
 
 
 def test_an_unwritable_recording_path_stops_the_run_before_it_starts(tmp_path):

@@ -17,6 +17,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from graph_helpers import spin_until, start_node, stop
 from merge_recorder.mcap_io import load_recording, scan
+from merge_world.ros_io import input_qos
 from recorder_helpers import (WORLD, clean_shm, gentle_planner, run_script, start_bridge, start_recorder, stop_all,
                               wait_exit)
 
@@ -198,11 +199,14 @@ def test_replay_at_rate_republishes_every_world_state(ros, recording):
 
 
 def test_replay_as_fast_as_consumed_waits_for_the_planner(ros, recording):
-    st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml", log_name="rec_st2")
     plans: list[SpeedProfile] = []
-    sub = ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, QOS)
+    sub = ros.create_subscription(SpeedProfile, "/merge/st_plan", plans.append, input_qos(transient_local=True))
+    n0 = ros.count_subscribers("/merge/world_state")
+    st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml", log_name="rec_st2")
     try:
-        assert spin_until(ros, lambda: ros.count_publishers("/merge/st_plan") > 0, 20)
+        # the planner subscribes to the world state once its plan has a reader: this test's, the only one until the
+        # replay starts (otherwise the replay's reader could open it, and this one match a moment too late)
+        assert spin_until(ros, lambda: ros.count_subscribers("/merge/world_state") > n0, 30)
         proc = subprocess.Popen([sys.executable, "scripts/replay.py", str(recording["path"]),
                                  "--as-fast-as-consumed", "--topics", "/merge/world_state", "/clock"],
                                 cwd=str(rec_root()), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
