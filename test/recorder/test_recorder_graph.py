@@ -238,8 +238,8 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
     seen: list[int] = []
     seen_at: dict[int, float] = {}
     rec = start_recorder(ros, out, flush_period=FLUSH_PERIOD, take_period=TAKE_PERIOD, log_name="rec_kill9")
-    ros.create_subscription(WorldState, WORLD, lambda m: seen_at.setdefault(m.tick, time.monotonic()),
-                            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    arrivals = ros.create_subscription(WorldState, WORLD, lambda m: seen_at.setdefault(m.tick, time.monotonic()),
+                                       QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
     remove_planner = gentle_planner(ros, seen)
     bridge = start_bridge("heavy", 1, min_subscribers=3, log_name="rec_bridge_k9")
     try:
@@ -252,6 +252,7 @@ def test_kill9_leaves_complete_chunks_that_repair_recovers(ros, tmp_path):
     finally:
         stop(bridge)
         remove_planner()
+        ros.destroy_subscription(arrivals)   # the module's later tests count the world state's subscribers
         clean_shm()
     truncated = scan(out)
     assert not truncated.complete and len(truncated.messages) > 0
