@@ -42,6 +42,9 @@ nodes:
   # recording (merge_recorder): started before the rest of the graph by a recorded run (merge_run --record [PATH])
   recorder: {package: merge_recorder, executable: recorder_node}   # parameters: see recorder_node.py
   scene_markers: {package: merge_recorder, executable: scene_markers_node}
+  # the graph served to Foxglove over its WebSocket protocol (merge_run --live-view [HOST:]PORT)
+  live_view:
+    {package: merge_live_view, executable: live_view_node, parameters: [package://merge_live_view/config/live_view.param.yaml]}
   # fault injection (merge_run --relay): drops / delays one topic between two nodes
   fault_relay: {package: sumo_bridge, executable: fault_relay_node}
 agents:

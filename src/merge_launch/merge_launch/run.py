@@ -2,12 +2,13 @@
 
 The bridge and an agent's nodes of the graph description, started from the install space (scripts/run.sh sets up
 the environment first). Ctrl-C stops every node cleanly and still prints the summary of the episodes finished so
-far. Recording (on by default), fault injection and relays are actions composed into the run:
+far. Recording (on by default), the live view, fault injection and relays are actions composed into the run:
     --fault kill:ddpg_policy@20        SIGKILL the node at run tick 20 (stop: SIGINT; restart: start it again)
     --fault restart:ddpg_policy@60
     --relay ddpg_policy:out:/merge/rl_plan:drop=0.3,delay=0.02,jitter=0.01,seed=1
         the node's topic goes through a fault_relay node that drops / delays messages ("out": what the node
         publishes; "in": what it receives). The relay's type is looked up from the topic's known types.
+    --live-view [HOST:]PORT            serve the running graph to Foxglove (merge_live_view)
 Exit code: 0 every episode ran; 1 a node died or the run ended early; 2 a usage or configuration error; 3 the
 recording does not hold the run; 130 interrupted.
 """
@@ -27,6 +28,7 @@ from merge_world.config import ConfigError
 from .description import DEFAULT_GRAPH, GraphDescription, load_graph
 from .faults import Faults, Relays, parse_fault, parse_relay
 from .launch import Run
+from .live_view import DEFAULT_ADDRESS, LiveView, parse_address
 from .processes import Processes, log_tail
 from .recording import DEFAULT_PRIORITY, Recording, default_path, record_priority
 from .results import ResultCollector, summary_of
@@ -77,6 +79,9 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="Foxglove scene markers (/merge/markers) in the recording: offline (default) draws them "
                          "from the recorded world states and plans once the file is closed, at no cost to the "
                          "graph; live runs the scene_markers node beside the graph (about 2 ms of CPU a tick)")
+    ap.add_argument("--live-view", nargs="?", const=DEFAULT_ADDRESS, default=None, metavar="[HOST:]PORT",
+                    help=f"serve the running graph to Foxglove (WebSocket) at HOST:PORT (default {DEFAULT_ADDRESS}: "
+                         f"this machine only); the bridge does not wait for it")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
@@ -96,6 +101,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.overrides = parameter_overrides(graph, args.param)
         args.faults = [parse_fault(f) for f in args.fault]
         args.relays = [parse_relay(r, topic_types()) for r in args.relay]
+        args.live_view = parse_address(args.live_view) if args.live_view is not None else None
     except ValueError as exc:
         ap.error(str(exc))
     return args
@@ -120,7 +126,7 @@ def parameter_overrides(graph: GraphDescription, params: list[str]) -> dict[str,
 
 
 def actions_of(args) -> list:
-    """The actions this run composes: recording, relays, faults."""
+    """The actions this run composes: recording, the live view, relays, faults."""
     actions = []
     if args.record is not None:
         path = Path(args.record) if args.record else default_path()
@@ -128,6 +134,8 @@ def actions_of(args) -> list:
                                  {"traffic_model": args.traffic, "seed": args.seed, "episodes": args.episodes,
                                   "agent": args.agent},
                                  args.record_in, args.record_priority, args.markers == "live"))
+    if args.live_view is not None:
+        actions.append(LiveView(*args.live_view))
     if args.relays:
         actions.append(Relays(args.relays, topic_types()))
     if args.faults:

@@ -67,16 +67,17 @@ from pathlib import Path
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
 from merge_world.config import ConfigError, share_dir
 from merge_world.provenance import code_revision, sha256_file
-from merge_world.ros_io import declare_params, make_executor, reject_unknown_params, stop_on_signals
+from merge_world.ros_io import declare_params, make_executor, observer_qos, reject_unknown_params, stop_on_signals
+from merge_world.msg_types import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, \
+    import_message_type, message_definition
 
-from .mcap_io import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, import_message_type, \
-    message_definition, use_zstd_level
+from .mcap_io import use_zstd_level
 
 DEFAULT_TOPICS = [
     "/merge/world_state:merge_interfaces/msg/WorldState",
@@ -273,22 +274,8 @@ class Recorder(Node):
             self.get_logger().warning(f"not recording {key}: {why}")
 
     def qos_for(self, topic: str, type_name: str) -> QoSProfile:
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.p.depth,
-                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-        try:
-            infos = self.get_publishers_info_by_topic(topic)
-        except Exception:  # noqa: BLE001
-            infos = []
-        if canonical_type(type_name) in LATCHED_TYPES and not infos:
-            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
-        if infos:
-            if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
-                qos.reliability = ReliabilityPolicy.BEST_EFFORT
-            if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
-                qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
-        if self.p.reliability == "best_effort" and qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
-            qos.reliability = ReliabilityPolicy.BEST_EFFORT
-        return qos
+        return observer_qos(self, topic, self.p.depth, self.p.reliability == "best_effort",
+                            latched=canonical_type(type_name) in LATCHED_TYPES)
 
     # ------------------------------------------------------------------ topics
     def subscribe(self, topic: str, type_name: str) -> None:

@@ -24,6 +24,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from merge_world.ros_io import RouteInput, load_params, param, run_node, subscribe_when_connected
+from merge_world.scene import scene_of
 from merge_world.topics import MARKER_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_TOPIC, WORLD_TOPIC
 
 GREEN = (0.1, 0.9, 0.2, 1.0)
@@ -31,7 +32,6 @@ WHITE = (1.0, 1.0, 1.0, 1.0)
 GREY = (0.5, 0.5, 0.5, 0.8)
 PLAN_COLORS = {"st": (0.2, 0.4, 1.0, 1.0), "rl": (1.0, 0.55, 0.0, 1.0)}
 OTHER_PLAN = (0.9, 0.2, 0.9, 1.0)
-CAR_WIDTH, CAR_HEIGHT = 1.8, 1.5
 
 
 @dataclass(frozen=True)
@@ -53,18 +53,12 @@ def _yaw_quat(marker: Marker, yaw: float) -> None:
     marker.pose.orientation.w = math.cos(yaw / 2.0)
 
 
-def path_yaw(path, s: float) -> float:
-    x0, y0 = path.xy(s - 0.5)
-    x1, y1 = path.xy(s + 0.5)
-    return math.atan2(y1 - y0, x1 - x0)
-
-
 def scene_markers(world: WorldState, plans: dict, path, max_plan_age_ticks: int = 5) -> MarkerArray:
     """The MarkerArray of one world state and the latest plan per topic (a dict topic -> SpeedProfile)."""
+    scene = scene_of(world, plans, path, max_plan_age_ticks=max_plan_age_ticks)
     out = MarkerArray()
     header = world.header
-    if not header.frame_id:
-        header.frame_id = "map"
+    header.frame_id = scene.frame_id
 
     def marker(ns: str, mid: int, mtype: int) -> Marker:
         m = Marker(ns=ns, id=mid, type=mtype, action=Marker.ADD)
@@ -75,46 +69,32 @@ def scene_markers(world: WorldState, plans: dict, path, max_plan_age_ticks: int 
     clear = Marker(action=Marker.DELETEALL)
     clear.header = header
     out.markers.append(clear)
-
-    route = marker("route", 0, Marker.LINE_STRIP)
-    route.scale.x = 0.2
-    route.color = _color(GREY)
-    route.points = [Point(x=float(x), y=float(y), z=0.0) for x, y in zip(path.x_points, path.y_points)]
-    out.markers.append(route)
-
-    e = world.ego
-    yaw = path_yaw(path, e.s)
-    cx, cy = path.xy(e.s - e.length / 2.0)
-    ego = marker("vehicles", 0, Marker.CUBE)
-    ego.pose.position.x, ego.pose.position.y, ego.pose.position.z = float(cx), float(cy), CAR_HEIGHT / 2
-    _yaw_quat(ego, yaw)
-    ego.scale.x, ego.scale.y, ego.scale.z = float(e.length), CAR_WIDTH, CAR_HEIGHT
-    ego.color = _color(GREEN)
-    out.markers.append(ego)
-    for i, v in enumerate(world.vehicles, start=1):
-        m = marker("vehicles", i, Marker.CUBE)
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = float(v.x - v.length / 2.0), float(v.y), \
-            CAR_HEIGHT / 2
-        m.scale.x, m.scale.y, m.scale.z = float(v.length), CAR_WIDTH, CAR_HEIGHT
-        m.color = _color(WHITE)
+    route, plan_lines = scene.lines[0], scene.lines[1:]
+    m = marker("route", 0, Marker.LINE_STRIP)
+    m.scale.x = 0.2
+    m.color = _color(GREY)
+    m.points = [Point(x=x, y=y, z=0.0) for x, y in route.points]
+    out.markers.append(m)
+    for box in scene.boxes:
+        m = marker("vehicles", box.index, Marker.CUBE)
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = box.x, box.y, box.height / 2
+        if box.yaw:
+            _yaw_quat(m, box.yaw)
+        m.scale.x, m.scale.y, m.scale.z = box.length, box.width, box.height
+        m.color = _color(GREEN if box.role == "ego" else WHITE)
         out.markers.append(m)
-
-    for i, (topic, plan) in enumerate(sorted(plans.items())):
-        if plan is None or plan.episode_id != world.episode_id or not len(plan.s):
-            continue
-        if world.tick - plan.tick > max_plan_age_ticks or plan.tick > world.tick:
-            continue
-        m = marker("plans", i, Marker.LINE_STRIP)
+    topics = sorted(plans)
+    for line in plan_lines:
+        m = marker("plans", topics.index(line.topic), Marker.LINE_STRIP)
         m.scale.x = 0.35
-        m.color = _color(PLAN_COLORS.get(plan.planner, OTHER_PLAN))
-        m.points = [Point(x=float(x), y=float(y), z=0.3) for x, y in (path.xy(float(s)) for s in plan.s)]
+        m.color = _color(PLAN_COLORS.get(line.role, OTHER_PLAN))
+        m.points = [Point(x=float(x), y=float(y), z=0.3) for x, y in line.points]
         out.markers.append(m)
-
     label = marker("label", 0, Marker.TEXT_VIEW_FACING)
-    label.pose.position.x, label.pose.position.y, label.pose.position.z = float(e.x), float(e.y), 4.0
+    label.pose.position.x, label.pose.position.y, label.pose.position.z = *scene.label_at, 4.0
     label.scale.z = 1.5
     label.color = _color(GREEN)
-    label.text = f"ep {world.episode_id} tick {world.tick}  v {e.speed:.1f} m/s"
+    label.text = scene.label
     out.markers.append(label)
     return out
 

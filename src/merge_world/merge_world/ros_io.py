@@ -252,6 +252,28 @@ def durability_param(what: str) -> dataclasses.Field:
                                     f"volatile (for writers that offer only that; tick 0 can then be lost)")
 
 
+def observer_qos(node: Node, topic: str, depth: int, best_effort: bool, latched: bool = False) -> QoSProfile:
+    """The QoS of an observer of any topic (the recorder, the live view) that matches the topic's publishers:
+    transient local where every publisher offers it (or, with no publisher yet, where ``latched`` says the topic is),
+    best effort where a publisher is, or everywhere but on latched topics with ``best_effort`` (a best-effort reader
+    never acknowledges a sample, so it costs the publishers no ACKNACK wake-ups); else reliable (rosbag2's rule)."""
+    qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+    try:
+        infos = node.get_publishers_info_by_topic(topic)
+    except Exception:  # noqa: BLE001 - a topic that went away meanwhile: the defaults
+        infos = []
+    if latched and not infos:
+        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    if infos:
+        if any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos):
+            qos.reliability = ReliabilityPolicy.BEST_EFFORT
+        if all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos):
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    if best_effort and qos.durability != DurabilityPolicy.TRANSIENT_LOCAL:
+        qos.reliability = ReliabilityPolicy.BEST_EFFORT
+    return qos
+
+
 def answer_input(node: Node, msg_type, topic: str, callback, durability: str, parameter: str, **kwargs):
     """A subscription to answers (plans, commands) with input_qos(durability); a writer whose QoS cannot match it
     is named in the log with the parameter that would let it in (rclpy's own warning does not say what to do)."""

@@ -1,0 +1,1 @@
+"""The merge graph live in Foxglove (merge_live_view.node)."""

@@ -1,0 +1,206 @@
+"""The live view (merge_run --live-view): a Foxglove WebSocket client on 127.0.0.1 sees the running graph, decodes
+its world states and decisions from the advertised ros2msg schemas with mcap-ros2-support's decoder and the scene
+from its protobuf schema, keeps receiving after it disconnects and reconnects, and nothing listens on a
+non-loopback address."""
+from __future__ import annotations
+
+import base64
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap_ros2.decoder import DecoderFactory
+from websockets.sync.client import connect
+
+pytestmark = pytest.mark.graph
+ROOT = Path(__file__).resolve().parents[2]
+SUBPROTOCOL = "foxglove.sdk.v1"
+MESSAGE_DATA = 0x01   # binary opcode: u8 op, u32 subscription id, u64 log time (ns), payload
+
+
+class Schema:   # what mcap_ros2's DecoderFactory reads of an MCAP schema record
+    def __init__(self, name: str, encoding: str, data: bytes):
+        self.id, self.name, self.encoding, self.data = 1, name, encoding, data
+
+
+class FoxgloveClient:
+    """A minimal client of the Foxglove WebSocket protocol: channels advertised, subscribe, take messages."""
+
+    def __init__(self, port: int):
+        self.port = port
+        self.channels: dict[int, dict] = {}      # id -> advertised channel
+        self.server_info: dict = {}
+        self.subscriptions: dict[int, dict] = {}  # subscription id -> channel
+        self.next_id = 1
+
+    def pump(self, timeout: float):
+        """The next message: a control message (dict, advertisements recorded) or (channel, payload)."""
+        m = self.ws.recv(timeout=timeout)
+        if isinstance(m, str):
+            j = json.loads(m)
+            if j["op"] == "serverInfo":
+                self.server_info = j
+            elif j["op"] == "advertise":
+                self.channels.update({c["id"]: c for c in j["channels"]})
+            elif j["op"] == "unadvertise":
+                for cid in j["channelIds"]:
+                    self.channels.pop(cid, None)
+            return j
+        assert m[0] == MESSAGE_DATA, f"unexpected binary opcode {m[0]}"
+        sub = struct.unpack_from("<I", m, 1)[0]
+        return self.subscriptions[sub], m[13:]
+
+    def channel(self, topic: str, timeout: float = 20.0) -> dict:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            found = [c for c in self.channels.values() if c["topic"] == topic]
+            if found:
+                return found[0]
+            try:
+                self.pump(0.5)
+            except TimeoutError:
+                pass
+        raise AssertionError(f"{topic} not advertised within {timeout} s (advertised: "
+                             f"{sorted(c['topic'] for c in self.channels.values())})")
+
+    def subscribe(self, *topics: str) -> None:
+        subs = []
+        for t in topics:
+            c = self.channel(t)
+            self.subscriptions[self.next_id] = c
+            subs.append({"id": self.next_id, "channelId": c["id"]})
+            self.next_id += 1
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+    def take(self, counts: dict[str, int], timeout: float) -> dict[str, list[bytes]]:
+        """Payloads per topic until each topic of ``counts`` has that many (or the timeout)."""
+        got: dict[str, list[bytes]] = {t: [] for t in counts}
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and any(len(got[t]) < n for t, n in counts.items()):
+            try:
+                m = self.pump(max(0.05, end - time.monotonic()))
+            except TimeoutError:
+                break
+            if isinstance(m, tuple) and m[0]["topic"] in got:
+                got[m[0]["topic"]].append(m[1])
+        return got
+
+    def __enter__(self) -> "FoxgloveClient":
+        self.connection = connect(f"ws://127.0.0.1:{self.port}", subprotocols=[SUBPROTOCOL], max_size=None,
+                                  open_timeout=10)
+        self.ws = self.connection.__enter__()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.connection.__exit__(*exc)
+
+
+def ros2_decoder(channel: dict):
+    assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel
+    return DecoderFactory().decoder_for("cdr", Schema(channel["schemaName"], "ros2msg", channel["schema"].encode()))
+
+
+def protobuf_class(channel: dict):
+    """The message class of a protobuf channel from its advertised FileDescriptorSet (base64)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    assert channel["encoding"] == "protobuf" and channel["schemaEncoding"] == "protobuf", channel
+    fds = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def listeners(port: int) -> list[str]:
+    """Local addresses in LISTEN state on ``port`` (IPv4 and IPv6), from /proc/net."""
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            addr, p = local.split(":")
+            if state == "0A" and int(p, 16) == port:
+                out.append(addr)
+    return out
+
+
+def wait_for_listener(port: int, proc, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        assert proc.poll() is None, "merge_run ended before the live view listened"
+        if listeners(port):
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"nothing listens on port {port} after {timeout} s")
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory):
+    port = free_port()
+    log = tmp_path_factory.mktemp("live") / "merge_run.txt"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "merge_launch.run", "--live-view", str(port), "--episodes",
+                                 "10", "--no-record"], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT,
+                                env=os.environ.copy())
+    try:
+        wait_for_listener(port, proc)
+        yield port, proc, log
+    finally:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait(timeout=60)
+
+
+def test_a_client_decodes_world_states_decisions_and_the_scene_and_keeps_receiving_after_a_reconnect(live_run):
+    port, proc, log = live_run
+    assert listeners(port) == ["0100007F"], \
+        f"the live view must listen on 127.0.0.1 only by default, listens on {listeners(port)}"
+
+    wanted = {"/merge/world_state": 30, "/merge/decision": 30, "/live_view/scene": 3}
+    with FoxgloveClient(port) as client:
+        world_ch, decision_ch = client.channel("/merge/world_state"), client.channel("/merge/decision")
+        scene_ch = client.channel("/live_view/scene")
+        client.subscribe(*wanted)
+        got = client.take(wanted, timeout=30)
+    short = {t: len(v) for t, v in got.items() if len(v) < wanted[t]}
+    assert not short, f"too few messages before the disconnect: {short} (wanted {wanted})"
+    world = ros2_decoder(world_ch)
+    states = [world(p) for p in got["/merge/world_state"]]
+    assert all(s.ego.id == "ego" and s.dt > 0 and s.merge_s > 0 for s in states)
+    first = max((s.episode_id, s.tick) for s in states)
+    decisions = [ros2_decoder(decision_ch)(p) for p in got["/merge/decision"]]
+    assert all(d.controller in ("rl", "st", "fallback") and d.rule for d in decisions), \
+        [(d.controller, d.rule) for d in decisions]
+    scene = protobuf_class(scene_ch).FromString(got["/live_view/scene"][-1])
+    ids = {e.id for e in scene.entities}
+    assert {"route", "ego"} <= ids, ids
+    assert next(e for e in scene.entities if e.id == "ego").cubes, "the ego has no cube"
+
+    with FoxgloveClient(port) as again:   # a new connection, mid-run: the same channels, the graph moved on
+        again.subscribe("/merge/world_state", "/merge/decision")
+        later = again.take({"/merge/world_state": 20, "/merge/decision": 20}, timeout=30)
+    assert len(later["/merge/world_state"]) >= 20 and len(later["/merge/decision"]) >= 20, \
+        {t: len(v) for t, v in later.items()}
+    newest = max((s.episode_id, s.tick) for s in map(world, later["/merge/world_state"]))
+    assert newest > first, f"after the reconnect the newest world state {newest} is not past {first}"
+
+    assert proc.wait(timeout=120) == 0, log.read_text()[-3000:]
+    text = log.read_text()
+    assert "10 episodes" in text and "merged" in text, text[-3000:]
+
+
+def test_a_bad_address_is_a_usage_error():
+    proc = subprocess.run([sys.executable, "-m", "merge_launch.run", "--live-view", "localhost:http", "--no-record"],
+                          capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert proc.returncode == 2 and "expected [HOST:]PORT" in proc.stderr, proc.stderr
