@@ -18,6 +18,9 @@ cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/env.sh
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+# the per-run logs are for tailing: keep the training bar in them (redrawn every 30 s off a terminal,
+# merge_world.progress); MERGE_PROGRESS=0 drops it
+export MERGE_PROGRESS="${MERGE_PROGRESS:-1}"
 
 STEPS="${STEPS:-75000}"
 SEEDS="${SEEDS:-0 1 2}"

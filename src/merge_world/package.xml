@@ -14,6 +14,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- pip only (no rosdep key; requirements.txt pins them): numba -->
   <export><build_type>ament_python</build_type></export>
 </package>

@@ -23,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from merge_world.progress import progress, write_above
+
 PAGE_KB = os.sysconf("SC_PAGE_SIZE") / 1024
 
 
@@ -61,6 +63,11 @@ def shm_segments() -> set[str]:
         if shm.is_dir() else set()
 
 
+def episodes_logged(log: Path) -> int:
+    """Episodes the runner has finished: its one line per episode ("episode   3  seed ...")."""
+    return sum(1 for ln in log.read_text().splitlines() if ln.startswith("episode "))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=1000)
@@ -88,9 +95,12 @@ def main(argv=None) -> int:
     samples: list[dict] = []     # {"t", "episodes", "rss": {name: MB}}
     pids: set[int] = set()
     next_sample = time.monotonic()
+    # episodes counted from the runner's log at each sample: the bar moves every --sample-period s
+    bar = progress(total=a.episodes, desc=f"soak {a.agent} on {a.traffic}")
     while runner.poll() is None:
         if time.monotonic() >= next_sample:
-            episodes_done = sum(1 for ln in log.read_text().splitlines() if ln.startswith("episode "))
+            episodes_done = episodes_logged(log)
+            bar.update(min(episodes_done, a.episodes) - bar.n)
             next_sample += a.sample_period
             rss = {}
             for pid in children(runner.pid):
@@ -100,10 +110,12 @@ def main(argv=None) -> int:
                     rss[f"{info[1]}[{pid}]"] = info[0]
             samples.append({"t": time.monotonic() - t0, "episodes": episodes_done, "rss": rss})
             if len(samples) % 12 == 1:
-                print(f"[soak] {time.monotonic() - t0:7.0f} s  {episodes_done} episodes  "
-                      f"RSS {sum(rss.values()):.0f} MB over {len(rss)} nodes", flush=True)
+                write_above(f"[soak] {time.monotonic() - t0:7.0f} s  {episodes_done} episodes  "
+                            f"RSS {sum(rss.values()):.0f} MB over {len(rss)} nodes")
         time.sleep(0.2)
     wall = time.monotonic() - t0
+    bar.update(min(episodes_logged(log), a.episodes) - bar.n)   # the episodes since the last sample
+    bar.close()
     time.sleep(2.0)   # let the processes' shared memory be unlinked
 
     checks = []

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from merge_world.cli import at_least
+from merge_world.progress import progress
 from merge_world.seeds import guard_test_range
 from merge_world.provenance import provenance
 
@@ -44,7 +45,10 @@ def main(argv=None) -> int:
     docs = []
     for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
         t0 = time.perf_counter()
-        results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address)
+        # on stderr, gone before the summary prints (stdout stays exactly the summary)
+        with progress(total=a.episodes, desc=f"{agent} on {a.traffic}", leave=False) as bar:
+            results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address,
+                               bar=bar)
         wall = time.perf_counter() - t0
         s = summarize(results)
         print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))

@@ -21,6 +21,7 @@ from sumo_bridge.episodes import PolicyAgent, run_episode
 from sumo_bridge.metrics import summarize  # noqa: F401  (re-exported: the summary every tool prints)
 from sumo_bridge.reward import RewardWeights
 from sumo_bridge.simulation import MergeSimulation
+from merge_world.progress import progress
 from merge_world.seeds import VALIDATION
 from merge_world.world import WorldSnapshot
 
@@ -40,17 +41,23 @@ def _as_callable(policy: Any) -> Callable[[WorldSnapshot], float]:
 
 
 def run_episodes(policy: Any, traffic: str, seeds: Iterable[int], sim: MergeSimulation | None = None,
-                 weights: RewardWeights = RewardWeights()) -> list[dict]:
+                 weights: RewardWeights = RewardWeights(), bar=None) -> list[dict]:
     """One episode per seed (sumo_bridge.episodes.run_episode): sim.metrics.as_dict() per episode plus ``return``
     (the paper's RL reward summed over the episode, undiscounted).
 
     ``sim``: reuse this simulation (libsumo allows one per process: pass the training env's to evaluate in-process).
+    ``bar``: a progress bar (merge_world.progress) to advance by each finished episode.
     """
     agent = PolicyAgent(_as_callable(policy), "rl")
     own = sim is None
     sim = sim or MergeSimulation()
     try:
-        return [run_episode(sim, agent, traffic, int(seed), reward_weights=weights) for seed in seeds]
+        rows = []
+        for seed in seeds:
+            rows.append(run_episode(sim, agent, traffic, int(seed), reward_weights=weights))
+            if bar is not None:
+                bar.update(1)
+        return rows
     finally:
         if own:
             sim.close()
@@ -79,7 +86,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     policy = load_policy(args.artefact)
     traffic = args.traffic or policy.metadata.get("traffic_model")
     t0 = time.perf_counter()
-    rows = run_episodes(policy, traffic, eval_seeds(args.episodes, args.seed_base))
+    with progress(total=args.episodes, desc=f"{args.artefact} on {traffic}", leave=False) as bar:
+        rows = run_episodes(policy, traffic, eval_seeds(args.episodes, args.seed_base), bar=bar)
     summary = {"artefact": args.artefact, "traffic": traffic, **summarize(rows),
                "wall_s": round(time.perf_counter() - t0, 2)}
     if args.csv:

@@ -1,14 +1,16 @@
 """Evaluation at scale: episodes split over local worker processes or Ray tasks, one libsumo each.
 
 Episode k uses scenario seed seed + k; results come back sorted by seed, so they are identical whatever the backend
-and the worker count (test/tools/test_evaluate_backends.py).
+and the worker count (test/tools/test_evaluate_backends.py). A progress bar passed in advances as episodes finish:
+each episode in this process, each job's episodes as the job comes back from a worker (in completion order, which
+the sort by seed makes irrelevant to the results).
 """
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 
@@ -43,11 +45,16 @@ def _init_pool_worker(environ: dict, path: list) -> None:
     _POOL_SIM = MergeSimulation()
 
 
-def _run_seeds(sim, agent, traffic: str, seeds: list[int], first_seed: int) -> list[dict]:
+def _run_seeds(sim, agent, traffic: str, seeds: list[int], first_seed: int, bar=None) -> list[dict]:
     from sumo_bridge.episodes import run_episode
-    # episode ids by position in the evaluation (1 for the first seed), as the bridge numbers a run's episodes:
-    # independent of which worker ran what before
-    return [run_episode(sim, agent, traffic, s, episode_id=s - first_seed + 1) for s in seeds]
+    out = []
+    for s in seeds:
+        # episode ids by position in the evaluation (1 for the first seed), as the bridge numbers a run's episodes:
+        # independent of which worker ran what before
+        out.append(run_episode(sim, agent, traffic, s, episode_id=s - first_seed + 1))
+        if bar is not None:
+            bar.update(1)
+    return out
 
 
 def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
@@ -68,16 +75,19 @@ def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
 
 
 def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, options: dict | None = None,
-             backend: str = "local", address: str | None = None, in_process: bool | None = None) -> list[dict]:
+             backend: str = "local", address: str | None = None, in_process: bool | None = None,
+             bar=None) -> list[dict]:
     """Per-episode metric dicts sorted by seed: the same list whatever the backend and the worker count.
 
-    Local backend: ``workers`` worker processes, or this process (``in_process``, the default for workers <= 1)."""
+    Local backend: ``workers`` worker processes, or this process (``in_process``, the default for workers <= 1).
+    ``bar``: a progress bar (merge_world.progress) to advance by each finished episode; the caller owns it (one bar
+    can span several evaluations)."""
     seeds = list(range(seed, seed + episodes))
     options = options or {}
     chunks = max(1, min(len(seeds), max(workers * 8, -(-len(seeds) // EPISODES_PER_JOB))))
     jobs = [(agent, traffic, seeds[i::chunks], options, seed) for i in range(chunks)]
     if backend == "ray":
-        results = _run_on_ray(jobs, workers, address)
+        results = _run_on_ray(jobs, workers, address, bar)
     elif backend != "local":
         raise ValueError(f"unknown backend {backend!r}: local or ray")
     elif in_process if in_process is not None else workers <= 1:
@@ -85,7 +95,7 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
         from sumo_bridge.simulation import MergeSimulation
         sim = MergeSimulation()
         try:
-            results = _run_seeds(sim, make_agent(agent, **options), traffic, seeds, seed)
+            results = _run_seeds(sim, make_agent(agent, **options), traffic, seeds, seed, bar)
         finally:
             sim.close()
     else:
@@ -93,11 +103,20 @@ def evaluate(agent: str, traffic: str, episodes: int, seed: int, workers: int, o
         # BrokenProcessPool here instead of being respawned forever
         with ProcessPoolExecutor(max(1, workers), mp_context=_pool_context(), initializer=_init_pool_worker,
                                  initargs=(dict(os.environ), list(sys.path))) as pool:
+            # every job submitted at once, as pool.map does; taken as each finishes so the bar moves then
+            futures, results = [pool.submit(_worker, job) for job in jobs], []
             try:
-                results = [r for part in pool.map(_worker, jobs) for r in part]
+                for done in as_completed(futures):
+                    part = done.result()
+                    results += part
+                    if bar is not None:
+                        bar.update(len(part))
             except BrokenProcessPool as exc:
                 raise RuntimeError(f"evaluation worker processes died or could not start ({exc}); run with "
                                    f"--workers 1 to see the error in this process") from exc
+            finally:
+                for f in futures:   # after an error, as pool.map does: jobs not yet started are dropped, not waited for
+                    f.cancel()
     return sorted(results, key=lambda r: r["seed"])
 
 
@@ -118,25 +137,36 @@ def _require_ray_token_auth() -> None:
     Config.initialize("")
 
 
-def _run_on_ray(jobs: list, workers: int, address: str | None) -> list[dict]:
+def _run_on_ray(jobs: list, workers: int, address: str | None, bar=None) -> list[dict]:
     """Each job is a Ray task (one libsumo per worker process). address: an existing cluster, else a local one."""
     import ray
+
+    from merge_world.progress import bars_set_aside
     started = not ray.is_initialized()
     if started:
         env = {"env_vars": {k: os.environ[k] for k in ("MERGE_CACHE_DIR", "PYTHONPATH",
                                                          "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH") if k in os.environ}}
         if address:
-            ray.init(address=address, runtime_env=env, log_to_driver=False)
+            with bars_set_aside():   # Ray logs its start to stderr
+                ray.init(address=address, runtime_env=env, log_to_driver=False)
         else:
             # A local instance: its servers cannot be bound to 127.0.0.1 in Ray 2.60 (ray.init maps a loopback node
             # address to the machine's address, ray/_private/services.py resolve_ip_for_localhost, called by
             # ray/_private/worker.py init for _node_ip_address; gcs_server and raylet listen on every interface),
             # so anyone who can reach this machine could submit tasks to it: never without token authentication.
             _require_ray_token_auth()
-            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, runtime_env=env)
+            with bars_set_aside():
+                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, runtime_env=env)
     try:
         task = ray.remote(num_cpus=1)(_worker)
-        return [r for part in ray.get([task.remote(j) for j in jobs]) for r in part]
+        pending, results = [task.remote(j) for j in jobs], []
+        while pending:   # each task's episodes as it finishes (the caller sorts by seed), so the bar moves then
+            done, pending = ray.wait(pending, num_returns=1)
+            part = ray.get(done[0])
+            results += part
+            if bar is not None:
+                bar.update(len(part))
+        return results
     finally:
         if started:
             ray.shutdown()

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from merge_world.cli import at_least
+from merge_world.progress import progress, write_above
 from merge_world.seeds import TEST, guard_test_range
 
 # the paper's values: (crash rate %, mean abs jerk, time to merge) per agent
@@ -87,12 +88,13 @@ def main(argv=None) -> int:
     a.cache.mkdir(parents=True, exist_ok=True)
     summaries: dict = {}
     t_start = time.perf_counter()
+    to_evaluate = {}   # key -> (trained_on, cache file, weights, planner) of the cells not cached, in table order
     for _, cells in TABLES:
         for traffic, trained_on in cells:
             for agent in AGENTS:
                 # the ST solver has no training distribution: one evaluation per traffic model serves every table
                 key = (SAME_AS.get(traffic, traffic), "-" if agent == "st" else trained_on, agent)
-                if key in summaries or agent not in a.agents or \
+                if key in summaries or key in to_evaluate or agent not in a.agents or \
                         (a.trained_on and agent != "st" and trained_on not in a.trained_on):
                     continue
                 # cached per weights and planner configuration: a re-trained model or a changed planner default
@@ -102,17 +104,22 @@ def main(argv=None) -> int:
                 f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-n{a.episodes}-s{a.seed}.json"
                 if f.is_file():
                     summaries[key] = json.loads(f.read_text())
-                    continue
-                t0 = time.perf_counter()
-                res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on})
-                s = summarize(res)
-                s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
-                         trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None)
-                f.write_text(json.dumps(s, indent=1))
-                summaries[key] = s
-                print(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
-                      f"jerk {s['mean_abs_jerk']:.3f}  ttm {s['time_to_merge']:.2f}  ({s['wall_s']:.0f} s)",
-                      flush=True)
+                else:
+                    to_evaluate[key] = (trained_on, f, weights, planner)
+    # one bar over every episode this run evaluates (cached cells cost nothing), the current cell in its description
+    with progress(total=len(to_evaluate) * a.episodes, desc="paper tables") as bar:
+        for key, (trained_on, f, weights, planner) in to_evaluate.items():
+            agent = key[2]
+            bar.set_description(f"{agent} on {key[0]}" + ("" if agent == "st" else f" (RL of {key[1]})"))
+            t0 = time.perf_counter()
+            res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on}, bar=bar)
+            s = summarize(res)
+            s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
+                     trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None)
+            f.write_text(json.dumps(s, indent=1))
+            summaries[key] = s
+            write_above(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
+                        f"jerk {s['mean_abs_jerk']:.3f}  ttm {s['time_to_merge']:.2f}  ({s['wall_s']:.0f} s)")
     if set(a.agents) != set(AGENTS) or a.trained_on:
         print("partial run (--agents): no report written")
         return 0

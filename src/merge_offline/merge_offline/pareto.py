@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from merge_world.cli import at_least
+from merge_world.progress import progress
 from merge_world.seeds import VALIDATION, guard_test_range
 
 GRID = {  # the paper's configuration is w3 0.5, w4 10, w5 10, d_c 5, v* 30
@@ -44,6 +45,12 @@ def _eval_config(job):
     s = summarize([run_episode(sim, agent, traffic, k) for k in seeds])
     return {**overrides, "merge_rate": s["merge_rate"], "crash_rate": s["crash_rate"],
             "mean_abs_jerk": s["mean_abs_jerk"], "time_to_merge": s["time_to_merge"]}
+
+
+def _eval_numbered_config(numbered_job):
+    """(k, _eval_config(job)): results taken as they finish are put back in grid order by k."""
+    k, job = numbered_job
+    return k, _eval_config(job)
 
 
 def pareto_front(points: np.ndarray) -> np.ndarray:
@@ -73,19 +80,26 @@ def main(argv=None) -> int:
         configs = configs[:a.limit]
     t0 = time.perf_counter()
     jobs = [(c, a.traffic, seeds) for c in configs]
-    with mp.get_context("spawn").Pool(a.workers) as pool:
-        rows = list(pool.imap(_eval_config, jobs))
-    # the DDPG agents on the same episodes
     from merge_offline.evaluation import evaluate
     from merge_world.config import share_dir
     from sumo_bridge.metrics import summarize
     rl_dirs = [Path(p) for p in a.rl_models] if a.rl_models is not None else sorted(
         p for p in (share_dir("ddpg_policy") / "models").iterdir() if (p / "actor.pt").is_file())
-    rl_rows = []
-    for d in rl_dirs:
-        s = summarize(evaluate("rl", a.traffic, a.episodes, a.seed, 1, {"model_dir": str(d)}))
-        rl_rows.append({"model": d.name, "merge_rate": s["merge_rate"], "crash_rate": s["crash_rate"],
-                        "mean_abs_jerk": s["mean_abs_jerk"], "time_to_merge": s["time_to_merge"]})
+    # one bar over every episode of the grid and of the DDPG overlay; a configuration's episodes count when it ends
+    with progress(total=(len(jobs) + len(rl_dirs)) * a.episodes, desc=f"ST grid ({len(jobs)} configurations)") as bar:
+        by_number = {}
+        with mp.get_context("spawn").Pool(a.workers) as pool:
+            for k, row in pool.imap_unordered(_eval_numbered_config, enumerate(jobs)):
+                by_number[k] = row
+                bar.update(a.episodes)
+        rows = [by_number[k] for k in range(len(jobs))]
+        # the DDPG agents on the same episodes
+        rl_rows = []
+        for d in rl_dirs:
+            bar.set_description(f"DDPG {d.name}")
+            s = summarize(evaluate("rl", a.traffic, a.episodes, a.seed, 1, {"model_dir": str(d)}, bar=bar))
+            rl_rows.append({"model": d.name, "merge_rate": s["merge_rate"], "crash_rate": s["crash_rate"],
+                            "mean_abs_jerk": s["mean_abs_jerk"], "time_to_merge": s["time_to_merge"]})
     wall = time.perf_counter() - t0
     a.out.parent.mkdir(parents=True, exist_ok=True)
     with open(a.out.with_suffix(".csv"), "w", newline="") as f:

@@ -43,6 +43,7 @@ from ddpg_policy.artefact import ACTOR_FILE, META_FILE, jsonable, load_policy
 from merge_offline.paper_tables import planner_hash
 from merge_offline.paths import checkout_relative
 from merge_world.cli import at_least
+from merge_world.progress import progress
 from merge_world.seeds import guard_test_range
 
 TRAFFIC_ORDER = ("heavy", "medium", "moderate", "low", "fast")
@@ -85,7 +86,10 @@ def held_out_evaluation(run: Path, traffic: str, episodes: int, workers: int, ag
     from sumo_bridge.metrics import summarize
     base = eval_seed_base(run)
     guard_test_range(f"select_models ({run})", base, episodes, decides=True)   # the selection rule decides
-    rows = evaluate(agent, traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")})
+    # a bar per evaluation, gone when it ends: the ranking lines print between evaluations
+    with progress(total=episodes, desc=f"{run.name}: {agent} on {episodes} held-out seeds", leave=False) as bar:
+        rows = evaluate(agent, traffic, episodes, base, workers, options={"model_dir": str(run / "artefact")},
+                        bar=bar)
     out = {"episodes": episodes, "seeds": f"{base}..{base + episodes - 1}", **summarize(rows)}
     cache.write_text(json.dumps(jsonable(out), indent=2) + "\n")
     return out
@@ -110,7 +114,8 @@ def st_reference(runs_dir: Path, traffic: str, episodes: int, base: int, workers
             return json.loads(f.read_text())[:episodes]
     from merge_offline.evaluation import evaluate
     guard_test_range("select_models (ST reference)", base, episodes, decides=True)
-    rows = evaluate("st", traffic, episodes, base, workers)
+    with progress(total=episodes, desc=f"ST reference on {episodes} held-out seeds ({traffic})", leave=False) as bar:
+        rows = evaluate("st", traffic, episodes, base, workers, bar=bar)
     (runs_dir / f"{stem}{episodes}.json").write_text(json.dumps(jsonable(rows)) + "\n")
     return rows
 

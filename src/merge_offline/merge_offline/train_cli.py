@@ -31,7 +31,6 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import torch  # noqa: E402
-from tqdm import tqdm  # noqa: E402
 
 from ddpg_policy.artefact import export_artefact, jsonable  # noqa: E402
 from merge_offline.evaluate_rl import eval_seeds, write_rows_csv  # noqa: E402
@@ -41,6 +40,7 @@ from merge_offline.train_config import (add_override_arguments, load_train_confi
 from merge_offline.training import (ALGORITHM_CLASSES, TrainingMonitor, build_model, evaluate_model,  # noqa: E402
                                   make_env, plot_learning_curve, truncate_csv)
 from merge_world.config import ConfigError  # noqa: E402
+from merge_world.progress import progress  # noqa: E402
 from sumo_bridge.scenario import traffic_model  # noqa: E402
 
 
@@ -133,9 +133,9 @@ def main(argv=None) -> int:
     remaining = cfg.total_steps - start_step
     t0 = time.perf_counter()
     if remaining > 0:
-        interactive = sys.stderr.isatty()
-        with tqdm(total=cfg.total_steps, initial=start_step, unit="step", dynamic_ncols=interactive,
-                  mininterval=0.5 if interactive else 30.0, desc=cfg.run_name()) as pbar:
+        # redrawn twice a second: steps come by the hundred per second
+        with progress(total=cfg.total_steps, initial=start_step, unit="step", mininterval=0.5,
+                      desc=cfg.run_name()) as pbar:
             monitor = TrainingMonitor(cfg, run_dir, pbar, on_checkpoint=save_checkpoint,
                                       episode_index=last_episode_index(run_dir / "train_episodes.csv"))
             model.learn(remaining, callback=monitor, reset_num_timesteps=checkpoint is None)
@@ -145,7 +145,9 @@ def main(argv=None) -> int:
 
     # ------------------------------------------------------------------ 4. final evaluation, artefact, plot
     t1 = time.perf_counter()
-    final, rows = evaluate_model(model, cfg.traffic, eval_seeds(cfg.final_eval_episodes, cfg.eval_seed_base))
+    with progress(total=cfg.final_eval_episodes, desc="final evaluation", leave=False) as bar:
+        final, rows = evaluate_model(model, cfg.traffic, eval_seeds(cfg.final_eval_episodes, cfg.eval_seed_base),
+                                     bar=bar)
     final = {"step": model.num_timesteps, **final}
     (run_dir / "final_eval.json").write_text(json.dumps(jsonable(final), indent=2) + "\n")
     write_rows_csv(rows, run_dir / "final_eval_episodes.csv")

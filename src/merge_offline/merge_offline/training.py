@@ -65,15 +65,17 @@ def merge_env_of(model) -> MergeEnv:
     return env
 
 
-def evaluate_model(model, traffic: str, seeds: list[int]) -> tuple[dict, list[dict]]:
-    """Deterministic evaluation of the model's current actor on ``seeds``, in this process.
+def evaluate_model(model, traffic: str, seeds: list[int], bar=None) -> tuple[dict, list[dict]]:
+    """Deterministic evaluation of the model's current actor on ``seeds``, in this process (``bar``: a progress bar
+    to advance by each finished episode).
 
     libsumo allows one simulation per process, so this borrows the training env's simulation; call it between
     training episodes only (see :class:`TrainingMonitor`) and then restore the training episode.
     """
     env = merge_env_of(model)
     t0 = time.perf_counter()
-    rows = run_episodes(policy_from_sb3(model, env.obs_spec), traffic, seeds, sim=env.sim, weights=env.weights)
+    rows = run_episodes(policy_from_sb3(model, env.obs_spec), traffic, seeds, sim=env.sim, weights=env.weights,
+                        bar=bar)
     summary = summarize(rows)
     summary["wall_s"] = time.perf_counter() - t0
     return summary, rows
