@@ -8,7 +8,7 @@ export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 set +u; COLCON_TRACE= source "$ROOT/install/setup.bash" 2>/dev/null; set -u 2>/dev/null || true
 # the tools' commands (merge_run, merge_check, merge_replay, merge_evaluate, ...: the console scripts of these
 # packages' setup.py): ament_python installs them in lib/<package>, where `ros2 run` looks, not on PATH
-for pkg in merge_launch merge_recorder merge_offline; do export PATH="$ROOT/install/$pkg/lib/$pkg:$PATH"; done
+for pkg in merge_launch merge_recorder merge_offline merge_report; do export PATH="$ROOT/install/$pkg/lib/$pkg:$PATH"; done
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 # DDS on this machine only: shared memory and loopback UDP (config/fastdds_localhost.xml binds nothing else)
 export FASTRTPS_DEFAULT_PROFILES_FILE="$ROOT/config/fastdds_localhost.xml"

@@ -15,6 +15,27 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from merge_world.cli import at_least  # noqa: E402
+from merge_world.prediction import PredictionParams, predict_obstacles  # noqa: E402
+
+
+def draw_predicted_obstacles(ax, snap, t, params: PredictionParams = PredictionParams(), t0: float = 0.0,
+                             s_ref: float = 0.0, label: str | None = "predicted obstacles", color: str = "tab:red",
+                             alpha: float = 0.6) -> int:
+    """Fill each car's predicted occupancy of the ego's route as the ST planner sees it: f-hat from ``snap`` at
+    times ``t`` (s from the snapshot), the part [max(s - length, merge_s), s] past the merge point only (a car
+    before it is no obstacle: world.route_gap's rule). Drawn at t0 + t and s - s_ref; returns the bands drawn."""
+    t = np.asarray(t, dtype=float)
+    S, _, L = predict_obstacles(snap, t, params)
+    drawn = 0
+    for i in range(S.shape[0]):
+        on = S[i] > snap.merge_s
+        if not on.any():
+            continue
+        lo = np.maximum(S[i] - L[i], snap.merge_s) - s_ref
+        ax.fill_between(t0 + t, np.where(on, lo, np.nan), np.where(on, S[i] - s_ref, np.nan), color=color,
+                        alpha=alpha, lw=0, label=label if drawn == 0 else None)
+        drawn += 1
+    return drawn
 
 
 def main(argv=None) -> int:
@@ -25,7 +46,6 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("runs/st_graph.png"))
     a = ap.parse_args(argv)
     from st_planner.planner import STPlanner
-    from merge_world.prediction import predict_obstacles
     from sumo_bridge.simulation import MergeSimulation
     sim, planner = MergeSimulation(), STPlanner()
     snap = sim.reset(a.traffic, a.seed)
@@ -36,16 +56,9 @@ def main(argv=None) -> int:
             raise SystemExit(f"the episode ended at tick {snap.tick} before --tick {a.tick}")
     plan = planner.plan(snap)
     t = np.linspace(0.0, planner.cfg.t_max, 200)
-    S, _, L = predict_obstacles(snap, t)
     s0 = snap.ego.s
     fig, ax = plt.subplots(figsize=(7, 5))
-    for i in range(S.shape[0]):
-        on = S[i] > snap.merge_s
-        if not on.any():
-            continue
-        lo = np.maximum(S[i] - L[i], snap.merge_s) - s0
-        ax.fill_between(t, np.where(on, lo, np.nan), np.where(on, S[i] - s0, np.nan), color="tab:red", alpha=0.6,
-                        lw=0, label="predicted obstacles" if i == 0 or not ax.collections else None)
+    draw_predicted_obstacles(ax, snap, t, planner.cfg.prediction, s_ref=s0)
     if plan.lattice_s is not None:
         ax.plot(plan.lattice_t, plan.lattice_s - s0, "o--", color="tab:gray", ms=3, label="DP lattice path")
     ax.plot(plan.t, plan.s - s0, "-", color="tab:blue", lw=2, label=f"QP plan ({plan.source})")

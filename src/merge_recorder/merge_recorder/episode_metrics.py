@@ -23,6 +23,7 @@ import math
 from dataclasses import dataclass, field
 
 from merge_world.kinematics import EgoLimits, braking_jerk, ego_step
+from merge_world.vehicle import VehicleModel
 from merge_world.world import route_gap
 
 OUTCOMES = {1: "merged", 2: "crashed", 3: "timed_out"}
@@ -50,6 +51,39 @@ class Tolerances:
     gap: float = 0.05        # m (tick N's gap comes from a constant-acceleration prediction of the other cars)
     speed: float = 1e-9      # m/s
     brake: float = 1e-6      # m/s^2 (recomputed must not exceed the recorded: it is a lower bound)
+
+
+@dataclass(frozen=True)
+class RecordedSettings:
+    """What the recomputation needs besides the messages, as the recording's run had it."""
+    vehicle: VehicleModel      # the ego's limits (and f-hat's parameters)
+    time_limit: float          # s, the episode's time limit
+    fallback: str = "brake"    # the bridge's fallback: "brake" or "hold"
+    fallback_decel: float = 2.0  # m/s^2
+
+
+def recorded_settings(metadata: dict[str, dict[str, str]]) -> RecordedSettings:
+    """The settings from a recording's metadata: the configuration files as they were when recorded, else today's
+    installed ones; recordings made before 2026-12-17 (the vehicle model) kept the ego's limits in
+    config/scenario.yaml's ego section. ConfigError when no usable time limit is found."""
+    import json
+
+    from merge_world.config import ConfigError, from_dict, load_yaml, parse_yaml, share_file
+    from merge_world.vehicle import load_vehicle_model
+    files = metadata.get("config_files", {})
+    scen_text = files.get("package://sumo_bridge/config/scenario.yaml") or files.get("config/scenario.yaml")
+    vehicle_text = files.get("package://merge_world/config/vehicle_model.yaml")
+    scen_data = parse_yaml(scen_text) if scen_text else None
+    old_limits = {k: scen_data["ego"].pop(k) for k in ("speed_max", "accel_min", "accel_max", "jerk_min", "jerk_max")
+                  if scen_data and k in scen_data.get("ego", {})}
+    try:   # the episode's time limit, the one figure of the scenario that the metrics need
+        time_limit = float((scen_data or load_yaml(share_file("sumo_bridge", "config/scenario.yaml")))["time_limit"])
+    except (ConfigError, KeyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"no usable time_limit in the recorded or installed scenario file ({exc!r})") from exc
+    vehicle = from_dict(VehicleModel, parse_yaml(vehicle_text), "vehicle_model") if vehicle_text else \
+        VehicleModel(limits=from_dict(EgoLimits, old_limits, "scenario.ego")) if old_limits else load_vehicle_model()
+    bp = {k: json.loads(v) for k, v in metadata.get("bridge_parameters", {}).items() if k != "node"}
+    return RecordedSettings(vehicle, time_limit, bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0)))
 
 
 def recompute(states: list, commands: list, limits: EgoLimits, time_limit: float, fallback: str = "brake",

@@ -36,11 +36,9 @@ def main(argv=None) -> int:
                     help="episodes with unrecorded ticks are reported but do not fail the check")
     a = ap.parse_args(argv)
 
-    from merge_recorder.episode_metrics import OUTCOMES, Tolerances, compare, recompute
+    from merge_recorder.episode_metrics import OUTCOMES, Tolerances, compare, recompute, recorded_settings
     from merge_recorder.mcap_io import Decoders, RecordingError, load_recording
-    from merge_world.config import ConfigError, from_dict, load_yaml, parse_yaml, share_file
-    from merge_world.kinematics import EgoLimits
-    from merge_world.vehicle import VehicleModel, load_vehicle_model
+    from merge_world.config import ConfigError
 
     try:
         rec = load_recording(a.recording)
@@ -67,25 +65,13 @@ def main(argv=None) -> int:
                 {WORLD: states, RESULT: results, COMMAND: commands}[m.topic].append(msg)
     if dec.skipped:
         print("skipped (unknown message types): " + "; ".join(f"{k}: {v}" for k, v in dec.skipped.items()))
-    # the recorded configuration (the files as they were when recorded), else today's; recordings made before
-    # 2026-12-17 (the vehicle model) kept the ego's limits in config/scenario.yaml's ego section
-    files = rec.metadata.get("config_files", {})
-    scen_text = files.get("package://sumo_bridge/config/scenario.yaml") or files.get("config/scenario.yaml")
-    vehicle_text = files.get("package://merge_world/config/vehicle_model.yaml")
-    scen_data = parse_yaml(scen_text) if scen_text else None
-    old_limits = {k: scen_data["ego"].pop(k) for k in ("speed_max", "accel_min", "accel_max", "jerk_min", "jerk_max")
-                  if scen_data and k in scen_data.get("ego", {})}
-    try:   # the episode's time limit, the one figure of the scenario that the metrics need
-        time_limit = float((scen_data or load_yaml(share_file("sumo_bridge", "config/scenario.yaml")))["time_limit"])
-    except (ConfigError, KeyError, TypeError, ValueError) as exc:
-        print(f"recording_metrics: no usable time_limit in the recorded or installed scenario file ({exc!r})",
-              file=sys.stderr)
+    try:
+        settings = recorded_settings(rec.metadata)
+    except ConfigError as exc:
+        print(f"recording_metrics: {exc}", file=sys.stderr)
         return 2
-    vehicle = from_dict(VehicleModel, parse_yaml(vehicle_text), "vehicle_model") if vehicle_text else \
-        VehicleModel(limits=from_dict(EgoLimits, old_limits, "scenario.ego")) if old_limits else load_vehicle_model()
-    bp = {k: json.loads(v) for k, v in rec.metadata.get("bridge_parameters", {}).items() if k != "node"}
-    fallback, decel = bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0))
-    limits = vehicle.limits
+    limits, time_limit = settings.vehicle.limits, settings.time_limit
+    fallback, decel = settings.fallback, settings.fallback_decel
     tol = Tolerances(time=a.time_tol, jerk=a.jerk_tol, gap=a.gap_tol)
 
     by_ep: dict[int, list] = {}
