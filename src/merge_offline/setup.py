@@ -24,5 +24,6 @@ setup(
         "merge_plot_st_graph = merge_offline.plot_st_graph:main",
         "merge_bench_st = merge_offline.bench_st:main",
         "merge_bench = merge_offline.bench:main",
+        "merge_bench_live_view = merge_offline.bench_live_view:main",
     ]},
 )

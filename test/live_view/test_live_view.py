@@ -5,10 +5,8 @@ non-loopback address."""
 from __future__ import annotations
 
 import base64
-import json
 import os
 import socket
-import struct
 import subprocess
 import sys
 import time
@@ -16,89 +14,16 @@ from pathlib import Path
 
 import pytest
 from mcap_ros2.decoder import DecoderFactory
-from websockets.sync.client import connect
+
+from merge_live_view.client import FoxgloveClient
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[2]
-SUBPROTOCOL = "foxglove.sdk.v1"
-MESSAGE_DATA = 0x01   # binary opcode: u8 op, u32 subscription id, u64 log time (ns), payload
 
 
 class Schema:   # what mcap_ros2's DecoderFactory reads of an MCAP schema record
     def __init__(self, name: str, encoding: str, data: bytes):
         self.id, self.name, self.encoding, self.data = 1, name, encoding, data
-
-
-class FoxgloveClient:
-    """A minimal client of the Foxglove WebSocket protocol: channels advertised, subscribe, take messages."""
-
-    def __init__(self, port: int):
-        self.port = port
-        self.channels: dict[int, dict] = {}      # id -> advertised channel
-        self.server_info: dict = {}
-        self.subscriptions: dict[int, dict] = {}  # subscription id -> channel
-        self.next_id = 1
-
-    def pump(self, timeout: float):
-        """The next message: a control message (dict, advertisements recorded) or (channel, payload)."""
-        m = self.ws.recv(timeout=timeout)
-        if isinstance(m, str):
-            j = json.loads(m)
-            if j["op"] == "serverInfo":
-                self.server_info = j
-            elif j["op"] == "advertise":
-                self.channels.update({c["id"]: c for c in j["channels"]})
-            elif j["op"] == "unadvertise":
-                for cid in j["channelIds"]:
-                    self.channels.pop(cid, None)
-            return j
-        assert m[0] == MESSAGE_DATA, f"unexpected binary opcode {m[0]}"
-        sub = struct.unpack_from("<I", m, 1)[0]
-        return self.subscriptions[sub], m[13:]
-
-    def channel(self, topic: str, timeout: float = 20.0) -> dict:
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            found = [c for c in self.channels.values() if c["topic"] == topic]
-            if found:
-                return found[0]
-            try:
-                self.pump(0.5)
-            except TimeoutError:
-                pass
-        raise AssertionError(f"{topic} not advertised within {timeout} s (advertised: "
-                             f"{sorted(c['topic'] for c in self.channels.values())})")
-
-    def subscribe(self, *topics: str) -> None:
-        subs = []
-        for t in topics:
-            c = self.channel(t)
-            self.subscriptions[self.next_id] = c
-            subs.append({"id": self.next_id, "channelId": c["id"]})
-            self.next_id += 1
-        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
-
-    def take(self, counts: dict[str, int], timeout: float) -> dict[str, list[bytes]]:
-        """Payloads per topic until each topic of ``counts`` has that many (or the timeout)."""
-        got: dict[str, list[bytes]] = {t: [] for t in counts}
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and any(len(got[t]) < n for t, n in counts.items()):
-            try:
-                m = self.pump(max(0.05, end - time.monotonic()))
-            except TimeoutError:
-                break
-            if isinstance(m, tuple) and m[0]["topic"] in got:
-                got[m[0]["topic"]].append(m[1])
-        return got
-
-    def __enter__(self) -> "FoxgloveClient":
-        self.connection = connect(f"ws://127.0.0.1:{self.port}", subprotocols=[SUBPROTOCOL], max_size=None,
-                                  open_timeout=10)
-        self.ws = self.connection.__enter__()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.connection.__exit__(*exc)
 
 
 def ros2_decoder(channel: dict):

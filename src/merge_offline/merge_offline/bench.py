@@ -70,10 +70,12 @@ def bench_episodes(model_dir, episodes: int) -> dict:
 
 
 def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: list[str] = (),
-                       env_extra: dict | None = None) -> tuple[list[float], str]:
+                       env_extra: dict | None = None, alongside=None) -> tuple[list[float], str]:
     """Run the combined graph and time consecutive /clock messages: one full tick round trip each
     (bridge -> st_planner + ddpg_policy -> supervisor (+ PlanFromState) -> bridge -> sim step). /clock, not the
-    world state, so the observer does not count among the subscribers the bridge waits for."""
+    world state, so the observer does not count among the subscribers the bridge waits for. ``alongside``: a
+    function that starts a process beside the run (a live-view client), given the run's environment; it is stopped
+    when the run ends."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -90,9 +92,13 @@ def graph_tick_periods(model_dir, episodes: int, record: Path | None, extra: lis
                              "--episodes", str(episodes), "--seed", "0", "--traffic", "heavy", *rec,
                              "--param", f"ddpg_policy:model_dir:={model_dir}", *extra], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    companion = alongside(env) if alongside else None
     while proc.poll() is None:
         rclpy.spin_once(node, timeout_sec=0.05)
     out = proc.stdout.read()
+    if companion is not None:
+        companion.terminate()
+        companion.wait(timeout=30)
     node.destroy_node()
     rclpy.try_shutdown()
     summary = [ln for ln in out.splitlines() if "fallback / rejected" in ln]
