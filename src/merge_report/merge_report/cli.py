@@ -64,7 +64,8 @@ def write_report(report, out: Path, png_dir: Path | None) -> list[Path]:
         for fig in report.figures():
             (png_dir / f"{fig.name}.png").write_bytes(fig.png)
             written.append(png_dir / f"{fig.name}.png")
-        (png_dir / "provenance.json").write_text(json.dumps({**made, "figures": [f.name for f in report.figures()]},
+        (png_dir / "provenance.json").write_text(json.dumps({**made, "report": dict(report.info),
+                                                             "figures": [f.name for f in report.figures()]},
                                                             indent=2) + "\n")
     return written
 
