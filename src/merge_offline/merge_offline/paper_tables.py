@@ -67,6 +67,58 @@ def planner_hash(agent: str) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]
 
 
+# the packages whose code decides an episode's result: the world, the simulation, the planner, the policy, Algorithm 1
+# and the offline agents that put them together
+AGENT_CODE = ("merge_world", "sumo_bridge", "st_planner", "ddpg_policy", "merge_supervisor", "merge_offline")
+EPISODE_FIELDS = ("seed", "outcome", "mean_abs_jerk", "time_to_merge", "max_highway_brake")   # kept per episode
+
+
+def code_hash(packages: tuple[str, ...] = AGENT_CODE) -> str:
+    """First 12 hex digits of a sha256 over the Python sources and installed configuration files of ``packages``
+    (relative names and contents): a cell computed by other code is evaluated afresh, whatever the git revision."""
+    import hashlib
+    import importlib
+
+    from merge_world.config import share_dir
+    h = hashlib.sha256()
+    for pkg in packages:
+        folders = [Path(importlib.import_module(pkg).__file__).resolve().parent]
+        try:
+            folders.append(share_dir(pkg) / "config")
+        except Exception:  # noqa: BLE001 - a package without installed configuration
+            pass
+        for folder in folders:
+            for f in sorted(folder.rglob("*")):
+                if f.is_file() and f.suffix in (".py", ".yaml") and "__pycache__" not in f.parts:
+                    h.update(f"{pkg}/{f.relative_to(folder)}\0".encode())
+                    h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def episode_rows(cell: dict) -> list[dict]:
+    return [dict(zip(EPISODE_FIELDS, e)) for e in cell["per_episode"]]
+
+
+def paired_rows(rows: dict[str, list[dict]], fmt) -> list[str]:
+    """The table rows of one cell's paired comparisons against ST (sumo_bridge.metrics)."""
+    from sumo_bridge.metrics import paired_summary, time_to_merge_where_all_merged
+
+    def diff(agent: str, metric: str, digits: int) -> str:
+        if agent == "st":
+            return "-"
+        d = paired_summary(rows[agent], rows["st"])[metric]
+        return f"{d['mean']:+.{digits}f} [{d['ci95'][0]:+.{digits}f}, {d['ci95'][1]:+.{digits}f}] {d['verdict']}" \
+            if d["n"] else "-"
+    common = time_to_merge_where_all_merged(rows)
+    merge_rate = {ag: sum(r["outcome"] == "merged" for r in rs) / len(rs) for ag, rs in rows.items()}
+    return ["| | mean abs jerk - ST's, paired | " + " | ".join(diff(ag, "mean_abs_jerk", 3) for ag in AGENTS) + " |",
+            "| | time to merge - ST's, both merged (s) | " + " | ".join(diff(ag, "time_to_merge", 2) for ag in AGENTS)
+            + " |",
+            f"| | time to merge where all three merged ({common['episodes']} episodes) | " + " | ".join(
+                f"{fmt(common[ag]['mean'], 2)}" for ag in AGENTS) + " |",
+            "| | merge rate | " + " | ".join(f"{100 * merge_rate[ag]:.2f}%" for ag in AGENTS) + " |"]
+
+
 def main(argv=None) -> int:
     from merge_offline.evaluation import evaluate
     from merge_world.provenance import code_revision
@@ -89,6 +141,7 @@ def main(argv=None) -> int:
     summaries: dict = {}
     t_start = time.perf_counter()
     to_evaluate = {}   # key -> (trained_on, cache file, weights, planner) of the cells not cached, in table order
+    code = code_hash()
     for _, cells in TABLES:
         for traffic, trained_on in cells:
             for agent in AGENTS:
@@ -97,11 +150,11 @@ def main(argv=None) -> int:
                 if key in summaries or key in to_evaluate or agent not in a.agents or \
                         (a.trained_on and agent != "st" and trained_on not in a.trained_on):
                     continue
-                # cached per weights and planner configuration: a re-trained model or a changed planner default
-                # is evaluated afresh
+                # cached per weights, planner configuration and code: a re-trained model, a changed planner default
+                # or changed code is evaluated afresh
                 weights = "" if agent == "st" else "-w" + model_hash(trained_on)
                 planner = (h := planner_hash(agent)) and "-p" + h
-                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-n{a.episodes}-s{a.seed}.json"
+                f = a.cache / f"{agent}-{key[0]}-on-{key[1]}{weights}{planner}-c{code}-n{a.episodes}-s{a.seed}.json"
                 if f.is_file():
                     summaries[key] = json.loads(f.read_text())
                 else:
@@ -115,7 +168,9 @@ def main(argv=None) -> int:
             res = evaluate(agent, key[0], a.episodes, a.seed, a.workers, {"trained_on": trained_on}, bar=bar)
             s = summarize(res)
             s.update(wall_s=time.perf_counter() - t0, workers=a.workers, agent=agent, traffic=key[0],
-                     trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None)
+                     trained_on=key[1], weights_sha256=weights[2:] or None, planner_sha256=planner[2:] or None,
+                     code_sha256=code, code_revision=code_revision(),
+                     per_episode=[[r[k] for k in EPISODE_FIELDS] for r in res])
             f.write_text(json.dumps(s, indent=1))
             summaries[key] = s
             write_above(f"{agent:8s} {key[0]:8s} (RL trained on {key[1]}): crash {100 * s['crash_rate']:.3f}%  "
@@ -130,8 +185,13 @@ def main(argv=None) -> int:
              f"{(time.perf_counter() - t_start) / 60:.0f} min of this run's wall time; the cells' own evaluations "
              f"(each cell's wall_s, whichever run computed it) {sum(v.get('wall_s', 0) for v in summaries.values()) / 60:.0f}"
              f" min in all (worker counts: {', '.join(sorted({str(v.get('workers', 'not recorded')) for v in summaries.values()}))})."
+             f" The cells were computed by code {code} (sha256 of the agents' packages, in every cell's cache key) at "
+             f"revision(s) {', '.join(sorted({str(v.get('code_revision')) for v in summaries.values()}))}."
              " Each cell: ours (paper). "
-             "Crash-rate intervals are 95% Wilson intervals.", ""]
+             "Crash-rate intervals are 95% Wilson intervals. Below each cell's paper rows, the paired comparisons "
+             "against ST on the same seeds: the mean per-episode difference with its 95% interval (better / worse "
+             "only where the interval excludes 0; time to merge only over the episodes both merged), the time to "
+             "merge of each agent over the episodes that all three merged, and the merge rate.", ""]
 
     def fmt(v, digits):
         return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
@@ -151,6 +211,7 @@ def main(argv=None) -> int:
                 f"{fmt(ss[ag]['mean_abs_jerk'], 3)} ({paper[ag][1]})" for ag in AGENTS) + " |")
             lines.append("| | time to merge (s) | " + " | ".join(
                 f"{fmt(ss[ag]['time_to_merge'], 2)} ({paper[ag][2]})" for ag in AGENTS) + " |")
+            lines += paired_rows({ag: episode_rows(ss[ag]) for ag in AGENTS}, fmt)
         lines.append("")
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text("\n".join(lines))

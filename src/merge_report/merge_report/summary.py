@@ -57,35 +57,17 @@ class PairedDifferences:
     diffs: dict[str, list[float]]             # metric -> per-seed differences (time to merge: both merged)
 
 
-def _pair_key(row: dict) -> tuple:
-    return (row.get("traffic_model", ""), row.get("seed"))
-
-
 def paired_differences(groups: dict[str, list[dict]], baseline: str) -> list[PairedDifferences]:
-    """Every other group against ``baseline`` over the (traffic model, seed) pairs both hold; [] without a
-    baseline group or without a seed in common."""
+    """Every other group against ``baseline`` over the (traffic model, seed) pairs both hold
+    (sumo_bridge.metrics.paired_diffs, the tables' rule); [] without a baseline group or without a seed in common."""
+    from sumo_bridge.metrics import paired_diffs
     if baseline not in groups:
         return []
-    base = {}
-    for r in groups[baseline]:
-        base.setdefault(_pair_key(r), r)
     out = []
     for label, rows in groups.items():
         if label == baseline:
             continue
-        mine = {}
-        for r in rows:
-            mine.setdefault(_pair_key(r), r)
-        common = sorted(set(mine) & set(base), key=repr)
-        if not common:
-            continue
-        diffs = {m: [] for m in PAIRED_METRICS}
-        for k in common:
-            a, b = mine[k], base[k]
-            if _finite(a.get("mean_abs_jerk")) and _finite(b.get("mean_abs_jerk")):
-                diffs["mean_abs_jerk"].append(a["mean_abs_jerk"] - b["mean_abs_jerk"])
-            if a["outcome"] == b["outcome"] == "merged" and _finite(a.get("time_to_merge")) \
-                    and _finite(b.get("time_to_merge")):
-                diffs["time_to_merge"].append(a["time_to_merge"] - b["time_to_merge"])
-        out.append(PairedDifferences(label, baseline, len(common), diffs))
+        common, diffs = paired_diffs(rows, groups[baseline], key=lambda r: (r.get("traffic_model", ""), r.get("seed")))
+        if common:
+            out.append(PairedDifferences(label, baseline, common, diffs))
     return out
