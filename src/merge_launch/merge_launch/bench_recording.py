@@ -394,8 +394,9 @@ def main(argv=None) -> int:
                   a.compare_process)
     print(report(res))
     if a.json:
+        from merge_world.provenance import provenance
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps(res, indent=2))
+        a.json.write_text(json.dumps({**provenance(), **res}, indent=2))
     arms = [res] + ([res["compare"]] if "compare" in res else [])
     return 1 if any(f["recorded_episodes_missing"] or f["paused_episodes_in_file"] or f["lost_messages"]
                     for f in arms) else 0

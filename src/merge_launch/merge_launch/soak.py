@@ -151,8 +151,9 @@ def main(argv=None) -> int:
     for name, ok, detail in checks:
         print(f"  {'PASS' if ok else 'FAIL'}  {name}: {detail}")
     if a.json:
+        from merge_world.provenance import provenance
         a.json.parent.mkdir(parents=True, exist_ok=True)
-        a.json.write_text(json.dumps({"episodes": a.episodes, "agent": a.agent, "traffic": a.traffic,
+        a.json.write_text(json.dumps({**provenance(), "episodes": a.episodes, "agent": a.agent, "traffic": a.traffic,
                                       "seed": a.seed, "wall_s": wall, "checks": [
                                           {"name": n, "pass": ok, "detail": d} for n, ok, d in checks],
                                       "rss_growth": growth, "samples": samples}, indent=2))

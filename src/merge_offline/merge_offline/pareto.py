@@ -4,7 +4,8 @@ Configurations that do not merge in 100% of the episodes are listed in the CSV a
 
     scripts/pareto_st.py --traffic heavy --episodes 20 --workers 2 --out docs/pareto
 
-Writes <out>.csv (one row per configuration), <out>.png and <out>.md (the N, seeds and grid used).
+Writes <out>.csv (one row per configuration), <out>.png, <out>.md (the N, seeds and grid used) and <out>.json
+(the command, date and code revision that produced them).
 """
 from __future__ import annotations
 
@@ -132,11 +133,16 @@ def main(argv=None) -> int:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(a.out.with_suffix(".png"), dpi=120)
+    from merge_world.provenance import provenance
+    made = provenance()
+    # the CSV has no room for it: the command, date and code revision of every output are in <out>.json
+    a.out.with_suffix(".json").write_text(json.dumps({**made, "grid": GRID, "episodes": a.episodes,
+                                                      "seeds": [seeds[0], seeds[-1]], "wall_s": wall}, indent=2) + "\n")
     md = [f"# ST planner grid search ({a.traffic})", "",
           f"{len(configs)} configurations x {a.episodes} episodes (scenario seeds {seeds[0]}..{seeds[-1]}, the same "
           f"for every configuration and DDPG agent); grid {json.dumps(GRID)}; {wall / 60:.1f} min wall with "
-          f"{a.workers} workers. Command: `scripts/pareto_st.py --traffic {a.traffic} --episodes {a.episodes} "
-          f"--seed {a.seed}`.", "", f"Pareto front ({len(front)} configurations, lower-left is better):", "",
+          f"{a.workers} workers. Command: `{made['command']}`, {made['date']}, code revision "
+          f"`{made['code_revision']}`.", "", f"Pareto front ({len(front)} configurations, lower-left is better):", "",
           "| v* | w3 | w4 | w5 | d_c | mean abs jerk | time to merge |", "|---|---|---|---|---|---|---|"]
     for i in front[np.argsort(pts[front][:, 0])] if len(front) else []:
         r = ok[i]
@@ -151,5 +157,5 @@ def main(argv=None) -> int:
            f"{100 * r['merge_rate']:.0f}%, crash {100 * r['crash_rate']:.0f}%" for r in failed] or ["- none"]
     a.out.with_suffix(".md").write_text("\n".join(md) + "\n")
     print(f"{len(configs)} configurations in {wall:.0f} s; {len(ok)} merge 100%, Pareto front {len(front)}; "
-          f"wrote {a.out}.csv/.png/.md")
+          f"wrote {a.out}.csv/.png/.md/.json")
     return 0
