@@ -113,8 +113,13 @@ def test_a_client_decodes_world_states_decisions_and_the_scene_and_keeps_receivi
     assert next(e for e in scene.entities if e.id == "ego").cubes, "the ego has no cube"
 
     with FoxgloveClient(port) as again:   # a new connection, mid-run: the same channels, the graph moved on
-        again.subscribe("/merge/world_state", "/merge/decision")
-        later = again.take({"/merge/world_state": 20, "/merge/decision": 20}, timeout=30)
+        again.subscribe("/merge/world_state", "/merge/decision", "/merge/route")
+        later = again.take({"/merge/world_state": 20, "/merge/decision": 20, "/merge/route": 1}, timeout=30)
+        with FoxgloveClient(port) as third:   # the latched route reaches a client that comes while it is watched
+            third.subscribe("/merge/route")
+            route = third.take({"/merge/route": 1}, timeout=10)["/merge/route"]
+    assert later["/merge/route"] and route, "a client subscribed to the latched route did not get it"
+    assert ros2_decoder(third.channel("/merge/route"))(route[0]).merge_s > 0
     assert len(later["/merge/world_state"]) >= 20 and len(later["/merge/decision"]) >= 20, \
         {t: len(v) for t, v in later.items()}
     newest = max((s.episode_id, s.tick) for s in map(world, later["/merge/world_state"]))
@@ -129,3 +134,34 @@ def test_a_bad_address_is_a_usage_error():
     proc = subprocess.run([sys.executable, "-m", "merge_launch.run", "--live-view", "localhost:http", "--no-record"],
                           capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert proc.returncode == 2 and "expected [HOST:]PORT" in proc.stderr, proc.stderr
+
+
+def test_a_taken_port_is_a_usage_error_before_the_graph_starts():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        proc = subprocess.run([sys.executable, "-m", "merge_launch.run", "--live-view", str(port), "--no-record",
+                               "--episodes", "1"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert f"--live-view 127.0.0.1:{port}: cannot listen there" in proc.stderr and "graph:" not in proc.stdout
+
+
+def test_the_live_view_dying_does_not_stop_the_run(tmp_path):
+    port = free_port()
+    with open(tmp_path / "run.txt", "w") as out:
+        proc = subprocess.Popen([sys.executable, "-m", "merge_launch.run", "--live-view", str(port), "--episodes",
+                                 "4", "--no-record"], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT,
+                                env=os.environ.copy())
+    try:
+        wait_for_listener(port, proc)
+        pids = subprocess.run(["pgrep", "-f", f"live_view_node.*port:={port}"], capture_output=True,
+                              text=True).stdout.split()
+        assert len(pids) == 1, pids
+        os.kill(int(pids[0]), 9)
+        assert proc.wait(timeout=120) == 0, (tmp_path / "run.txt").read_text()[-3000:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = (tmp_path / "run.txt").read_text()
+    assert "live view: live_view exited early with code -9" in text and "4 episodes" in text, text[-3000:]

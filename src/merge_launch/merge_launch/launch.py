@@ -43,6 +43,7 @@ class Run:
 
 class Action:
     needs_ticks = False
+    observer = False   # its nodes only watch the graph: their death does not stop the run (the action reports it)
 
     def prepare(self, run: Run) -> None:
         pass

@@ -60,6 +60,7 @@ def recording_problem(path: Path, results: list[dict]) -> str | None:
 
 @dataclass
 class Recording(Action):
+    observer = True   # a lost recording fails the run at the end (exit 3), not the graph
     path: Path
     run_info: dict                       # recorded as the run's metadata (traffic, seed, episodes, agent)
     host: str = ""                       # agent node whose process hosts the recorder; "" its own process

@@ -81,7 +81,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                          "graph; live runs the scene_markers node beside the graph (about 2 ms of CPU a tick)")
     ap.add_argument("--live-view", nargs="?", const=DEFAULT_ADDRESS, default=None, metavar="[HOST:]PORT",
                     help=f"serve the running graph to Foxglove (WebSocket) at HOST:PORT (default {DEFAULT_ADDRESS}: "
-                         f"this machine only); the bridge does not wait for it")
+                         f"this machine only); the bridge does not wait for it, and its death does not stop the "
+                         f"run; its parameters: --param live_view:NAME:=VALUE (docs/live_view.md)")
     ap.add_argument("--fault", action="append", default=[], metavar="ACTION:NODE@TICK",
                     help="kill|stop|restart a node of the graph at a run tick (repeatable)")
     ap.add_argument("--relay", action="append", default=[], metavar="NODE:in|out:TOPIC:k=v,...",
@@ -241,8 +242,8 @@ def supervise(run: Run, args, actions: list, collector: "ResultCollector", t0: f
         for action in actions:
             if action.needs_ticks:
                 action.on_tick(run, collector.ticks)
-        # a recording node's death does not stop the graph: the run goes on and the lost recording fails it (exit 3)
-        dead = procs.dead(exclude=(bridge, *(n for a in actions if isinstance(a, Recording) for n in a.names)))
+        # an observer's death (a recorder, the live view) does not stop the graph: its action reports it at the end
+        dead = procs.dead(exclude=(bridge, *(n for a in actions if a.observer for n in a.names)))
         if dead:
             why = []
             for n in dead:

@@ -15,11 +15,16 @@ loses messages, not the graph's ticks), and at most ``scene_rate`` scenes a seco
 holds the latched route and nothing else. docs/live_view.md gives the measured cost.
 
 The server binds ``host`` (127.0.0.1: this machine only). Clients may connect, disconnect and reconnect at any time;
-a client's subscriptions end with its connection.
+a client's subscriptions end with its connection; a latched topic's last message is sent again to a client that
+subscribes after it came. Messages carry the wall-clock time at which the live view received them (log time); the
+simulation time is in their headers and on /clock. The SDK's own log is rate-limited per kind of message.
 """
 from __future__ import annotations
 
+import collections
 import fnmatch
+import logging
+import re
 import time
 from dataclasses import dataclass
 
@@ -27,6 +32,7 @@ import foxglove
 from foxglove.channels import SceneUpdateChannel
 from merge_interfaces.msg import MergeDecision, SpeedProfile, WorldState
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 
 from merge_world.config import ConfigError
 from merge_world.msg_types import MESSAGE_ENCODING, SCHEMA_ENCODING, UnknownType, canonical_type, \
@@ -57,6 +63,50 @@ class LiveViewParams:
     scene_rate: float = param(20.0, "Hz (wall): at most this many scenes a second are drawn", range=(0.1, 1000.0))
     max_plan_age_ticks: int = param(5, "a plan older than this many ticks of the current episode is not drawn",
                                     range=(0, 1000))
+    client_backlog: int = param(1024, "messages queued per client before its oldest are dropped (a client that "
+                                      "does not read costs at most this much memory)", range=(16, 100000))
+
+
+class SameMessageLimit(logging.Filter):
+    """At most one log line a ``period`` per kind of message (its text without numbers and addresses), with a count
+    of those left out: a client that sends garbage or vanishes mid-send makes the SDK log once per message."""
+
+    def __init__(self, period: float = 2.0) -> None:
+        super().__init__()
+        self.period, self.next, self.left_out = period, {}, collections.Counter()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        kind = re.sub(r"[0-9a-fA-F.:\[\]]{2,}", "#", record.getMessage())[:120]
+        now = time.monotonic()
+        if now < self.next.get(kind, 0.0):
+            self.left_out[kind] += 1
+            return False
+        self.next[kind] = now + self.period
+        if self.left_out[kind]:
+            record.msg, record.args = f"{record.getMessage()} ({self.left_out.pop(kind)} more like it left out)", ()
+        return True
+
+
+def sdk_logging() -> None:
+    """The SDK's log (Python logging, WARNING and up) on stderr, rate-limited per kind of message."""
+    handler = logging.StreamHandler()
+    handler.addFilter(SameMessageLimit())
+    handler.setFormatter(logging.Formatter("[%(levelname)s] [live_view] foxglove-sdk: %(message)s"))
+    root = logging.getLogger()
+    root.addHandler(handler)
+    root.setLevel(logging.WARNING)
+    foxglove.set_log_level("WARNING")
+
+
+class NewSubscriptions(foxglove.ServerListener):
+    """The topics clients subscribed to, queued for the executor's thread: the SDK calls this from its own threads,
+    which must not touch rclpy (deque.append is thread-safe)."""
+
+    def __init__(self) -> None:
+        self.topics: collections.deque[str] = collections.deque()
+
+    def on_subscribe(self, client, channel) -> None:
+        self.topics.append(channel.topic)
 
 
 class LiveView(Node):
@@ -64,15 +114,19 @@ class LiveView(Node):
         super().__init__("live_view")
         self.p = load_params(self, LiveViewParams)
         self.fox = foxglove.Context()
+        sdk_logging()
+        self.new_subscriptions = NewSubscriptions()
         try:
             self.server = foxglove.start_server(name="merge live view", host=self.p.host, port=self.p.port,
-                                                context=self.fox)
+                                                context=self.fox, server_listener=self.new_subscriptions,
+                                                message_backlog_size=self.p.client_backlog)
         except Exception as exc:  # noqa: BLE001 - the SDK's error types are not part of its API
             raise ConfigError(f"live_view: cannot serve ws://{self.p.host}:{self.p.port}: {exc}") from exc
         self.get_logger().info(f"serving the graph to Foxglove at ws://{self.p.host}:{self.server.port}")
         self.channels: dict[str, foxglove.Channel] = {}     # topic -> its channel, advertised once found
         self.types: dict[str, str] = {}
         self.forwards: dict = {}                            # topic -> raw subscription, while a client watches
+        self.latched: dict[str, bytes] = {}                 # topic -> last message, of transient-local topics
         self.skipped: set[str] = set()
         self.scene_channel = SceneUpdateChannel(self.p.scene_topic, context=self.fox)
         self.route = RouteInput(self, self.p.route_topic)
@@ -116,9 +170,12 @@ class LiveView(Node):
             watched = channel.has_sinks()
             if watched and topic not in self.forwards:
                 qos = observer_qos(self, topic, self.p.depth, best_effort=True)
-                self.forwards[topic] = self.create_subscription(
-                    import_message_type(self.types[topic]), topic, lambda data, ch=channel: ch.log(data), qos,
-                    raw=True)
+                if qos.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+                    callback = lambda data, t=topic: self.forward_latched(t, data)   # noqa: E731
+                else:
+                    callback = lambda data, ch=channel: ch.log(data)   # noqa: E731
+                self.forwards[topic] = self.create_subscription(import_message_type(self.types[topic]), topic,
+                                                                callback, qos, raw=True)
                 self.get_logger().info(f"a client watches {topic}: subscribed")
             elif not watched and topic in self.forwards:
                 self.destroy_subscription(self.forwards.pop(topic))
@@ -139,7 +196,20 @@ class LiveView(Node):
             self.scene_inputs = []
             self.get_logger().info(f"no client watches {self.p.scene_topic}: not drawing")
 
+    def forward_latched(self, topic: str, data: bytes) -> None:
+        self.latched[topic] = data
+        self.channels[topic].log(data)
+
+    def replay_latched(self) -> None:
+        """A latched topic's last message again for a client that subscribed after it came (the DDS reader, shared
+        by every client, got it once); the clients that had it get it twice, which a latched topic allows."""
+        while self.new_subscriptions.topics:
+            topic = self.new_subscriptions.topics.popleft()
+            if topic in self.latched:
+                self.channels[topic].log(self.latched[topic])
+
     def on_timer(self) -> None:
+        self.replay_latched()
         now = time.monotonic()
         if now >= self.next_discovery:
             self.next_discovery = now + self.p.discovery_period
@@ -155,6 +225,9 @@ class LiveView(Node):
         try:
             scene = scene_of(msg, self.plans, self.route.path, self.route.merge_s, self.decision,
                              self.p.max_plan_age_ticks)
+            if scene.dropped:
+                self.get_logger().warning(f"tick {msg.tick}: {scene.dropped} vehicles or plan points not drawn (not "
+                                          f"finite, or beyond the drawing caps)", throttle_duration_sec=2.0)
             self.scene_channel.log(scene_update(scene, time.time_ns()))
         except Exception as exc:  # noqa: BLE001 - a view must never take the graph down, whatever a message holds
             self.get_logger().error(f"cannot draw tick {msg.tick}: {type(exc).__name__}: {exc}",

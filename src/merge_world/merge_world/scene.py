@@ -16,6 +16,8 @@ import math
 from dataclasses import dataclass, field
 
 CAR_WIDTH, CAR_HEIGHT = 1.8, 1.5   # m: a WorldState gives the cars' lengths only
+MAX_LINE_POINTS = 2000             # a longer route or plan is drawn with every k-th point (and its last)
+MAX_BOXES = 500                    # cars beyond these (message order) are not drawn
 
 
 @dataclass(frozen=True)
@@ -45,6 +47,19 @@ class Scene:
     merge: tuple[float, float] | None = None
     label: str = ""
     label_at: tuple[float, float] = (0.0, 0.0)
+    dropped: int = 0     # vehicles and points not drawn: not finite, or beyond the caps
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+def _thin(points: list) -> list:
+    """At most MAX_LINE_POINTS of a polyline, its ends kept: what a view draws of an adversarially long one."""
+    if len(points) <= MAX_LINE_POINTS:
+        return points
+    step = -(-len(points) // MAX_LINE_POINTS)
+    return points[::step] + ([points[-1]] if (len(points) - 1) % step else [])
 
 
 def path_yaw(path, s: float) -> float:
@@ -64,15 +79,28 @@ def scene_of(world, plans: dict, path, merge_s: float | None = None, decision=No
     (merge_world.world.EgoPath) and merge point, and the latest MergeDecision of the episode
     (the decision of this tick comes after its world state, so the label shows the last one decided)."""
     scene = Scene(frame_id=world.header.frame_id or "map")
-    scene.lines.append(Polyline("route", "", [(float(x), float(y)) for x, y in zip(path.x_points, path.y_points)]))
+    n = len(path.x_points)
+    step = -(-n // MAX_LINE_POINTS)
+    kept = list(range(0, n, step)) + ([n - 1] if (n - 1) % step else [])
+    scene.lines.append(Polyline("route", "", [(float(path.x_points[i]), float(path.y_points[i])) for i in kept]))
     e = world.ego
-    cx, cy = path.xy(e.s - e.length / 2.0)
-    scene.boxes.append(Box("ego", 0, float(cx), float(cy), path_yaw(path, e.s), float(e.length)))
-    for i, v in enumerate(world.vehicles, start=1):
-        scene.boxes.append(Box("car", i, float(v.x - v.length / 2.0), float(v.y), 0.0, float(v.length)))
+    if _finite(e.s, e.length):
+        cx, cy = path.xy(e.s - e.length / 2.0)
+        scene.boxes.append(Box("ego", 0, float(cx), float(cy), path_yaw(path, e.s), float(e.length)))
+    else:
+        scene.dropped += 1
+    for i, v in enumerate(world.vehicles[:MAX_BOXES], start=1):
+        if _finite(v.x, v.y, v.length):
+            scene.boxes.append(Box("car", i, float(v.x - v.length / 2.0), float(v.y), 0.0, float(v.length)))
+        else:
+            scene.dropped += 1
+    scene.dropped += max(0, len(world.vehicles) - MAX_BOXES)
     for topic, plan in sorted(plans.items()):
         if plan_is_current(plan, world, max_plan_age_ticks):
-            scene.lines.append(Polyline(plan.planner, topic, [path.xy(float(s)) for s in plan.s]))
+            samples = _thin([float(s) for s in plan.s])
+            finite = [s for s in samples if math.isfinite(s)]
+            scene.dropped += len(samples) - len(finite)
+            scene.lines.append(Polyline(plan.planner, topic, [path.xy(s) for s in finite]))
     if merge_s is not None:
         scene.merge = path.xy(float(merge_s))
     scene.label = f"ep {world.episode_id} tick {world.tick}  v {e.speed:.1f} m/s"
