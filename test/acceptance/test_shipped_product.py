@@ -13,8 +13,8 @@ import pytest
 
 from merge_offline.agents import make_agent
 from merge_world.seeds import VALIDATION
+from merge_world.statistics import wilson_interval
 from sumo_bridge.episodes import run_episode
-from sumo_bridge.metrics import wilson_interval
 from sumo_bridge.simulation import MergeSimulation
 
 MODELS = ("heavy", "medium", "low", "moderate", "fast")   # every shipped policy, each on the traffic it was trained on

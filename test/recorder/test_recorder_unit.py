@@ -249,8 +249,10 @@ def test_metrics_from_world_states_equal_the_simulations(policy, traffic, seed, 
     res = EpisodeResult(episode_id=m.episode_id, outcome=int(m.outcome), ticks=m.ticks,
                         time_to_merge=float(m.time_to_merge), mean_abs_jerk=float(m.mean_abs_jerk),
                         min_gap=float(m.min_gap), max_highway_brake=float(m.max_highway_brake),
-                        initial_speed=float(m.initial_speed))
-    r = recompute(states, commands, sim.limits, sim.params.time_limit)
+                        initial_speed=float(m.initial_speed), imposed_max_brake=float(m.imposed.imposed_max_brake),
+                        hard_braking_cars=m.imposed.hard_braking_cars, imposed_at_limit=m.imposed.imposed_at_limit,
+                        follower_standstill=m.imposed.follower_standstill)
+    r = recompute(states, commands, sim.limits, sim.params.time_limit, imposed_rule=sim.params.imposed_braking)
     assert compare(res, r, Tolerances()) == []
     assert r.ticks == m.ticks and r.mean_abs_jerk == pytest.approx(m.mean_abs_jerk, abs=1e-9)
 

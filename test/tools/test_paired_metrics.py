@@ -1,8 +1,8 @@
-"""The paired comparison of the tables and the reports (sumo_bridge.metrics): differences over the seeds both agents
+"""The paired comparison of the tables and the reports (merge_world.statistics): differences over the seeds both agents
 ran, time to merge only where both merged, a verdict only where the 95% interval excludes 0."""
 from __future__ import annotations
 
-from sumo_bridge.metrics import paired_summary, time_to_merge_where_all_merged
+from merge_world.statistics import paired_summary, time_to_merge_where_all_merged
 
 
 def ep(seed, outcome, jerk, ttm):

@@ -12,7 +12,9 @@ def result_of(msg) -> dict:
          "mean_abs_jerk": msg.mean_abs_jerk, "min_gap": msg.min_gap, "max_highway_brake": msg.max_highway_brake,
          "initial_speed": msg.initial_speed, "fallback_commands": msg.fallback_commands,
          "rejected_commands": msg.rejected_commands, "degraded_commands": msg.degraded_commands,
-         "degraded": msg.degraded}
+         "degraded": msg.degraded, "imposed_max_brake": msg.imposed_max_brake,
+         "hard_braking_cars": msg.hard_braking_cars, "imposed_at_limit": msg.imposed_at_limit,
+         "follower_standstill": msg.follower_standstill}
     # what drove the ticks, as the bridge applied them (no separate monitor of the decisions that could miss some):
     # the supervisor's rule per commanded tick, the bridge's fallbacks counted in fallback_commands
     r["rules"] = {k: n for k, n in zip(msg.command_reasons, msg.command_reason_counts) if k != "bridge_fallback"}

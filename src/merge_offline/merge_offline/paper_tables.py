@@ -95,13 +95,17 @@ def code_hash(packages: tuple[str, ...] = AGENT_CODE) -> str:
     return h.hexdigest()[:12]
 
 
+IMPOSED_ROWS = (("hard_braking_rate", "a car behind the ego brakes hard (> comfortable_decel)"),
+                ("braking_at_limit_rate", "... at the drivers' limit"), ("standstill_rate", "... to a standstill"))
+
+
 def episode_rows(cell: dict) -> list[dict]:
     return [dict(zip(EPISODE_FIELDS, e)) for e in cell["per_episode"]]
 
 
 def paired_rows(rows: dict[str, list[dict]], fmt) -> list[str]:
-    """The table rows of one cell's paired comparisons against ST (sumo_bridge.metrics)."""
-    from sumo_bridge.metrics import paired_summary, time_to_merge_where_all_merged
+    """The table rows of one cell's paired comparisons against ST (merge_world.statistics)."""
+    from merge_world.statistics import paired_summary, time_to_merge_where_all_merged
 
     def diff(agent: str, metric: str, digits: int) -> str:
         if agent == "st":
@@ -191,7 +195,10 @@ def main(argv=None) -> int:
              "Crash-rate intervals are 95% Wilson intervals. Below each cell's paper rows, the paired comparisons "
              "against ST on the same seeds: the mean per-episode difference with its 95% interval (better / worse "
              "only where the interval excludes 0; time to merge only over the episodes both merged), the time to "
-             "merge of each agent over the episodes that all three merged, and the merge rate.", ""]
+             "merge of each agent over the episodes that all three merged, and the merge rate; then the braking the "
+             "merge imposed on the highway cars behind the ego (merge_world/imposed_braking.py, thresholds in "
+             "sumo_bridge's config/scenario.yaml): the share of episodes in which one of them braked harder than "
+             "comfortable, at the drivers' limit, or to a standstill (95% Wilson intervals).", ""]
 
     def fmt(v, digits):
         return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
@@ -212,6 +219,10 @@ def main(argv=None) -> int:
             lines.append("| | time to merge (s) | " + " | ".join(
                 f"{fmt(ss[ag]['time_to_merge'], 2)} ({paper[ag][2]})" for ag in AGENTS) + " |")
             lines += paired_rows({ag: episode_rows(ss[ag]) for ag in AGENTS}, fmt)
+            for key, name in IMPOSED_ROWS:   # not in the paper: what the merge imposes on the cars behind the ego
+                lines.append(f"| | {name} | " + " | ".join(
+                    f"{100 * ss[ag][key]:.2f}% [{100 * ss[ag][key + '_ci95'][0]:.2f}, "
+                    f"{100 * ss[ag][key + '_ci95'][1]:.2f}]" for ag in AGENTS) + " |")
         lines.append("")
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text("\n".join(lines))

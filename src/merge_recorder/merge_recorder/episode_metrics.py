@@ -15,13 +15,15 @@ Outcome (in the simulation's order): crashed if a car on the ego's route is pred
 Metrics: ticks = N; time to merge = N dt; mean |jerk| = (sum_{k=1..N-1} |a_k - a_{k-1}| / dt + |j_N|) / N (jerk from
 the ego's acceleration differences, a_0 = 0); closest gap = min route_gap over ticks 0..N-1 and the predicted tick
 N (not after a crash); highway braking = max -accel over the same (a lower bound: tick N's accelerations are not
-published); initial speed = ego speed at tick 0.
+published), and the braking imposed on the cars behind the ego (merge_world.imposed_braking, the recorded
+scenario's thresholds) over ticks 0..N-1 (lower bounds too); initial speed = ego speed at tick 0.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
 
+from merge_world.imposed_braking import ImposedBraking, ImposedBrakingRule
 from merge_world.kinematics import EgoLimits, braking_jerk, ego_step
 from merge_world.vehicle import VehicleModel
 from merge_world.world import route_gap
@@ -38,6 +40,7 @@ class Recomputed:
     mean_abs_jerk: float = math.nan
     min_gap: float = math.inf
     max_highway_brake: float = 0.0
+    imposed: ImposedBraking = field(default_factory=ImposedBraking)   # over ticks 0..N-1: a lower bound
     initial_speed: float = math.nan
     final_jerk_source: str = ""       # "command" | "fallback"
     notes: list[str] = field(default_factory=list)
@@ -60,6 +63,7 @@ class RecordedSettings:
     time_limit: float          # s, the episode's time limit
     fallback: str = "brake"    # the bridge's fallback: "brake" or "hold"
     fallback_decel: float = 2.0  # m/s^2
+    imposed_braking: ImposedBrakingRule = field(default_factory=ImposedBrakingRule)
 
 
 def recorded_settings(metadata: dict[str, dict[str, str]]) -> RecordedSettings:
@@ -83,18 +87,21 @@ def recorded_settings(metadata: dict[str, dict[str, str]]) -> RecordedSettings:
     vehicle = from_dict(VehicleModel, parse_yaml(vehicle_text), "vehicle_model") if vehicle_text else \
         VehicleModel(limits=from_dict(EgoLimits, old_limits, "scenario.ego")) if old_limits else load_vehicle_model()
     bp = {k: json.loads(v) for k, v in metadata.get("bridge_parameters", {}).items() if k != "node"}
-    return RecordedSettings(vehicle, time_limit, bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0)))
+    imposed = (scen_data or {}).get("imposed_braking")   # recordings made before 2026-12-18 had none: the defaults
+    rule = from_dict(ImposedBrakingRule, imposed, "scenario.imposed_braking") if imposed else ImposedBrakingRule()
+    return RecordedSettings(vehicle, time_limit, bp.get("fallback", "brake"), float(bp.get("fallback_decel", 2.0)),
+                            rule)
 
 
 def recompute(states: list, commands: list, limits: EgoLimits, time_limit: float, fallback: str = "brake",
-              fallback_decel: float = 2.0) -> Recomputed:
+              fallback_decel: float = 2.0, imposed_rule: ImposedBrakingRule | None = None) -> Recomputed:
     """One episode from its world states (merge_interfaces/WorldState, any order) and the recorded commands."""
     by_tick = {}
     for s in states:
         by_tick.setdefault(int(s.tick), s)
     ticks = sorted(by_tick)
     st = [by_tick[k] for k in ticks]
-    r = Recomputed(episode_id=int(st[0].episode_id))
+    r = Recomputed(episode_id=int(st[0].episode_id), imposed=ImposedBraking(imposed_rule or ImposedBrakingRule()))
     missing = sorted(set(range(ticks[-1] + 1)) - set(ticks))
     if missing:
         r.complete = False
@@ -130,6 +137,7 @@ def recompute(states: list, commands: list, limits: EgoLimits, time_limit: float
         predicted.append((c.s + v * dt, c.length, c.accel))
     crash = any(route_gap(s1, e.length, cs, cl, last.merge_s) < 0 for cs, cl, _ in predicted)
     for snap in st:
+        r.imposed.update(snap.ego.s, snap.merge_s, snap.vehicles)
         for c in snap.vehicles:
             r.max_highway_brake = max(r.max_highway_brake, -c.accel)
             r.min_gap = min(r.min_gap, route_gap(snap.ego.s, snap.ego.length, c.s, c.length, snap.merge_s))
@@ -173,4 +181,14 @@ def compare(res, r: Recomputed, tol: Tolerances = Tolerances()) -> list[str]:
     if r.max_highway_brake > float(res.max_highway_brake) + tol.brake:
         out.append(f"max_highway_brake: recomputed {r.max_highway_brake!r} exceeds the recorded "
                    f"{float(res.max_highway_brake)!r} (it is a lower bound)")
+    # imposed braking: also lower bounds (tick N's accelerations are not published)
+    if r.imposed.imposed_max_brake > float(res.imposed_max_brake) + tol.brake:
+        out.append(f"imposed_max_brake: recomputed {r.imposed.imposed_max_brake!r} exceeds the recorded "
+                   f"{float(res.imposed_max_brake)!r} (it is a lower bound)")
+    if r.imposed.hard_braking_cars > int(res.hard_braking_cars):
+        out.append(f"hard_braking_cars: recomputed {r.imposed.hard_braking_cars} exceeds the recorded "
+                   f"{res.hard_braking_cars} (it is a lower bound)")
+    for name in ("imposed_at_limit", "follower_standstill"):
+        if getattr(r.imposed, name) and not getattr(res, name):
+            out.append(f"{name}: recomputed true, recorded false")
     return out

@@ -88,7 +88,7 @@ def main(argv=None) -> int:
             print(f"{ep:4d} {res.seed:6d} {res.traffic_model:8} {'(no world states recorded)':60}  FAIL")
             report.append({"episode_id": ep, "status": "no_states"})
             continue
-        r = recompute(by_ep[ep], commands, limits, time_limit, fallback, decel)
+        r = recompute(by_ep[ep], commands, limits, time_limit, fallback, decel, settings.imposed_braking)
         if res is None:
             status, problems = "NO RESULT (abandoned or recording stopped)", []
         else:
@@ -114,8 +114,9 @@ def main(argv=None) -> int:
             print(f"       note: {n}")
         report.append({"episode_id": ep, "status": status, "problems": problems, "notes": r.notes,
                        "final_jerk_source": r.final_jerk_source,
-                       "recomputed": {k: getattr(r, k) for k in ("outcome", "ticks", "time_to_merge", "mean_abs_jerk",
-                                                                  "min_gap", "max_highway_brake", "initial_speed")}})
+                       "recomputed": {**{k: getattr(r, k) for k in ("outcome", "ticks", "time_to_merge",
+                                                                     "mean_abs_jerk", "min_gap", "max_highway_brake",
+                                                                     "initial_speed")}, **r.imposed.as_dict()}})
     compared = sum(1 for e in report if e.get("problems") is not None and e["status"] != "no_states"
                    and not e["status"].startswith("NO RESULT"))
     print(f"{compared} episode result(s) compared, {failures} failing"

@@ -83,7 +83,7 @@ class EpisodeTrace:
                     "outcome": r["outcome"], "ticks": r["ticks"], "time_to_merge": r["time_to_merge"],
                     "mean_abs_jerk": r["mean_abs_jerk"], "min_gap": r["min_gap"],
                     "max_highway_brake": r["max_highway_brake"], "fallback_commands": r["fallback_commands"],
-                    "rules": rules}
+                    **{k: r[k] for k in IMPOSED_FIELDS}, "rules": rules}
         c = self.recomputed
         rules: dict[str, int] = {}
         for k in self.ticks.tolist():
@@ -92,7 +92,10 @@ class EpisodeTrace:
         return {"episode_id": self.episode_id, "seed": None, "traffic_model": "", "outcome": c.outcome,
                 "ticks": c.ticks, "time_to_merge": c.time_to_merge, "mean_abs_jerk": c.mean_abs_jerk,
                 "min_gap": c.min_gap, "max_highway_brake": c.max_highway_brake, "fallback_commands": None,
-                "rules": rules}
+                **c.imposed.as_dict(), "rules": rules}
+
+
+IMPOSED_FIELDS = ("imposed_max_brake", "hard_braking_cars", "imposed_at_limit", "follower_standstill")
 
 
 @dataclass
@@ -188,7 +191,7 @@ def load_run(path: str | Path) -> RunRecording:
     for ep in episodes:
         ep.recomputed = recompute(list(ep.world.values()), commands_by_ep.get(ep.episode_id, []),
                                   settings.vehicle.limits, settings.time_limit, settings.fallback,
-                                  settings.fallback_decel)
+                                  settings.fallback_decel, settings.imposed_braking)
         if ep.episode_id in result_msgs:
             ep.mismatches = compare(result_msgs[ep.episode_id], ep.recomputed)
     return RunRecording(path=path, run=dict(rec.metadata.get("run", {})), settings=settings, episodes=episodes,

@@ -73,6 +73,11 @@ def _metrics_table(ep: EpisodeTrace) -> Table:
                       ("min_gap", "closest gap (m)"), ("max_highway_brake", "strongest highway braking (m/s²)"),
                       ("initial_speed", "initial speed (m/s)")):
         rows.append([name, r.get(key), float(getattr(c, key))])
+    for key, name in (("imposed_max_brake", "strongest braking of a car behind the ego (m/s²)"),
+                      ("hard_braking_cars", "cars behind the ego braking hard"),
+                      ("imposed_at_limit", "a car behind braked at the drivers' limit"),
+                      ("follower_standstill", "a car behind brought to a standstill")):
+        rows.append([name, r.get(key), getattr(c.imposed, key)])
     rows += [["fallback / rejected commands", f"{r['fallback_commands']} / {r['rejected_commands']}" if r else None,
               None], ["seed, traffic", f"{r['seed']}, {r['traffic_model']}" if r else None, None]]
     return Table(["metric", "recorded (/merge/episode_result)", "recomputed from the world states"], rows)

@@ -59,8 +59,8 @@ class PairedDifferences:
 
 def paired_differences(groups: dict[str, list[dict]], baseline: str) -> list[PairedDifferences]:
     """Every other group against ``baseline`` over the (traffic model, seed) pairs both hold
-    (sumo_bridge.metrics.paired_diffs, the tables' rule); [] without a baseline group or without a seed in common."""
-    from sumo_bridge.metrics import paired_diffs
+    (merge_world.statistics.paired_diffs, the tables' rule); [] without a baseline group or without a seed in common."""
+    from merge_world.statistics import paired_diffs
     if baseline not in groups:
         return []
     out = []

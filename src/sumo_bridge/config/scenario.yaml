@@ -10,3 +10,11 @@ ego:
   length: 5.0
   start_speed_min: 5.0
   start_speed_max: 25.0
+# braking the merge imposes on the highway cars behind the ego (merge_world/imposed_braking.py): from when the ego
+# is within merge_area of the merge point, the cars up to follower_range behind it
+imposed_braking:
+  merge_area: 30.0          # m
+  follower_range: 100.0     # m
+  comfortable_decel: 3.0    # m/s^2: harder braking counts the car in hard_braking_cars
+  limit_decel: 6.0          # m/s^2: the highway drivers' limit (traffic_models.yaml: decel)
+  standstill_speed: 0.1     # m/s

@@ -1,34 +1,17 @@
-"""Summaries of many episodes, with 95% confidence intervals (the evaluator, the graph runner and the tables)."""
+"""Summaries of many episodes, with 95% confidence intervals (merge_world.statistics): the evaluator, the graph runner
+and the tables."""
 from __future__ import annotations
 
 import math
 
 import numpy as np
 
-Z95 = 1.959963984540054
+from merge_world.statistics import mean_interval, wilson_interval
 
-
-def wilson_interval(k: int, n: int) -> tuple[float, float]:
-    """95% Wilson score interval of a rate k/n (sane at 0 and 1, unlike the normal approximation)."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = k / n
-    d = 1 + Z95 ** 2 / n
-    c = (p + Z95 ** 2 / (2 * n)) / d
-    h = Z95 * math.sqrt(p * (1 - p) / n + Z95 ** 2 / (4 * n * n)) / d
-    return (max(0.0, c - h), min(1.0, c + h))
-
-
-def mean_interval(values) -> tuple[float, float, float]:
-    """(mean, lo, hi) with a normal-approximation 95% interval; NaNs when empty."""
-    x = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    if x.size == 0:
-        return (math.nan, math.nan, math.nan)
-    m = float(x.mean())
-    if x.size == 1:
-        return (m, m, m)
-    h = Z95 * float(x.std(ddof=1)) / math.sqrt(x.size)
-    return (m, m - h, m + h)
+# shares of the episodes in which the merge made a car behind the ego brake hard, at the drivers' limit, to a stop
+IMPOSED_RATES = {"hard_braking_rate": lambda e: e["hard_braking_cars"] > 0,
+                 "braking_at_limit_rate": lambda e: bool(e["imposed_at_limit"]),
+                 "standstill_rate": lambda e: bool(e["follower_standstill"])}
 
 
 def summarize(episodes: list[dict]) -> dict:
@@ -37,10 +20,12 @@ def summarize(episodes: list[dict]) -> dict:
     out: dict = {"episodes": n}
     if n == 0:
         return {"episodes": 0, **{k: math.nan for k in ("crash_rate", "merge_rate", "timeout_rate", "mean_abs_jerk",
-                                                        "time_to_merge", "min_gap", "max_highway_brake", "return")},
+                                                        "time_to_merge", "min_gap", "max_highway_brake", "return",
+                                                        *IMPOSED_RATES, "imposed_max_brake")},
                 **{k + "_ci95": [math.nan, math.nan] for k in ("crash_rate", "merge_rate", "timeout_rate",
                                                                "mean_abs_jerk", "time_to_merge", "min_gap",
-                                                               "max_highway_brake")},
+                                                               "max_highway_brake", *IMPOSED_RATES,
+                                                               "imposed_max_brake")},
                 "fallback_commands": 0, "rejected_commands": 0}
     for name in ("crashed", "merged", "timed_out"):
         k = sum(1 for e in episodes if e["outcome"] == name)
@@ -54,6 +39,12 @@ def summarize(episodes: list[dict]) -> dict:
         m, lo, hi = mean_interval(vals)
         out[key] = m
         out[key + "_ci95"] = [lo, hi]
+    if all("imposed_max_brake" in e for e in episodes):   # what the merge imposed on the cars behind the ego
+        for key, hit in IMPOSED_RATES.items():
+            k = sum(1 for e in episodes if hit(e))
+            out[key], out[key + "_ci95"] = k / n, list(wilson_interval(k, n))
+        m, lo, hi = mean_interval([e["imposed_max_brake"] for e in episodes])
+        out["imposed_max_brake"], out["imposed_max_brake_ci95"] = m, [lo, hi]
     if episodes and all("return" in e for e in episodes):
         out["return"] = float(np.mean([e["return"] for e in episodes]))
     out["fallback_commands"] = int(sum(e.get("fallback_commands", 0) for e in episodes))
@@ -82,63 +73,14 @@ def format_summary(s: dict, title: str = "") -> str:
             f"  mean |jerk|     {num('mean_abs_jerk', 'm/s^3')}",
             f"  time to merge   {num('time_to_merge', 's')}",
             f"  closest gap     {num('min_gap', 'm')}",
-            f"  highway braking {num('max_highway_brake', 'm/s^2')}",
-            f"  fallback / rejected commands: {s['fallback_commands']} / {s['rejected_commands']}"]
+            f"  highway braking {num('max_highway_brake', 'm/s^2')}"]
+    if "hard_braking_rate" in s:
+        rows += [f"  imposed braking {num('imposed_max_brake', 'm/s^2')}  (the strongest of a car behind the ego)",
+                 f"    a car behind brakes hard   {pct('hard_braking_rate')}  (beyond comfortable_decel)",
+                 f"    ... at the drivers' limit  {pct('braking_at_limit_rate')}",
+                 f"    ... to a standstill        {pct('standstill_rate')}"]
+    rows.append(f"  fallback / rejected commands: {s['fallback_commands']} / {s['rejected_commands']}")
     if s.get("rules"):
         ticks = sum(s["rules"].values())
         rows.append("  ticks by rule   " + ", ".join(f"{k} {100 * n / ticks:.1f}%" for k, n in s["rules"].items()))
     return "\n".join(rows)
-
-
-# ------------------------------------------------------------------ paired comparisons (the same seeds)
-PAIRED_METRICS = ("mean_abs_jerk", "time_to_merge")
-
-
-def _finite(x) -> bool:
-    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
-
-
-def paired_diffs(rows: list[dict], baseline: list[dict], key=lambda r: r["seed"]) -> tuple[int, dict[str, list]]:
-    """Per-episode differences ``rows`` minus ``baseline`` over the episodes (``key``: the seed) both ran, in key
-    order: mean |jerk| on every common episode; time to merge only where both merged, so that a crash or a timeout
-    cannot make an agent look faster. Returns (episodes in common, metric -> differences)."""
-    mine: dict = {}
-    base: dict = {}
-    for r in rows:
-        mine.setdefault(key(r), r)      # a repeated episode (pooled files): its first row
-    for r in baseline:
-        base.setdefault(key(r), r)
-    common = sorted(set(mine) & set(base), key=repr)
-    diffs: dict[str, list] = {m: [] for m in PAIRED_METRICS}
-    for k in common:
-        a, b = mine[k], base[k]
-        if _finite(a.get("mean_abs_jerk")) and _finite(b.get("mean_abs_jerk")):
-            diffs["mean_abs_jerk"].append(a["mean_abs_jerk"] - b["mean_abs_jerk"])
-        if a["outcome"] == b["outcome"] == "merged" and _finite(a.get("time_to_merge")) \
-                and _finite(b.get("time_to_merge")):
-            diffs["time_to_merge"].append(a["time_to_merge"] - b["time_to_merge"])
-    return len(common), diffs
-
-
-def paired_summary(rows: list[dict], baseline: list[dict]) -> dict:
-    """Mean difference and its 95% interval (paired, normal approximation) per metric: ``better`` / ``worse`` only
-    where the interval excludes 0 (lower is better for both metrics), else ``no difference shown``."""
-    common, diffs = paired_diffs(rows, baseline)
-    out: dict = {"episodes_in_common": common}
-    for m, d in diffs.items():
-        mean, lo, hi = mean_interval(d)
-        verdict = "better" if hi < 0 else "worse" if lo > 0 else "no difference shown"
-        out[m] = {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict}
-    return out
-
-
-def time_to_merge_where_all_merged(groups: dict[str, list[dict]]) -> dict:
-    """Each agent's mean time to merge (95% interval) over the seeds that every agent of ``groups`` merged: a
-    comparison that an agent's crashes or timeouts cannot flatter."""
-    merged = [{r["seed"] for r in rows if r["outcome"] == "merged"} for rows in groups.values()]
-    seeds = set.intersection(*merged) if merged else set()
-    out: dict = {"episodes": len(seeds)}
-    for name, rows in groups.items():
-        m, lo, hi = mean_interval([r["time_to_merge"] for r in rows if r["seed"] in seeds])
-        out[name] = {"mean": m, "ci95": [lo, hi]}
-    return out

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from merge_world.config import ConfigError, check, from_dict, load_yaml, resolve_path, share_file
+from merge_world.imposed_braking import ImposedBrakingRule
 
 PACKAGE = "sumo_bridge"
 
@@ -72,6 +73,8 @@ class ScenarioParams:
     conflict_lateral: float = 2.0    # m: the ego's route joins the highway where the lanes come this close
     highway_end_margin: float = 5.0  # m: cars are only pre-placed this far before the highway's end
     ego: EgoParams = field(default_factory=EgoParams)
+    # what counts as braking the merge imposes on the highway cars behind the ego (merge_world.imposed_braking)
+    imposed_braking: ImposedBrakingRule = field(default_factory=ImposedBrakingRule)
 
     def __post_init__(self) -> None:
         check(0 < self.tick <= 1.0, "tick must be in (0, 1] s")

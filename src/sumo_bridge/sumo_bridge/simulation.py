@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
 
 from merge_world.config import ConfigError
+from merge_world.imposed_braking import ImposedBraking
 from merge_world.kinematics import ego_step
 from merge_world.vehicle import VehicleModel, load_vehicle_model
 from .network import build_network, sumo_home
@@ -49,6 +50,7 @@ class EpisodeMetrics:
     fallback_commands: int = 0
     rejected_commands: int = 0
     degraded_commands: int = 0         # applied commands whose source was "fallback" (a planner missing)
+    imposed: ImposedBraking = field(default_factory=ImposedBraking)   # what the merge imposes on the cars behind
 
     @property
     def mean_abs_jerk(self) -> float:
@@ -65,7 +67,7 @@ class EpisodeMetrics:
                 "mean_abs_jerk": self.mean_abs_jerk, "min_gap": self.min_gap,
                 "max_highway_brake": self.max_highway_brake, "initial_speed": self.initial_speed,
                 "fallback_commands": self.fallback_commands, "rejected_commands": self.rejected_commands,
-                "degraded_commands": self.degraded_commands, "degraded": self.degraded}
+                "degraded_commands": self.degraded_commands, "degraded": self.degraded, **self.imposed.as_dict()}
 
 
 @dataclass(frozen=True)
@@ -191,7 +193,8 @@ class MergeSimulation:
         self._t0 = ls.simulation.getTime()
         self._ego_v, self._ego_a = v0, 0.0
         self._outcome = Outcome.RUNNING
-        self.metrics = EpisodeMetrics(self._episode_id, model.name, int(seed), v0)
+        self.metrics = EpisodeMetrics(self._episode_id, model.name, int(seed), v0,
+                                      imposed=ImposedBraking(self.params.imposed_braking))
         self.snapshot = self._snapshot(ls, tick=0)
         self._update_metrics(self.snapshot)
         return self.snapshot
@@ -314,6 +317,7 @@ class MergeSimulation:
 
     def _update_metrics(self, snap: WorldSnapshot) -> None:
         m, e = self.metrics, snap.ego
+        m.imposed.update(e.s, snap.merge_s, snap.others)
         for c in snap.others:
             m.max_highway_brake = max(m.max_highway_brake, -c.accel)
             gap = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
