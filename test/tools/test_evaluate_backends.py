@@ -38,14 +38,14 @@ def test_a_worker_reuses_its_agent_with_the_same_results():
 def test_workers_take_the_callers_environment_and_fail_loudly_when_they_cannot_start(tmp_path, monkeypatch):
     """Workers fork from a forkserver started by an earlier evaluation, with that moment's environment; each must
     use the environment of its own evaluate() call, as a spawned process would. Here the call's MERGE_CACHE_DIR is a
-    file, so every worker fails to build the network at start-up: the evaluation must raise, with a message
-    (multiprocessing.Pool respawned such workers forever)."""
+    file, so every worker fails to build the network at start-up: the evaluation must raise the workers' own error
+    (multiprocessing.Pool respawned such workers forever; a dying initializer said only that the workers died)."""
     import pytest
     evaluate("st", "low", 2, 123, workers=2)   # the forkserver is up, with the test session's environment
     not_a_dir = tmp_path / "cache"
     not_a_dir.write_text("")
     monkeypatch.setenv("MERGE_CACHE_DIR", str(not_a_dir))
-    with pytest.raises(RuntimeError, match="evaluation worker processes died or could not start"):
+    with pytest.raises(FileExistsError, match="cache"):
         evaluate("st", "low", 2, 123, workers=2)
     monkeypatch.undo()
     assert len(evaluate("st", "low", 2, 123, workers=2)) == 2   # the next call's workers start again

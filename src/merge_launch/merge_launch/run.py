@@ -52,7 +52,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--graph", default=DEFAULT_GRAPH, help="the graph description (package://PKG/PATH or a file; "
                                                            "default: merge_launch's config/graph.yaml)")
-    ap.add_argument("--traffic", default="heavy", help="traffic model (sumo_bridge's config/traffic_models.yaml)")
+    ap.add_argument("--traffic", default="heavy", help="traffic model (sumo_bridge's config/traffic_models.yaml, or "
+                                                       "one of --traffic-file)")
+    ap.add_argument("--traffic-file", type=Path, help="your traffic models (the shipped file's format), added to the "
+                                                      "shipped ones for the bridge")
     ap.add_argument("--episodes", type=at_least(1), default=3)
     ap.add_argument("--seed", type=at_least(0), default=0, help="episode k uses seed + k")
     ap.add_argument("--agent", default=graph.default_agent, choices=sorted(graph.agents))
@@ -103,9 +106,22 @@ def parse_args(argv=None) -> argparse.Namespace:
         args.faults = [parse_fault(f) for f in args.fault]
         args.relays = [parse_relay(r, topic_types()) for r in args.relay]
         args.live_view = parse_address(args.live_view) if args.live_view is not None else None
+        check_traffic(args)
     except ValueError as exc:
         ap.error(str(exc))
     return args
+
+
+def check_traffic(args) -> None:
+    """The traffic model must exist (in the shipped file or --traffic-file) before the graph starts; the nodes
+    inherit --traffic-file through the environment (the bridge reads it)."""
+    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models, traffic_model
+    if args.traffic_file:
+        os.environ[TRAFFIC_FILE_ENV] = str(args.traffic_file.absolute())
+    try:
+        traffic_model(args.traffic, load_traffic_models())
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
 
 
 def parameter_overrides(graph: GraphDescription, params: list[str]) -> dict[str, list[str]]:

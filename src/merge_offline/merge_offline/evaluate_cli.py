@@ -29,7 +29,10 @@ def main(argv=None) -> int:
                     help="'all': rl, st and combined on the same episodes (paired)")
     ap.add_argument("--model", type=Path, help="RL artefact folder (default: models/<--trained-on>)")
     ap.add_argument("--trained-on", default=None, help="traffic model whose shipped RL weights to use (default: --traffic)")
-    ap.add_argument("--traffic", default="heavy")
+    ap.add_argument("--traffic", default="heavy", help="a traffic model: sumo_bridge's config/traffic_models.yaml, "
+                    "or one of --traffic-file")
+    ap.add_argument("--traffic-file", type=Path, help="your traffic models (the shipped file's format), added to the "
+                    "shipped ones for this evaluation and its workers")
     ap.add_argument("--episodes", type=at_least(1), default=100)
     ap.add_argument("--seed", type=at_least(0), default=0)
     ap.add_argument("--workers", type=at_least(1), default=min(2, os.cpu_count() or 1))
@@ -38,6 +41,15 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     guard_test_range("evaluate", a.seed, a.episodes, decides=False)
+    from merge_world.config import ConfigError
+    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models, traffic_model
+    try:   # here, before any worker: a bad model's error is this command's, with the file and field named
+        if a.traffic_file:
+            os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it
+        traffic_model(a.traffic, load_traffic_models())
+    except ConfigError as exc:
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2
     prov = provenance(sys.argv if argv is None else [ap.prog, *argv])
     options = {"trained_on": a.trained_on or a.traffic}
     if a.model:
@@ -46,9 +58,13 @@ def main(argv=None) -> int:
     for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
         t0 = time.perf_counter()
         # on stderr, gone before the summary prints (stdout stays exactly the summary)
-        with progress(total=a.episodes, desc=f"{agent} on {a.traffic}", leave=False) as bar:
-            results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address,
-                               bar=bar)
+        try:
+            with progress(total=a.episodes, desc=f"{agent} on {a.traffic}", leave=False) as bar:
+                results = evaluate(agent, a.traffic, a.episodes, a.seed, a.workers, options, a.backend, a.address,
+                                   bar=bar)
+        except ConfigError as exc:   # raised in a worker too: its own message, not "the workers died"
+            print(f"evaluate: {exc}", file=sys.stderr)
+            return 2
         wall = time.perf_counter() - t0
         s = summarize(results)
         print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))

@@ -16,6 +16,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 _POOL_SIM = None   # a pool worker's simulation, started once per process (libsumo: one per process)
 _POOL_AGENTS: dict = {}  # a pool worker's agents by (name, options): built once, not once per job
+_POOL_INIT_ERROR: Exception | None = None   # why a pool worker could not start: raised by its jobs
 EPISODES_PER_JOB = 8     # small jobs keep both workers busy to the end; the agent cache makes them cheap
 
 
@@ -42,7 +43,11 @@ def _init_pool_worker(environ: dict, path: list) -> None:
     if "torch" in sys.modules:   # preloaded: it read its thread count before this environment was set
         sys.modules["torch"].set_num_threads(max(1, int(os.environ["OMP_NUM_THREADS"] or 1)))
     from sumo_bridge.simulation import MergeSimulation
-    _POOL_SIM = MergeSimulation()
+    global _POOL_INIT_ERROR
+    try:
+        _POOL_SIM = MergeSimulation()
+    except Exception as exc:  # noqa: BLE001 - kept for the jobs to raise: a dying initializer breaks the pool
+        _POOL_INIT_ERROR = exc   # with no word of why
 
 
 def _run_seeds(sim, agent, traffic: str, seeds: list[int], first_seed: int, bar=None) -> list[dict]:
@@ -61,6 +66,8 @@ def _worker(job: tuple[str, str, list[int], dict, int]) -> list[dict]:
     """One job in a worker process (pool or Ray). Agents are history-independent (each episode starts with
     agent.reset(), the planner keeps no state between plans), so one agent per process serves every job."""
     agent_name, traffic, seeds, options, first_seed = job
+    if _POOL_INIT_ERROR is not None:
+        raise _POOL_INIT_ERROR
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from merge_offline.agents import make_agent
     from sumo_bridge.simulation import MergeSimulation
@@ -144,7 +151,7 @@ def _run_on_ray(jobs: list, workers: int, address: str | None, bar=None) -> list
     from merge_world.progress import bars_set_aside
     started = not ray.is_initialized()
     if started:
-        env = {"env_vars": {k: os.environ[k] for k in ("MERGE_CACHE_DIR", "PYTHONPATH",
+        env = {"env_vars": {k: os.environ[k] for k in ("MERGE_CACHE_DIR", "PYTHONPATH", "MERGE_TRAFFIC_FILE",
                                                          "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH") if k in os.environ}}
         if address:
             with bars_set_aside():   # Ray logs its start to stderr

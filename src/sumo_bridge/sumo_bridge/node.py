@@ -57,7 +57,8 @@ class BridgeParams:
                                            "discovered)")
     start_delay: float = param(0.5, "s wall after they appear, for the rest of the graph's discovery")
     scenario_file: str = param("", "episode rules; empty: package://sumo_bridge/config/scenario.yaml")
-    traffic_file: str = param("", "traffic models; empty: package://sumo_bridge/config/traffic_models.yaml")
+    traffic_file: str = param("", "a user's traffic models, added to package://sumo_bridge/config/traffic_models.yaml "
+                                  "(empty: $MERGE_TRAFFIC_FILE, or none)")
     vehicle_model_file: str = vehicle_model_file_param()
     world_topic: str = param(WORLD_TOPIC, "output: the world state every tick (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "output, latched: the ego's route (EgoRoute)")
@@ -82,7 +83,7 @@ class SumoBridge(Node):
         super().__init__("sumo_bridge")
         self.p = load_params(self, BridgeParams)
         scenario = load_scenario(self.p.scenario_file or None)
-        models = load_traffic_models(self.p.traffic_file or None)
+        models = load_traffic_models(extra=self.p.traffic_file or None)
         if self.p.traffic_model not in models:
             raise ConfigError(f"sumo_bridge.traffic_model: unknown traffic model {self.p.traffic_model!r}; "
                               f"known: {', '.join(sorted(models))}")

@@ -2,6 +2,7 @@
 (installed to share/sumo_bridge/config). The ego's limits are the shared vehicle model's (merge_world.vehicle)."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -82,16 +83,38 @@ class ScenarioParams:
         check(self.sensor_range > 0, "sensor_range must be > 0")
 
 
-def load_traffic_models(path: str | Path | None = None) -> dict[str, TrafficModel]:
-    path = resolve_path(path, "traffic file") if path else config_file("traffic_models.yaml")
+TRAFFIC_FILE_ENV = "MERGE_TRAFFIC_FILE"   # a user's traffic models file (the tools' --traffic-file), for every process
+
+
+def _read_traffic_models(path: Path) -> dict[str, TrafficModel]:
     data = load_yaml(path)
     if not isinstance(data, dict) or not data:
         raise ConfigError(f"{path}: expected a mapping of traffic model names")
     models = {}
     for name, body in data.items():
         if not isinstance(body, dict):
-            raise ConfigError(f"traffic_models.{name}: expected a mapping")
-        models[str(name)] = from_dict(TrafficModel, {"name": str(name), **body}, f"traffic_models.{name}")
+            raise ConfigError(f"{path}: traffic_models.{name}: expected a mapping")
+        try:
+            models[str(name)] = from_dict(TrafficModel, {"name": str(name), **body}, f"traffic_models.{name}")
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+    return models
+
+
+def load_traffic_models(path: str | Path | None = None, extra: str | Path | None = None) -> dict[str, TrafficModel]:
+    """The shipped traffic models (config/traffic_models.yaml, or ``path``) and a user's, from ``extra`` (default:
+    $MERGE_TRAFFIC_FILE): models added without editing the checkout, validated alike. A user's model may not reuse a
+    shipped name: the paper's models mean one thing in every table."""
+    models = _read_traffic_models(resolve_path(path, "traffic file") if path else config_file("traffic_models.yaml"))
+    extra = extra or os.environ.get(TRAFFIC_FILE_ENV) or None
+    if extra:
+        extra_path = resolve_path(extra, "traffic file")
+        mine = _read_traffic_models(extra_path)
+        clash = sorted(set(mine) & set(models))
+        if clash:
+            raise ConfigError(f"{extra_path}: traffic model(s) {', '.join(clash)} are shipped models already; give "
+                              f"yours other names")
+        models.update(mine)
     return models
 
 
