@@ -12,5 +12,6 @@
   <exec_depend>merge_supervisor</exec_depend>
   <exec_depend>gap_planner</exec_depend>
   <exec_depend>merge_launch</exec_depend>
+  <exec_depend>merge_live_view</exec_depend>
   <export><build_type>ament_python</build_type></export>
 </package>

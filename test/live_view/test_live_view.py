@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from mcap_ros2.decoder import DecoderFactory
 
-from merge_live_view.client import FoxgloveClient
+from merge_live_view.client import FoxgloveClient, free_port
 
 pytestmark = pytest.mark.graph
 ROOT = Path(__file__).resolve().parents[2]
@@ -40,12 +40,6 @@ def protobuf_class(channel: dict):
     for f in fds.file:
         pool.Add(f)
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def listeners(port: int) -> list[str]:

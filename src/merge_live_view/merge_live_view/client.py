@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import socket
 import struct
 import sys
 import time
@@ -20,6 +21,13 @@ from websockets.sync.client import connect
 
 SUBPROTOCOL = "foxglove.sdk.v1"
 MESSAGE_DATA = 0x01   # binary opcode: u8 op, u32 subscription id, u64 log time (ns), payload
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 now (for a live view started next: a test's or a benchmark's)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 class FoxgloveClient:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -17,13 +16,9 @@ from pathlib import Path
 VARIANTS = ("off", "idle", "watched")   # no live view; live view, no client; a client watching every channel
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def run_variant(variant: str, model_dir, episodes: int) -> tuple[list[float], str, str]:
+    from merge_live_view.client import free_port
+
     from .bench import graph_tick_periods
     port = free_port()
     extra = ["--live-view", str(port)] if variant != "off" else []
