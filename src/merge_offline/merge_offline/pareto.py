@@ -64,6 +64,8 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def main(argv=None) -> int:
+    from merge_world.provenance import provenance
+    made = provenance()   # before any output is written: the revision of the code, not of a tree it made dirty
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--traffic", default="heavy")
     ap.add_argument("--episodes", type=at_least(1), default=20)
@@ -133,8 +135,6 @@ def main(argv=None) -> int:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(a.out.with_suffix(".png"), dpi=120)
-    from merge_world.provenance import provenance
-    made = provenance()
     # the CSV has no room for it: the command, date and code revision of every output are in <out>.json
     a.out.with_suffix(".json").write_text(json.dumps({**made, "grid": GRID, "episodes": a.episodes,
                                                       "seeds": [seeds[0], seeds[-1]], "wall_s": wall}, indent=2) + "\n")
