@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import base64
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -68,9 +69,9 @@ def wait_for_listener(port: int, proc, timeout: float = 60.0) -> None:
 def live_run(tmp_path_factory):
     port = free_port()
     log = tmp_path_factory.mktemp("live") / "merge_run.txt"
-    with open(log, "w") as out:
+    with open(log, "w") as out:   # more episodes than the test watches: the run cannot end while it does
         proc = subprocess.Popen([sys.executable, "-m", "merge_launch.run", "--live-view", str(port), "--episodes",
-                                 "10", "--no-record"], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT,
+                                 "500", "--no-record"], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT,
                                 env=os.environ.copy())
     try:
         wait_for_listener(port, proc)
@@ -93,7 +94,8 @@ def test_a_client_decodes_world_states_decisions_and_the_scene_and_keeps_receivi
         client.subscribe(*wanted)
         got = client.take(wanted, timeout=30)
     short = {t: len(v) for t, v in got.items() if len(v) < wanted[t]}
-    assert not short, f"too few messages before the disconnect: {short} (wanted {wanted})"
+    assert not short, (f"too few messages before the disconnect: {short} (wanted {wanted}; server closed: "
+                       f"{client.closed}); merge_run printed:\n{log.read_text()[-3000:]}")
     world = ros2_decoder(world_ch)
     states = [world(p) for p in got["/merge/world_state"]]
     assert all(s.ego.id == "ego" and s.dt > 0 and s.merge_s > 0 for s in states)
@@ -119,9 +121,10 @@ def test_a_client_decodes_world_states_decisions_and_the_scene_and_keeps_receivi
     newest = max((s.episode_id, s.tick) for s in map(world, later["/merge/world_state"]))
     assert newest > first, f"after the reconnect the newest world state {newest} is not past {first}"
 
-    assert proc.wait(timeout=120) == 0, log.read_text()[-3000:]
-    text = log.read_text()
-    assert "10 episodes" in text and "merged" in text, text[-3000:]
+    assert proc.poll() is None, f"the run ended while watched:\n{log.read_text()[-3000:]}"
+    proc.send_signal(signal.SIGINT)   # Ctrl-C: the graph, the live view with it, stops cleanly
+    assert proc.wait(timeout=60) == 130, log.read_text()[-3000:]
+    assert "interrupted: stopping the graph" in log.read_text()
 
 
 def test_a_bad_address_is_a_usage_error():

@@ -40,6 +40,7 @@ class FoxgloveClient:
         self.server_info: dict = {}
         self.subscriptions: dict[int, dict] = {}  # subscription id -> channel
         self.next_id = 1
+        self.closed: str | None = None              # why the server closed the connection, once it has
 
     def pump(self, timeout: float):
         """The next message: a control message (dict, advertisements recorded), (channel, payload) of a message, or
@@ -85,13 +86,17 @@ class FoxgloveClient:
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
     def take(self, counts: dict[str, int], timeout: float) -> dict[str, list[bytes]]:
-        """Payloads per topic until each topic of ``counts`` has that many (or the timeout)."""
+        """Payloads per topic until each topic of ``counts`` has that many (or the timeout, or the server closed the
+        connection: ``closed`` then says why)."""
         got: dict[str, list[bytes]] = {t: [] for t in counts}
         end = time.monotonic() + timeout
         while time.monotonic() < end and any(len(got[t]) < n for t, n in counts.items()):
             try:
                 m = self.pump(max(0.05, end - time.monotonic()))
             except TimeoutError:
+                break
+            except ConnectionClosed as exc:
+                self.closed = str(exc)
                 break
             if isinstance(m, tuple) and m[0]["topic"] in got:
                 got[m[0]["topic"]].append(m[1])
