@@ -21,6 +21,7 @@ setup(
         "merge_reproduce_paper = merge_offline.paper_tables:main",
         "merge_combined_breakdown = merge_offline.combined_breakdown:main",
         "merge_pareto_st = merge_offline.pareto:main",
+        "merge_courtesy_tradeoff = merge_offline.courtesy_tradeoff:main",
         "merge_plot_st_graph = merge_offline.plot_st_graph:main",
         "merge_bench_st = merge_offline.bench_st:main",
         "merge_bench = merge_offline.bench:main",

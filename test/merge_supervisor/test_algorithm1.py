@@ -91,3 +91,16 @@ def test_the_planners_feasible_plans_pass_the_terminal_clearance():
     assert len(feasible) > 200
     worst = min(plan_min_centre_clearance(s, np.asarray(p.t), np.asarray(p.s)) for s, p in feasible)
     assert worst >= agent.cfg.d_min, f"a feasible ST plan comes within {worst:.3f} m (centre distance)"
+
+
+def test_a_rollout_that_forces_the_car_behind_to_brake_hard_is_not_safe_enough_with_the_courtesy_check(planner):
+    # the policy creeps into the junction 5 m ahead of a 7 m/s highway car, which then has to brake at its limit
+    snap = make_snapshot(ego_s=151.5, ego_v=2.0, cars=[(147.0, 7.0), (185.0, 7.0)], conflict_s=152.0)
+    paper = decide(snap, const(0.0), planner.plan)
+    assert paper.rule != "rl_rollout_discourteous" and paper.unsafe_tick is None
+    courteous = decide(snap, const(0.0), planner.plan, SupervisorConfig(courtesy=True))
+    assert (courteous.controller, courteous.rule) == ("st", "rl_rollout_discourteous")
+    assert courteous.jerk == pytest.approx(planner.plan(snap).jerk_command)
+    # the same rollout with the car far behind imposes nothing: the courtesy check lets it through
+    far = make_snapshot(ego_s=151.5, ego_v=2.0, cars=[(60.0, 7.0), (185.0, 7.0)], conflict_s=152.0)
+    assert decide(far, const(0.0), planner.plan, SupervisorConfig(courtesy=True)).rule != "rl_rollout_discourteous"

@@ -26,7 +26,8 @@ def vehicles(draw, vid=None):
 @st.composite
 def world_states(draw):
     msg = WorldState(episode_id=draw(st.integers(0, 5)), tick=draw(st.integers(0, 50)), dt=draw(floats),
-                     merge_s=draw(floats), goal_s=draw(floats), sensor_range=draw(floats))
+                     merge_s=draw(floats), goal_s=draw(floats), sensor_range=draw(floats),
+                     conflict_s=draw(st.one_of(st.just(0.0), floats)))
     msg.ego = draw(vehicles("ego"))
     msg.vehicles = draw(st.lists(vehicles(), max_size=6))
     return msg
@@ -42,6 +43,7 @@ def test_an_accepted_world_state_satisfies_the_contract(msg):
         return
     snap = msg_to_snapshot(msg)   # the conversion every node does next cannot fail on an accepted message
     assert 0 < snap.dt <= LIMITS.max_dt and snap.merge_s < snap.goal_s
+    assert snap.conflict_start <= snap.merge_s
     for v in (snap.ego, *snap.others):
         assert all(math.isfinite(x) for x in (v.x, v.y, v.s, v.speed, v.accel, v.length)) and v.speed >= 0
     for v in snap.others:

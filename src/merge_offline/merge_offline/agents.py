@@ -58,11 +58,10 @@ class CombinedAgent:
 
     def __init__(self, model_dir, st_config=None, supervisor_config=None):
         from ddpg_policy.artefact import load_policy
-        from merge_supervisor.algorithm1 import SupervisorConfig
         from st_planner.planner import STPlanner
         self.policy = load_policy(model_dir)
         self.planner = STPlanner(st_config or default_st_config())
-        self.cfg = supervisor_config or SupervisorConfig()
+        self.cfg = supervisor_config or default_supervisor_config()
         self.vehicle = load_vehicle_model()
         self.rules: dict[str, int] = {}
 
@@ -85,11 +84,33 @@ def default_model_dir(trained_on: str):
 def default_st_config():
     """The ST planner as the graph runs it: the st_planner node's installed parameter file, with the shared vehicle
     model's limits and f-hat."""
-    from merge_world.config import load_yaml, share_file
     from st_planner.node import NODE_KEYS
     from st_planner.config import STPlannerConfig
-    params = load_yaml(share_file("st_planner", "config/st_planner.param.yaml"))["st_planner"]["ros__parameters"]
+    params = _installed_params("st_planner")
     return STPlannerConfig.from_dict({k: v for k, v in params.items() if k not in NODE_KEYS}, load_vehicle_model())
+
+
+def default_supervisor_config():
+    """Algorithm 1 as the graph runs it: the merge_supervisor node's installed parameter file."""
+    from merge_supervisor.algorithm1 import config_from_params
+    return config_from_params(_installed_params("merge_supervisor"))
+
+
+def paper_st_config():
+    """The paper's planner (no courtesy), with the shared vehicle model's limits and f-hat."""
+    from st_planner.config import STPlannerConfig
+    return STPlannerConfig.from_dict({}, load_vehicle_model())
+
+
+def paper_supervisor_config():
+    """The paper's Algorithm 1 (no courtesy check)."""
+    from merge_supervisor.algorithm1 import SupervisorConfig
+    return SupervisorConfig()
+
+
+def _installed_params(node: str) -> dict:
+    from merge_world.config import load_yaml, share_file
+    return load_yaml(share_file(node, f"config/{node}.param.yaml"))[node]["ros__parameters"]
 
 
 def make_agent(name: str, **options):

@@ -57,13 +57,12 @@ def planner_hash(agent: str) -> str:
     import dataclasses
     import hashlib
 
-    from merge_offline.agents import default_st_config
-    from merge_supervisor.algorithm1 import SupervisorConfig
+    from merge_offline.agents import default_st_config, default_supervisor_config
     if agent == "rl":
         return ""
     cfg = {"st": dataclasses.asdict(dataclasses.replace(default_st_config(), warmup=False))}
     if agent == "combined":
-        cfg["supervisor"] = dataclasses.asdict(SupervisorConfig())
+        cfg["supervisor"] = dataclasses.asdict(default_supervisor_config())
     return hashlib.sha256(json.dumps(cfg, sort_keys=True).encode()).hexdigest()[:12]
 
 

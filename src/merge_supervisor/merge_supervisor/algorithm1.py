@@ -7,6 +7,10 @@
    travelled over the first k ticks: RL stands still (d_RL = 0) -> ST ("rl_standing_still"); with the strictly-better
    test, d_RL < d_ST and j_RL > j_ST -> ST ("st_strictly_better"); otherwise RL ("rl_safe").
 
+Courtesy (an extension; ``courtesy = False`` is the paper's Algorithm 1): a rollout state x_i in which the ego
+imposes more than ``courtesy_decel`` on the highway car behind it (merge_world.courtesy, the follower's reaction
+of the shared vehicle model) is not safe enough either -> ST ("rl_rollout_discourteous"), checked after safety.
+
 IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, measured centre to centre for full-length cars:
 the route bumper gap (world.route_gap) < d_min - (L_ego + L_car) / 2. With 5 m cars and d_min = 5.1 this is a bumper
 gap below 0.1 m, as in the paper. The steps are split (rollout_check / terminal_check / compare) so the node can run
@@ -16,12 +20,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
-from typing import Callable
+from dataclasses import dataclass, field, fields
+from typing import Callable, NamedTuple
 
 import numpy as np
 
-from merge_world.config import check
+from merge_world.config import check, from_dict
+from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
 from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance  # noqa: F401 (re-exported)
 
@@ -32,10 +37,31 @@ class SupervisorConfig:
     d_min: float = 5.1              # m, centre distance (5 m car + 0.1 m)
     strictly_better: bool = True    # lines 21-23 of Algorithm 1
     standing_still_eps: float = 1e-6  # m: d_RL at or below this counts as "= 0"
+    courtesy: bool = False          # the courtesy check (an extension; False: the paper's Algorithm 1)
+    courtesy_decel: float = 3.0     # m/s^2: a rollout imposing more on the car behind is not safe enough
 
     def __post_init__(self) -> None:
         check(1 <= self.rollout_ticks <= 1000, "rollout_ticks must be in [1, 1000]")
         check(self.d_min >= 0, "d_min must be >= 0")
+        check(self.courtesy_decel > 0, "courtesy_decel must be > 0")
+
+
+def config_from_params(params) -> SupervisorConfig:
+    """Algorithm 1's configuration from the merge_supervisor node's parameters (a mapping, or the node's params
+    dataclass): the node and the in-process agent read the same file through this."""
+    get = params.get if isinstance(params, dict) else lambda k, d=None: getattr(params, k, d)
+    return from_dict(SupervisorConfig, {f.name: get(f.name) for f in fields(SupervisorConfig)
+                                        if get(f.name) is not None}, "merge_supervisor")
+
+
+class Rollout(NamedTuple):
+    """rollout_check's answer: the states x_0..x_i, the commands, the applied jerks, the first unsafe step (None if
+    safe), and the first discourteous step of a safe rollout (None if courteous or the check is off)."""
+    states: list
+    commands: list
+    applied: list
+    unsafe: int | None
+    discourteous: int | None = None
 
 
 @dataclass
@@ -67,9 +93,9 @@ def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.
 
 
 def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], cfg: SupervisorConfig,
-                  jerks: list[float] | None = None, model=None
-                  ) -> tuple[list[WorldSnapshot], list[float], list[float], int | None]:
-    """Lines 1-7: states x_0..x_i, the commands, the applied jerks, and the first unsafe step (None if safe).
+                  jerks: list[float] | None = None, model=None) -> Rollout:
+    """Lines 1-7: states x_0..x_i, the commands, the applied jerks, and the first unsafe step (None if safe); with
+    the courtesy check on, the first step of a safe rollout that imposes more than courtesy_decel.
 
     With ``jerks`` given (the RL node's published rollout) the policy is not called: the states are rebuilt with
     f-hat from those commands, which is what the policy node itself computed. ``model``: the vehicle model (the
@@ -78,7 +104,16 @@ def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], c
     jerk_of = (lambda i, x: jerks[i]) if jerks is not None else (lambda i, x: policy(x))
     states, commands, applied, unsafe = rollout_world(x0, cfg.rollout_ticks, jerk_of, x0.dt, model,
                                                       stop_when=lambda x: is_unsafe(x, cfg.d_min))
-    return states, commands, applied, len(commands) if unsafe else None
+    if unsafe:
+        return Rollout(states, commands, applied, len(commands))
+    discourteous = None
+    if cfg.courtesy:
+        if model is None:
+            from merge_world.vehicle import PAPER_MODEL as model
+        reaction = follower_reaction(model.follower)
+        discourteous = next((i for i, x in enumerate(states[1:], 1)
+                             if reaction.of_snapshot(x) > cfg.courtesy_decel), None)
+    return Rollout(states, commands, applied, None, discourteous)
 
 
 def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig,
@@ -103,20 +138,22 @@ def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: Sup
     return "rl_safe"
 
 
-def rule_of(rollout: tuple | None, terminal_ok: bool | None, st_plan, cfg: SupervisorConfig) -> str | None:
+def rule_of(rollout: Rollout | None, terminal_ok: bool | None, st_plan, cfg: SupervisorConfig) -> str | None:
     """The rules of Algorithm 1 in their order, over what is known of a tick so far: ``rollout`` is rollout_check's
-    (states, commands, applied, unsafe step), ``terminal_ok`` terminal_check's verdict on the ST plan from x_n,
+    Rollout, ``terminal_ok`` terminal_check's verdict on the ST plan from x_n,
     ``st_plan`` the ST plan from x_0. None while an input that the next rule reads is not known yet. The one
     implementation of the rule order: decide() calls it with everything known, the node as its inputs arrive."""
     if rollout is None or st_plan is None:
         return None
-    if rollout[3] is not None:
+    if rollout.unsafe is not None:
         return "rl_rollout_unsafe"
+    if rollout.discourteous is not None:
+        return "rl_rollout_discourteous"
     if terminal_ok is None:
         return None
     if not terminal_ok:
         return "rl_terminal_unsafe"
-    return compare(rollout[0], rollout[2], st_plan, cfg)
+    return compare(rollout.states, rollout.applied, st_plan, cfg)
 
 
 def controller_of(rule: str) -> str:
@@ -130,9 +167,9 @@ def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_
     ``model``: the vehicle model (default the paper's). The planner plans from x_n (a safe rollout only), then from
     x_0."""
     t0 = time.perf_counter()
-    rollout = states, commands, _, unsafe = rollout_check(x0, policy, cfg, model=model)
+    rollout = states, commands, _, unsafe, discourteous = rollout_check(x0, policy, cfg, model=model)
     prediction = model.prediction if model is not None else PredictionParams()
-    terminal_ok = None if unsafe is not None else \
+    terminal_ok = None if unsafe is not None or discourteous is not None else \
         terminal_check(states[-1], st_plan_from(states[-1]), cfg, prediction)
     st0 = st_plan_from(x0)
     rule = rule_of(rollout, terminal_ok, st0, cfg)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
-from merge_world.config import ConfigError, check, from_dict, load_yaml, parse_yaml, resolve_path
+from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
@@ -38,7 +38,7 @@ from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROU
 from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 
-from .algorithm1 import SupervisorConfig, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
+from .algorithm1 import Rollout, config_from_params, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
@@ -51,6 +51,10 @@ class SupervisorNodeParams:
     rollout_ticks: int = param(5, "n: the RL rollout's length in ticks", range=(1, 1000))
     d_min: float = param(5.1, "m, centre distance below which a state is unsafe (5 m car + 0.1 m)")
     strictly_better: bool = param(True, "the 'ST strictly better' comparison (lines 21-23 of Algorithm 1)")
+    courtesy: bool = param(False, "the courtesy check (an extension): a rollout imposing more than courtesy_decel on "
+                                  "the highway car behind the ego is not safe enough (false: the paper's Algorithm 1)")
+    courtesy_decel: float = param(3.0, "m/s^2, the courtesy check's limit on the deceleration imposed on the car "
+                                       "behind")
     input_deadline: float = param(0.3, "s wall after the world state: then the fallbacks apply")
     fallback_decel: float = param(2.0, "m/s^2, the brake fallback's target deceleration when no ST plan came")
     terminal_plan: str = param("service", "where the ST plan from the rollout's terminal state comes from: service "
@@ -108,7 +112,7 @@ class TickInputs:
     waiting_terminal: bool = False
     terminal_request: object = None   # built but not sent yet: the service is not discovered yet
     done: bool = False
-    rollout: tuple | None = None      # rollout_check's (states, commands, applied, unsafe step), once the RL plan came
+    rollout: Rollout | None = None    # rollout_check's answer, once the RL plan came
     terminal_ok: bool | None = None   # terminal_check of the ST plan from x_n (None: not known yet)
     compute_s: float = 0.0            # wall time spent in Algorithm 1 for this tick (not waiting for inputs)
 
@@ -150,8 +154,7 @@ class MergeSupervisor(Node):
         super().__init__("merge_supervisor")
         self.p = load_params(self, SupervisorNodeParams)
         self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
-        self.cfg = from_dict(SupervisorConfig, {"rollout_ticks": self.p.rollout_ticks, "d_min": self.p.d_min,
-                                                "strictly_better": self.p.strictly_better}, "merge_supervisor")
+        self.cfg = config_from_params(self.p)
         self.local_planner = load_terminal_planner(self.p, self.vehicle) if self.p.terminal_plan == "local" else None
         self.warm_up()  # before subscribing: the bridge starts once every node listens, so no tick waits on a JIT
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
@@ -184,7 +187,7 @@ class MergeSupervisor(Node):
 
     def warm_up(self) -> None:
         snap = warmup_snapshot()
-        states, _, _, _ = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks, model=self.vehicle)
+        states = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks, model=self.vehicle).states
         plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]),
                                   self.vehicle.prediction)
         snapshot_to_msg(states[-1])
@@ -274,15 +277,17 @@ class MergeSupervisor(Node):
         # the rollout starts with the command this node would send (u_0 = jerk_command), then the policy's next
         # commands as its rollout applied them: what is checked is what is commanded
         jerks = [float(c.rl.jerk_command)] + list(c.rl.j[2:self.cfg.rollout_ticks + 1])
-        c.rollout = states, _, _, unsafe = rollout_check(c.snapshot, None, self.cfg, jerks=jerks, model=self.vehicle)
-        if unsafe is None and self.local_planner is not None:
+        c.rollout = rollout_check(c.snapshot, None, self.cfg, jerks=jerks, model=self.vehicle)
+        states = c.rollout.states
+        checked = c.rollout.unsafe is None and c.rollout.discourteous is None   # lines 8-11 come next
+        if checked and self.local_planner is not None:
             try:
                 plan = self.local_planner.plan(states[-1])
             except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
                 self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
                 plan = None
             c.terminal_ok = terminal_check(states[-1], plan, self.cfg, self.vehicle.prediction)
-        elif unsafe is None:
+        elif checked:
             c.waiting_terminal = True
             c.terminal_request = PlanFromState.Request(state=snapshot_to_msg(states[-1]))
             self.send_terminal_request(c)

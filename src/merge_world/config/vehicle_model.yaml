@@ -13,3 +13,13 @@ prediction:             # f-hat (merge_world.prediction): a highway car keeps it
   headway: 1.0          # s: a car brakes when its bumper gap is below speed * headway + standstill ...
   standstill: 2.0       # m
   max_decel: 4.0        # m/s^2 ... and it is faster than its leader, at most this hard
+follower:               # the highway car behind a merged ego reacts as a Krauss driver (merge_world.courtesy): what
+                        # the ST planner's courtesy cost and Algorithm 1's courtesy check read. The shipped drivers':
+  tau: 0.4              # s, its reaction time
+  min_gap: 0.5          # m, the gap it keeps at a standstill
+  decel: 6.0            # m/s^2, its braking limit
+  leader_decel: 6.0     # m/s^2, how hard it assumes the ego can brake
+  step: 0.2             # s between its speed decisions
+  horizon: 10.0         # s of its reaction simulated
+  range: 100.0          # m behind the ego within which a car is its follower
+  ego_speed_max: 30.0   # m/s, the ego's acceleration is assumed to end here

@@ -45,13 +45,15 @@ def world_state_problem(msg, limits: GuardLimits = LIMITS, sensed: bool = True) 
     """Why a WorldState must not be acted on (reason: detail), or None when it may. ``sensed``: a state the sensor
     reported (the vehicles must lie within its range); False for a predicted one (PlanFromState), whose ego has
     moved on from where the cars were sensed."""
-    if not _finite(msg.dt, msg.merge_s, msg.goal_s, msg.sensor_range):
-        return "non_finite: dt, merge_s, goal_s or sensor_range"
+    if not _finite(msg.dt, msg.merge_s, msg.goal_s, msg.sensor_range, msg.conflict_s):
+        return "non_finite: dt, merge_s, goal_s, sensor_range or conflict_s"
     if not 0 < msg.dt <= limits.max_dt:
         return f"out_of_range: dt {msg.dt!r}"
     if not (0 < msg.sensor_range <= limits.max_coordinate and abs(msg.merge_s) <= limits.max_coordinate and
             abs(msg.goal_s) <= limits.max_coordinate and msg.merge_s < msg.goal_s):
         return "out_of_range: sensor_range, merge_s or goal_s"
+    if msg.conflict_s != 0 and not 0 < msg.conflict_s <= msg.merge_s:
+        return f"out_of_range: conflict_s {msg.conflict_s!r} (0, or a path coordinate up to merge_s)"
     if len(msg.vehicles) > limits.max_vehicles:
         return f"too_many_vehicles: {len(msg.vehicles)} > {limits.max_vehicles}"
     ego = msg.ego

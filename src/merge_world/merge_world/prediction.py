@@ -184,7 +184,7 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
                           for c in sorted(range(len(ss)), key=ss.__getitem__))
         nxt = WorldSnapshot(time=x.time + dt, tick=x.tick + 1, episode_id=x.episode_id, merge_s=x.merge_s,
                             goal_s=x.goal_s, ego=new_ego, others=moved, dt=x.dt, sensor_range=x.sensor_range,
-                            path=x.path)
+                            path=x.path, conflict_s=x.conflict_s)
         states.append(nxt)
         commands.append(u)
         applied.append(j1)

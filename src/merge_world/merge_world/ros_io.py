@@ -56,6 +56,7 @@ def snapshot_to_msg(snap: WorldSnapshot, stamp: float | None = None) -> WorldSta
     msg.tick = int(snap.tick)
     msg.dt = float(snap.dt)
     msg.merge_s = float(snap.merge_s)
+    msg.conflict_s = float(snap.conflict_s)
     msg.goal_s = float(snap.goal_s)
     msg.sensor_range = float(snap.sensor_range)
     msg.ego = _vehicle_msg(snap.ego, snap)
@@ -72,7 +73,7 @@ def msg_to_snapshot(msg: WorldState, path: EgoPath | None = None, episode_time: 
     t = round(msg.tick * msg.dt, 9) if episode_time is None else episode_time
     snap = WorldSnapshot(time=t, tick=int(msg.tick), episode_id=int(msg.episode_id), merge_s=msg.merge_s,
                          goal_s=msg.goal_s, ego=veh(msg.ego), others=others, dt=msg.dt,
-                         sensor_range=msg.sensor_range, path=path)
+                         sensor_range=msg.sensor_range, path=path, conflict_s=msg.conflict_s)
     validate_snapshot(snap)
     return snap
 

@@ -10,7 +10,8 @@ GOAL_S = 211.5
 
 
 def make_snapshot(ego_s: float = 0.0, ego_v: float = 15.0, ego_a: float = 0.0, cars=(), merge_s: float = MERGE_S,
-                  goal_s: float = GOAL_S, ego_len: float = 5.0, time: float = 0.0, tick: int = 0) -> WorldSnapshot:
+                  goal_s: float = GOAL_S, ego_len: float = 5.0, time: float = 0.0, tick: int = 0,
+                  conflict_s: float = 0.0) -> WorldSnapshot:
     """cars: iterable of (s, speed) or (s, speed, length), s in the ego's route coordinate."""
     others = []
     for n, c in enumerate(cars):
@@ -21,7 +22,7 @@ def make_snapshot(ego_s: float = 0.0, ego_v: float = 15.0, ego_a: float = 0.0, c
     ego = VehicleState(id="ego", x=min(ego_s - merge_s, 0.0), y=min(ego_s - merge_s, 0.0) * 0.1, s=float(ego_s),
                        speed=float(ego_v), accel=float(ego_a), length=ego_len)
     return WorldSnapshot(time=time, tick=tick, episode_id=0, merge_s=merge_s, goal_s=goal_s, ego=ego,
-                         others=tuple(others))
+                         others=tuple(others), conflict_s=conflict_s)
 
 
 def warmup_snapshot() -> WorldSnapshot:

@@ -1,4 +1,5 @@
-"""The vehicle model every part of the stack shares: the ego's limits and the prediction model f-hat's parameters.
+"""The vehicle model every part of the stack shares: the ego's limits, the prediction model f-hat's parameters, and
+how the highway car behind the ego reacts to it (the courtesy cost and check, ``merge_world.courtesy``).
 
 One file, ``share/merge_world/config/vehicle_model.yaml`` (override with a node's ``vehicle_model_file``
 parameter or a tool's option), read by the bridge (it clips the commands to these limits), the planners (their
@@ -12,6 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from .config import ConfigError, from_dict, load_yaml, resolve_path, share_file
+from .courtesy import FollowerModel
 from .kinematics import EgoLimits
 from .prediction import PredictionParams
 
@@ -23,6 +25,7 @@ DEFAULT_FILE = "config/vehicle_model.yaml"
 class VehicleModel:
     limits: EgoLimits = field(default_factory=EgoLimits)               # the ego's speed, acceleration, jerk limits
     prediction: PredictionParams = field(default_factory=PredictionParams)  # f-hat: how the other cars move
+    follower: FollowerModel = field(default_factory=FollowerModel)     # how the car behind the ego reacts to it
 
 
 PAPER_MODEL = VehicleModel()   # the paper's values (Section VI); the shipped file holds the same numbers

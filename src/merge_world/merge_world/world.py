@@ -87,6 +87,12 @@ class WorldSnapshot:
     dt: float = 0.2             # s
     sensor_range: float = 125.0  # m
     path: EgoPath | None = None  # ego route geometry: not in WorldState, it comes once per route (EgoRoute message)
+    conflict_s: float = 0.0     # m, where the conflict area starts (the junction's entry, <= merge_s); 0: not known
+
+    @property
+    def conflict_start(self) -> float:
+        """Where the ego starts to occupy the highway's conflict area: conflict_s, or merge_s when not known."""
+        return self.conflict_s if 0.0 < self.conflict_s <= self.merge_s else self.merge_s
 
     def on_path(self, v: VehicleState) -> bool:
         """True once any part of a highway car is past the merge point (it then blocks the ego's route)."""
@@ -161,8 +167,10 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
     non-positive length, duplicate ids, bad types). Vectorised: the per-vehicle checks run only to name a failure."""
     if not isinstance(snap, WorldSnapshot):
         raise ValueError(f"snapshot must be a WorldSnapshot, got {type(snap).__name__}")
-    for name in ("time", "merge_s", "goal_s", "dt", "sensor_range"):
+    for name in ("time", "merge_s", "goal_s", "dt", "sensor_range", "conflict_s"):
         _check_number(getattr(snap, name), f"world state: field {name!r}")
+    if snap.conflict_s > snap.merge_s:
+        raise ValueError(f"world state: field 'conflict_s' ({snap.conflict_s!r}) is past merge_s ({snap.merge_s!r})")
     if snap.dt <= 0:
         raise ValueError(f"world state: field 'dt' must be > 0, got {snap.dt!r}")
     if not isinstance(snap.others, tuple):

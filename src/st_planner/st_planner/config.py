@@ -5,7 +5,13 @@ Cost weights: w1 = 1e7 (inside d_c), w2 = 10 (w2 / d outside d_c), w3 = 0.5 ((v 
 v* = 30 m/s, d_c = 5 m. The QP output grid is the simulator tick (0.2 s).
 The limits (v in [0, 30] m/s, a in [-6, 4.5] m/s^2, j in [-5, 5] m/s^3) and the prediction model's parameters are
 not the planner's own: they are the shared vehicle model's (merge_world.vehicle), which the node and the tools
-put into ``limits`` and ``prediction``.
+put into ``limits``, ``prediction`` and ``follower``.
+
+Courtesy (beyond the paper; 0 weights = the paper's planner): the lattice step into a node in the conflict area
+costs w_courtesy * (b - courtesy_comfortable_decel)^2 for the deceleration b it imposes on the car behind
+(merge_world.courtesy), read up to courtesy_limit_decel, plus w_courtesy_limit once b exceeds it; the cars behind
+the ego are its followers, not obstacles; and the QP keeps the ego before the conflict area for as long as the
+lattice path waits there (``hold_before_conflict``).
 """
 from __future__ import annotations
 
@@ -13,6 +19,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
+from merge_world.courtesy import FollowerModel
 from merge_world.kinematics import EgoLimits
 from merge_world.prediction import PredictionParams
 
@@ -32,6 +39,12 @@ class STPlannerConfig:
     w5: float = 10.0
     v_star: float = 30.0          # m/s
     d_c: float = 5.0              # m
+    # courtesy (0 weights: the paper's cost)
+    w_courtesy: float = 0.0       # per (m/s^2)^2 of imposed deceleration above courtesy_comfortable_decel
+    courtesy_comfortable_decel: float = 3.0   # m/s^2
+    w_courtesy_limit: float = 0.0  # once the imposed deceleration exceeds courtesy_limit_decel
+    courtesy_limit_decel: float = 6.0         # m/s^2
+    hold_before_conflict: bool = False  # the QP stays before the conflict area while the lattice path does
     # output grid / QP
     tick_dt: float = 0.2          # s
     qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)
@@ -52,11 +65,12 @@ class STPlannerConfig:
     # the shared vehicle model's parts (merge_world.vehicle): not planner parameters
     limits: EgoLimits = field(default_factory=EgoLimits)
     prediction: PredictionParams = field(default_factory=PredictionParams)
+    follower: FollowerModel = field(default_factory=FollowerModel)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             val = getattr(self, f.name)
-            if isinstance(val, (bool, EgoLimits, PredictionParams)):
+            if isinstance(val, (bool, EgoLimits, PredictionParams, FollowerModel)):
                 continue
             if not isinstance(val, (int, float)) or not math.isfinite(val):
                 raise ValueError(f"config field {f.name!r} must be a finite number, got {val!r}")
@@ -67,11 +81,14 @@ class STPlannerConfig:
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"config field {name!r} must be > 0, got {getattr(self, name)!r}")
-        nonneg = ("w1", "w2", "w3", "w4", "w5", "qp_jerk_weight", "qp_limit_margin",
+        nonneg = ("w1", "w2", "w3", "w4", "w5", "w_courtesy", "w_courtesy_limit", "qp_jerk_weight",
+                  "qp_limit_margin",
                   "qp_corridor_margin", "qp_adaptive_rho_interval")
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise ValueError(f"config field {name!r} must be >= 0, got {getattr(self, name)!r}")
+        if not 0 < self.courtesy_comfortable_decel <= self.courtesy_limit_decel:
+            raise ValueError("config: need 0 < courtesy_comfortable_decel <= courtesy_limit_decel")
         if self.s_max < self.ds:
             raise ValueError("config: s_max must be >= ds")
         if self.n_ticks < 1:
@@ -135,7 +152,8 @@ class STPlannerConfig:
         """A config from a mapping of planner keys (unknown keys and bad values raise ConfigError naming the key),
         with the limits and f-hat of ``vehicle`` (a merge_world VehicleModel; default the paper's)."""
         from merge_world.config import from_dict
-        fixed = {} if vehicle is None else {"limits": vehicle.limits, "prediction": vehicle.prediction}
+        fixed = {} if vehicle is None else {"limits": vehicle.limits, "prediction": vehicle.prediction,
+                                            "follower": vehicle.follower}
         if not isinstance(d, Mapping):
             raise ValueError(f"config must be a mapping, got {type(d).__name__}")
         return from_dict(cls, {**d, **fixed}, "st_planner")

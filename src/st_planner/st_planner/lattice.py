@@ -18,6 +18,15 @@ Cost of a step into node (k, i), multiplied by dt so that the sum approximates t
     dt * ( [w1 if d_min < d_c else w2 / d_min] (0 when no obstacle is on the route)
            + w3 (v - v*)^2 + w4 a^2 + w5 j^2 )
 
+Courtesy (an extension of the paper; off when w_courtesy = w_courtesy_limit = 0, the paper's planner)
+    A node whose ego front is in the conflict area has a follower (``merge_world.courtesy.follower_of``: the
+    nearest predicted car behind the ego's front; ``_imposed`` says how its state is read). The step into it adds
+        dt * ( w_courtesy * max(0, min(b, limit_decel) - comfortable_decel)^2 + [w_courtesy_limit if b > limit_decel] )
+    and dt * w1 when the follower overlaps the ego (a car beside it in the conflict area).
+    where b is the deceleration that the ego, at the step's v and a, imposes on that follower
+    (``merge_world.courtesy``: a Krauss driver's reaction). So the cheapest path waits before the merge point
+    rather than entering the lane slower than the follower can accept, and cuts in only where the gap allows it.
+
 Fast DP (``_dp_kernel``)
     Per node (layer k, cell i) it keeps only the best cost of any incoming path, the parent cell of that path and
     the velocity and acceleration at the node along it (Apollo-style).  The jerk (and acceleration) limits of the
@@ -42,6 +51,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+
+from merge_world import courtesy
+from merge_world.courtesy import follower_of, lookup
+from merge_world.jit_cache import drop_stale
 
 INF = np.inf
 TOL = 1e-9
@@ -72,11 +85,20 @@ class LatticeSpec:
     w5: float = 10.0
     v_star: float = 30.0
     d_c: float = 5.0
+    w_courtesy: float = 0.0
+    comfortable_decel: float = 3.0
+    w_courtesy_limit: float = 0.0
+    limit_decel: float = 6.0
 
     @classmethod
     def from_config(cls, cfg) -> "LatticeSpec":
         return cls(cfg.lattice_dt, cfg.ds, cfg.n_layers, cfg.n_cells, cfg.v_min, cfg.v_max, cfg.a_min, cfg.a_max,
-                   cfg.j_min, cfg.j_max, cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5, cfg.v_star, cfg.d_c)
+                   cfg.j_min, cfg.j_max, cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5, cfg.v_star, cfg.d_c,
+                   cfg.w_courtesy, cfg.courtesy_comfortable_decel, cfg.w_courtesy_limit, cfg.courtesy_limit_decel)
+
+    @property
+    def courtesy(self) -> bool:
+        return self.w_courtesy > 0 or self.w_courtesy_limit > 0
 
     @property
     def n_v(self) -> int:
@@ -96,7 +118,8 @@ class LatticeSpec:
 
     def arrays(self):
         lim = np.array([self.v_min, self.v_max, self.a_min, self.a_max, self.j_min, self.j_max], dtype=np.float64)
-        w = np.array([self.w1, self.w2, self.w3, self.w4, self.w5, self.v_star, self.d_c], dtype=np.float64)
+        w = np.array([self.w1, self.w2, self.w3, self.w4, self.w5, self.v_star, self.d_c, self.w_courtesy,
+                      self.comfortable_decel, self.w_courtesy_limit, self.limit_decel], dtype=np.float64)
         return lim, w
 
 
@@ -133,13 +156,17 @@ def _compact(front, rear, on):
 
 
 @njit(cache=True, inline="always")
-def _min_gap(s, ego_len, fr, rr, cnt, k):
-    """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap)."""
+def _min_gap(s, ego_len, fr, rr, cnt, k, followers_yield):
+    """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap). With
+    ``followers_yield`` (the courtesy cost on) a car whose front is behind the ego's is its follower, not an
+    obstacle: it reacts to the ego, and what that costs it is the courtesy term."""
     best = INF
     rear_e = s - ego_len
     for m in range(cnt[k]):
         f = fr[k, m]
         r = rr[k, m]
+        if followers_yield and f < s:
+            continue
         if r >= s:
             g = r - s
         elif f <= rear_e:
@@ -163,22 +190,72 @@ def _node_cost(g, w1, w2, dc):
 
 
 @njit(cache=True, inline="always")
-def _get_node_cost(k, i, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id):
+def _get_node_cost(k, i, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous):
     if nstamp[k, i] != call_id:
-        ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, cnt, k), w1, w2, dc)
+        ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, cnt, k, courteous), w1, w2, dc)
         nstamp[k, i] = call_id
     return ncost[k, i]
 
 
+@njit(cache=True, inline="always")
+def _courtesy_cost(b, w):
+    """The courtesy term of a step (without dt) for an imposed deceleration b, read up to the limit: beyond it the
+    follower brakes at its limit whatever b says, and a bounded cost lets the ego still merge where every gap asks
+    that much (dense traffic) instead of waiting for ever. Beyond the limit (the follower cannot keep its gap: a
+    collision unless it is luckier than its model) w_courtesy_limit is added, as w1 is inside d_c."""
+    if b == INF:   # the follower overlaps the ego: a collision in waiting, weighted as the inside of d_c (w1)
+        return w[0]
+    over = min(b, w[10]) - w[8]
+    c = w[7] * over * over if over > 0.0 else 0.0
+    if b > w[10]:
+        c += w[9]
+    return c
+
+
+@njit(cache=True, inline="always")
+def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
+    """The deceleration an ego with front s, speed v and acceleration a at layer k imposes on its follower (0: none;
+    inf: a car beside it). ``fol``: (car fronts (M, K), car speeds (M, K), car lengths (M,), [conflict area's start,
+    follower range]) relative to the ego's s.
+
+    f-hat does not make the follower react to the ego, so once the ego has cut in, the follower's predicted front
+    runs into it. The follower's reaction is therefore read from where it was when the ego entered the conflict area
+    (the entry layer estimated from this node's speed and acceleration; layer 0 when the ego is inside already),
+    with the ego's speed then. An overlap at layer k counts only with a car that was beside or ahead of the ego at layer 0: the ego passes
+    a car in the conflict area, a collision whatever the car does."""
+    conflict = fol[3][0]
+    g, vf, m = follower_of(s, ego_len, conflict, fol[0][:, k], fol[1][:, k], fol[2], fol[3][1])
+    if g == INF:
+        return 0.0
+    if g < 0.0 and fol[0][m, 0] > -ego_len:
+        return INF
+    # s since the ego entered: back along this node's speed and acceleration, (s - conflict) = v T - a T^2 / 2
+    d = s - conflict
+    if a > 1e-6 and v * v >= 2.0 * a * d:
+        inside = (v - math.sqrt(v * v - 2.0 * a * d)) / a
+    else:
+        inside = d / max(v, 0.1)
+    j = min(int(math.floor(max(k * dt - inside, 0.0) / dt + 0.5)), k)
+    s_in = max(conflict, 0.0) if j == 0 else conflict
+    v_in = max(v - max(a, 0.0) * (k - j) * dt, 0.0)
+    g, vf, m = follower_of(s_in, ego_len, s_in - 1.0, fol[0][:, j], fol[1][:, j], fol[2], fol[3][1])
+    if g == INF:
+        return 0.0
+    if g < 0.0:
+        return INF                                   # it entered beside a car
+    return lookup(table, g, vf, v_in, a, fparams)
+
+
 @njit(cache=True)
 def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
-               cost, vel, acc, par, stamp, ncost, nstamp, call_id, path_out):
+               cost, vel, acc, par, stamp, ncost, nstamp, call_id, path_out,
+               courteous, fol, table, fparams):
     """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     kv = ds / dt
     inv_dt = 1.0 / dt
-    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous) == INF:
         return START_COLLIDES, INF
     cost[0, 0] = 0.0
     vel[0, 0] = v0
@@ -217,7 +294,7 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
                     continue
                 # (inlined by hand: a call passing the work arrays costs ~40 ns per transition)
                 if nstamp[k + 1, i2] != call_id:
-                    nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k + 1), w1, w2, dc)
+                    nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k + 1, courteous), w1, w2, dc)
                     ncost[k + 1, i2] = nc
                     nstamp[k + 1, i2] = call_id
                 else:
@@ -226,6 +303,8 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
                     continue
                 dv = v2 - vstar
                 c2 = c + dt * (nc + w3 * dv * dv + w4 * a2 * a2 + w5 * j2 * j2)
+                if courteous and i2 * ds > fol[3][0]:
+                    c2 += dt * _courtesy_cost(_imposed(i2 * ds, v2, a2, k + 1, dt, ego_len, fol, table, fparams), w)
                 if stamp[k + 1, i2] != call_id or c2 < cost[k + 1, i2]:
                     stamp[k + 1, i2] = call_id
                     cost[k + 1, i2] = c2
@@ -257,13 +336,13 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
 
 @njit(cache=True)
 def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min, n_a,
-                  bits, vlist, ncost, nstamp, call_id, w, path_out, max_expansions):
+                  bits, vlist, ncost, nstamp, call_id, w, path_out, max_expansions, courteous):
     """Exact DFS over (layer, cell, d1, d2).  Returns (status, expansions).  Clears the bits it set."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, dc = w[0], w[1], w[6]
     kv = ds / dt
     inv_dt = 1.0 / dt
-    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous) == INF:
         return START_COLLIDES, 0
     si = np.zeros(K, dtype=np.int64)
     sd1 = np.zeros(K, dtype=np.int64)
@@ -332,7 +411,7 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
                 continue
             k2 = d + 1
             if nstamp[k2, i2] != call_id:
-                nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k2), w1, w2, dc)
+                nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k2, courteous), w1, w2, dc)
                 ncost[k2, i2] = nc
                 nstamp[k2, i2] = call_id
             else:
@@ -389,7 +468,7 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
 
 
 @njit(cache=True)
-def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
+def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w, courteous, fol, table, fparams):
     """Cost of a lattice path (same terms as the DP); inf if it violates a limit or collides."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
@@ -398,7 +477,7 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
     inv_dt = 1.0 / dt
     if cells[0] != 0:
         return INF
-    if _node_cost(_min_gap(0.0, ego_len, fr, rr, cnt, 0), w1, w2, dc) == INF:
+    if _node_cost(_min_gap(0.0, ego_len, fr, rr, cnt, 0, courteous), w1, w2, dc) == INF:
         return INF
     v = v0
     a = a0
@@ -410,21 +489,28 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w):
         if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
                 or j2 < jmin - TOL or j2 > jmax + TOL):
             return INF
-        nc = _node_cost(_min_gap(cells[k] * ds, ego_len, fr, rr, cnt, k), w1, w2, dc)
+        nc = _node_cost(_min_gap(cells[k] * ds, ego_len, fr, rr, cnt, k, courteous), w1, w2, dc)
         if nc == INF:
             return INF
         dv = v2 - vstar
         total += dt * (nc + w3 * dv * dv + w4 * a2 * a2 + w5 * j2 * j2)
+        if courteous and cells[k] * ds > fol[3][0]:
+            total += dt * _courtesy_cost(_imposed(cells[k] * ds, v2, a2, k, dt, ego_len, fol, table, fparams), w)
         v = v2
         a = a2
     return total
 
 
 class STLattice:
-    """Reusable lattice solver: work arrays and the exact-search bitset are allocated once."""
+    """Reusable lattice solver: work arrays and the exact-search bitset are allocated once. ``follower``: the
+    follower's reaction (merge_world.courtesy.FollowerReaction) that the courtesy cost reads; needed when the
+    spec's courtesy weights are not 0."""
 
-    def __init__(self, spec: LatticeSpec = LatticeSpec()):
+    def __init__(self, spec: LatticeSpec = LatticeSpec(), follower=None):
         self.spec = spec
+        if spec.courtesy and follower is None:
+            raise ValueError("the lattice's courtesy cost needs the follower's reaction model")
+        self.follower = follower
         K, n = spec.n_layers, spec.n_cells
         self.lim, self.w = spec.arrays()
         self.cost = np.empty((K, n))
@@ -439,14 +525,32 @@ class STLattice:
         self.bits = np.zeros((n_states + 63) // 64, dtype=np.uint64)
         self.vlist = np.empty(1 << 22, dtype=np.int64)
         self.path = np.zeros(K, dtype=np.int64)
+        if follower is not None:
+            self.table, self.fparams = follower.table, follower.params
+        else:   # courtesy off: the kernels take (and never read) a table
+            self.table, self.fparams = np.full((1, 1, 1, 1), np.nan, dtype=np.float32), np.zeros(7)
+
+    def _followers(self, cars, K: int):
+        """The courtesy inputs of the kernels: (courteous, (fronts, speeds, lengths, [conflict start, range]))."""
+        if not self.spec.courtesy or cars is None:
+            z = np.zeros((0, K))
+            return False, (z, z, np.zeros(0), np.array([0.0, 0.0]))
+        front, speed, length, conflict = cars
+        return True, (np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K),
+                      np.ascontiguousarray(speed, dtype=np.float64).reshape(-1, K),
+                      np.ascontiguousarray(length, dtype=np.float64).reshape(-1),
+                      np.array([float(conflict), float(self.follower.model.range)]))
 
     def solve(self, v0: float, a0: float, ego_len: float, front: np.ndarray, rear: np.ndarray, on: np.ndarray,
               exact_fallback: bool = True, force_exact: bool = False,
-              max_expansions: int = 50_000_000) -> LatticeResult:
+              max_expansions: int = 50_000_000, cars=None) -> LatticeResult:
         """front, rear: (n_obstacles, n_layers) relative route interval of each obstacle per layer, on: bool mask
-        (the obstacle is on the ego's route).  Returns the best DP path, or the exact search's feasible path."""
+        (the obstacle is on the ego's route).  ``cars``: (fronts (M, K), speeds (M, K), lengths (M,), conflict start)
+        of every predicted car relative to the ego's s, for the courtesy cost.  Returns the best DP path, or the
+        exact search's feasible path."""
         sp = self.spec
         K = sp.n_layers
+        courteous, fol = self._followers(cars, K)
         front = np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K)
         rear = np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K)
         on = np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K)
@@ -458,7 +562,8 @@ class STLattice:
         if not force_exact:
             status, cost = _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
                                       sp.dt, self.lim, self.w, self.cost, self.vel, self.acc, self.par,
-                                      self.stamp, self.ncost, self.nstamp, cid, self.path)
+                                      self.stamp, self.ncost, self.nstamp, cid, self.path,
+                                      courteous, fol, self.table, self.fparams)
         t1 = time.perf_counter()
         if status == FOUND:
             cells = self.path.copy()
@@ -467,20 +572,26 @@ class STLattice:
             return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0)
         status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
                                      sp.dt, self.lim, sp.n_v, sp.d2_min, sp.n_a, self.bits, self.vlist,
-                                     self.ncost, self.nstamp, cid, self.w, self.path, max_expansions)
+                                     self.ncost, self.nstamp, cid, self.w, self.path, max_expansions, courteous)
         t2 = time.perf_counter()
         if status == FOUND:
             cells = self.path.copy()
             cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, cnt, sp.ds, sp.dt,
-                                    self.lim, self.w)
+                                    self.lim, self.w, courteous, fol, self.table, self.fparams)
             return LatticeResult(True, "exact_search", status, cells, cells * sp.ds, float(cost),
                                  (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
         return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
 
-    def path_cost(self, cells, v0, a0, ego_len, front, rear, on) -> float:
+    def path_cost(self, cells, v0, a0, ego_len, front, rear, on, cars=None) -> float:
         K = self.spec.n_layers
+        courteous, fol = self._followers(cars, K)
         fr, rr, cnt = _compact(np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K),
                                np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K),
                                np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K))
         return float(path_cost_kernel(np.asarray(cells, dtype=np.int64), float(v0), float(a0), float(ego_len),
-                                      fr, rr, cnt, self.spec.ds, self.spec.dt, self.lim, self.w))
+                                      fr, rr, cnt, self.spec.ds, self.spec.dt, self.lim, self.w, courteous, fol,
+                                      self.table, self.fparams))
+
+
+# the kernels that call merge_world.courtesy: recompiled when it changes (merge_world.jit_cache)
+drop_stale([_imposed, _dp_kernel, path_cost_kernel], courtesy)

@@ -6,6 +6,10 @@ to the current state is not planned) and ``jerk_command = j[1]``, the jerk to ap
 trajectory is always the exact ``ego_step`` roll-out of its jerk sequence, so it is exactly what the simulator
 bridge will do with those commands.
 
+Courtesy (config w_courtesy, w_courtesy_limit; lattice.py): the cars behind the ego are its followers, which react
+to it: not obstacles, but what the plan imposes on them is a cost. The paper's planner (weights 0) treats every car
+as an obstacle that does not react.
+
 Sources, in order of preference:
   "dp+qp" / "exact_search+qp"  the QP smoothing of the lattice path (from the fast DP, or the exact search when
                                the DP found nothing) passes validation (limits, bumper gap >= 0 to every predicted
@@ -25,6 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from merge_world import prediction
+from merge_world.courtesy import follower_reaction
+from merge_world.jit_cache import drop_stale
 from merge_world.prediction import ego_step_nb, predict_grid, sample_grid
 from merge_world.world import WorldSnapshot, validate_snapshot  # noqa: F401 (validate_snapshot: re-exported)
 
@@ -68,15 +75,16 @@ def rollout(v0, a0, jerks, dt, lim):
 
 
 @njit(cache=True)
-def traj_min_gap(s_abs, ego_len, S, L, merge_s):
-    """Smallest route_gap between the ego trajectory s_abs (T,) and the cars S (M, T) (inf if none on route)."""
+def traj_min_gap(s_abs, ego_len, S, L, merge_s, followers_yield=False):
+    """Smallest route_gap between the ego trajectory s_abs (T,) and the cars S (M, T) (inf if none on route); with
+    ``followers_yield`` not to the cars whose front is behind the ego's (the lattice's rule with courtesy on)."""
     best = np.inf
     for t in range(s_abs.shape[0]):
         es = s_abs[t]
         er = es - ego_len
         for m in range(S.shape[0]):
             cs = S[m, t]
-            if cs <= merge_s:
+            if cs <= merge_s or (followers_yield and cs < es):
                 continue
             cr = max(cs - L[m], merge_s)
             if cr >= es:
@@ -102,12 +110,13 @@ def limits_ok(v, a, j, lim, tol):
 
 
 @njit(cache=True)
-def corridor(s_dp_lat, ego_len, Flat, Rlat, Onlat, Ftick, Rtick, Ontick, margin):
+def corridor(s_dp_lat, ego_len, Flat, Rlat, Onlat, Ftick, Rtick, Ontick, margin, followers_yield=False):
     """QP corridor (ticks 1..N) from the sides of the obstacles the lattice path passes.
 
     An obstacle is 'below' the path (the ego is ahead of it) if at its first on-route lattice node the ego's rear
     is at or beyond its front; otherwise it is 'above'.  Below -> lower bound front + L_e + margin, above ->
     upper bound rear - margin, at every tick where the obstacle is on the route.  Inputs are relative to ego s.
+    With ``followers_yield`` a car below is the ego's follower and bounds nothing (the lattice's rule).
     """
     M = Flat.shape[0]
     T = Ftick.shape[1]
@@ -119,7 +128,7 @@ def corridor(s_dp_lat, ego_len, Flat, Rlat, Onlat, Ftick, Rtick, Ontick, margin)
             if Onlat[m, k]:
                 side = 1 if s_dp_lat[k] - ego_len >= Flat[m, k] else -1
                 break
-        if side == 0:
+        if side == 0 or (side == 1 and followers_yield):
             continue
         for t in range(1, T):
             if not Ontick[m, t]:
@@ -193,12 +202,16 @@ def brake_jerks(v0, a0, N, dt, lim):
     return out
 
 
+# the kernels that call merge_world.prediction: recompiled when it changes (merge_world.jit_cache)
+drop_stale([rollout], prediction)
+
+
 # ----------------------------------------------------------------------------------------------- planner
 class STPlanner:
     def __init__(self, config: STPlannerConfig | None = None):
         self.cfg = cfg = config or STPlannerConfig()
         self.spec = LatticeSpec.from_config(cfg)
-        self.lattice = STLattice(self.spec)
+        self.lattice = STLattice(self.spec, follower_reaction(cfg.follower) if self.spec.courtesy else None)
         self.qp = QPSmoother(cfg)
         self.lim = np.array([cfg.v_min, cfg.v_max, cfg.a_min, cfg.a_max, cfg.j_min, cfg.j_max])
         self.t_lat = np.arange(cfg.n_layers) * cfg.lattice_dt
@@ -214,9 +227,9 @@ class STPlanner:
         cfg = self.cfg
         pred = cfg.prediction
         S, V = predict_grid(s0, v0, L, self.n_pred, pred.dt, pred.headway, pred.standstill, pred.max_decel)
-        Slat, _ = sample_grid(S, V, pred.dt, self.t_lat)
+        Slat, Vlat = sample_grid(S, V, pred.dt, self.t_lat)
         Stick, _ = sample_grid(S, V, pred.dt, self.t_tick)
-        return Slat, Stick, L
+        return Slat, Vlat, Stick, L
 
     def _resample_jerk(self, s_lat: np.ndarray, v0: float, a0: float) -> np.ndarray:
         """The lattice path's (piecewise-constant) jerk at the midpoint of every tick."""
@@ -227,6 +240,17 @@ class STPlanner:
         mid = self.t_tick[1:] - 0.5 * self.cfg.tick_dt
         k = np.minimum((mid / dt).astype(np.int64), j.size - 1)
         return j[k]
+
+    def _hold_before_conflict(self, s_lat: np.ndarray, conflict_rel: float, upper: np.ndarray) -> None:
+        """While the lattice path waits before the conflict area, so does the QP (upper bound, in place): the smoothed
+        path must not creep into the junction where the lattice chose to wait. Up to the last layer before the path
+        enters it; nothing when it starts inside."""
+        if conflict_rel < 0.0:
+            return
+        past = np.nonzero(s_lat > conflict_rel)[0]
+        t_wait = self.t_lat[past[0] - 1] if past.size else self.t_lat[-1]
+        ticks = self.t_tick[1:] <= t_wait + 1e-9
+        upper[ticks] = np.minimum(upper[ticks], conflict_rel)
 
     def _brake(self, v0: float, a0: float):
         cfg = self.cfg
@@ -241,7 +265,7 @@ class STPlanner:
         snap = make_snapshot(ego_s=100.0, ego_v=15.0, ego_a=0.0, cars=[(150.0, 12.0), (170.0, 12.0)])
         self.plan(snap)
         self.plan(make_snapshot(ego_s=158.0, ego_v=20.0, cars=[(163.0, 0.0), (150.0, 10.0)]))
-        Slat, _, L = self._predict(snap)
+        Slat, _, _, L = self._predict(snap)
         self.lattice.solve(15.0, 0.0, 5.0, Slat - 100.0, np.maximum(Slat - L[:, None], 161.5) - 100.0,
                            Slat > 161.5, force_exact=True)
         self._brake(0.5, -6.0)
@@ -255,13 +279,15 @@ class STPlanner:
         ego = snapshot.ego
         s0, v0, a0, Le = float(ego.s), float(ego.speed), float(ego.accel), float(ego.length)
         merge = float(snapshot.merge_s)
-        Slat, Stick, L = self._predict(snapshot)
+        Slat, Vlat, Stick, L = self._predict(snapshot)
+        yields = self.spec.courtesy   # the cars behind the ego are followers that react, not obstacles
         Flat = Slat - s0
         Rlat = np.maximum(Slat - L[:, None], merge) - s0
         Onlat = Slat > merge
         t1 = time.perf_counter()
         res = self.lattice.solve(v0, a0, Le, Flat, Rlat, Onlat, exact_fallback=cfg.exact_fallback,
-                                 max_expansions=cfg.exact_max_expansions)
+                                 max_expansions=cfg.exact_max_expansions,
+                                 cars=(Flat, Vlat, L, snapshot.conflict_start - s0))
         t2 = time.perf_counter()
         timing = {"predict": (t1 - t0) * 1e3, "dp": res.dp_ms, "exact": res.exact_ms}
         self.stats["plans"] += 1
@@ -274,12 +300,14 @@ class STPlanner:
             Ftick = Stick - s0
             Rtick = np.maximum(Stick - L[:, None], merge) - s0
             lower, upper = corridor(res.s, Le, Flat, Rlat, Onlat, Ftick, Rtick, Stick > merge,
-                                    cfg.qp_corridor_margin)
+                                    cfg.qp_corridor_margin, yields)
+            if cfg.hold_before_conflict:
+                self._hold_before_conflict(res.s, snapshot.conflict_start - s0, upper)
             qr = self.qp.solve(v0, a0, s_ref, lower, upper)
             prefix = "dp" if res.source == "dp" else "exact_search"
             if qr.ok:
                 s, v, a, j = rollout(v0, a0, qr.jerk, cfg.tick_dt, self.lim)
-                gap = traj_min_gap(s + s0, Le, Stick, L, merge)
+                gap = traj_min_gap(s + s0, Le, Stick, L, merge, yields)
                 if gap >= 0.0 and limits_ok(v, a, j, self.lim, cfg.validation_tol):
                     out = (s, v, a, j, prefix + "+qp", gap, "ok")
                 else:
@@ -288,7 +316,7 @@ class STPlanner:
                 reason = f"QP not solved ({qr.status})"
             if out is None:
                 s, v, a, j = rollout(v0, a0, self._resample_jerk(res.s, v0, a0), cfg.tick_dt, self.lim)
-                gap = traj_min_gap(s + s0, Le, Stick, L, merge)
+                gap = traj_min_gap(s + s0, Le, Stick, L, merge, yields)
                 if gap >= 0.0 and limits_ok(v, a, j, self.lim, cfg.validation_tol):
                     out = (s, v, a, j, "dp_only", gap, reason + "; using the resampled lattice path")
                     self.stats["dp_only"] += 1
@@ -308,7 +336,7 @@ class STPlanner:
             feasible = True
         else:
             s, v, a, j, how = self._brake(v0, a0)
-            gap = traj_min_gap(s + s0, Le, Stick, L, merge)
+            gap = traj_min_gap(s + s0, Le, Stick, L, merge, yields)
             source, feasible, why = "braking", False, f"{reason}; braking: {how}"
             self.stats["braking"] += 1
         timing["total"] = (time.perf_counter() - t0) * 1e3

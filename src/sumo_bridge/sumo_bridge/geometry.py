@@ -20,6 +20,7 @@ RAMP_JUNCTION_LANE = ":merge_0_0"  # the ramp's lane through the merge junction
 class RouteGeometry:
     s_offset: float    # m: a highway car at x has path coordinate s = s_offset + x
     merge_s: float     # m: path coordinate where the ramp's lane comes within conflict_lateral of the highway's
+    conflict_s: float  # m: path coordinate of the junction's entry, where the highway drivers start to yield
     junction_s: float  # m: path coordinate of the start of the highway past the junction (hw_out)
     goal_s: float      # m: junction_s + merge_distance
     hw_in_x0: float    # m: x of the highway's upstream end
@@ -66,6 +67,7 @@ def _route_geometry(net_file: str, merge_distance: float, conflict_lateral: floa
         if abs(path.xy(s)[1] - hw_y) <= conflict_lateral:
             merge_s = float(s)
             break
-    return RouteGeometry(s_offset=junction_s - hw_out[0][0], merge_s=merge_s, junction_s=junction_s,
+    return RouteGeometry(s_offset=junction_s - hw_out[0][0], merge_s=merge_s, conflict_s=min(ramp_len, merge_s),
+                         junction_s=junction_s,
                          goal_s=junction_s + merge_distance, hw_in_x0=hw_in[0][0], hw_in_x1=hw_in[-1][0],
                          hw_out_x0=hw_out[0][0], hw_out_x1=hw_out[-1][0], path=path)

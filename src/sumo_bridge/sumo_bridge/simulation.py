@@ -229,7 +229,8 @@ class MergeSimulation:
             snap = WorldSnapshot(time=tick * self._dt, tick=tick, episode_id=self._episode_id,
                                  merge_s=self.geometry.merge_s, goal_s=self.geometry.goal_s,
                                  ego=ego.moved(s1 - ego.s, v1, a1, self.geometry.path), others=(),
-                                 dt=self._dt, sensor_range=self.params.sensor_range, path=self.geometry.path)
+                                 dt=self._dt, sensor_range=self.params.sensor_range, path=self.geometry.path,
+                                 conflict_s=self.geometry.conflict_s)
         else:
             snap = self._snapshot(ls, tick)
             self._update_metrics(snap)
@@ -313,7 +314,7 @@ class MergeSimulation:
         others.sort(key=lambda c: c.s)
         return WorldSnapshot(time=round(tick * self._dt, 9), tick=tick, episode_id=self._episode_id,
                              merge_s=g.merge_s, goal_s=g.goal_s, ego=ego, others=tuple(others), dt=self._dt,
-                             sensor_range=self.params.sensor_range, path=g.path)
+                             sensor_range=self.params.sensor_range, path=g.path, conflict_s=g.conflict_s)
 
     def _update_metrics(self, snap: WorldSnapshot) -> None:
         m, e = self.metrics, snap.ego

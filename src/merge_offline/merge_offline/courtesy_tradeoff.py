@@ -1,0 +1,118 @@
+"""What a merge imposes on the highway cars behind the ego, against time to merge and jerk: the paper's ST planner
+and Algorithm 1 beside the product's courteous ones (the installed st_planner and merge_supervisor parameter files),
+per traffic model, paired on the same seeds.
+
+    merge_courtesy_tradeoff [--traffic heavy,medium,low,moderate,fast] [--episodes 200] [--seed 10000000]
+                            [--workers 2] [--json docs/courtesy.json] [--markdown docs/courtesy.md]
+
+Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
+(merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
+traffic model and agent: the courteous minus the paper's, per episode (time to merge where both merged), with a 95%
+interval. The courtesy weights are chosen on this output, so it runs on validation seeds; the test range is refused.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from merge_world.cli import at_least
+from merge_world.seeds import VALIDATION, guard_test_range
+
+TRAFFIC = ("heavy", "medium", "low", "moderate", "fast")
+RATES = (("merge_rate", "merged"), ("crash_rate", "crashed"), ("timeout_rate", "timed out"),
+         ("hard_braking_rate", "> 3 m/s^2"), ("braking_at_limit_rate", "at 6 m/s^2"),
+         ("standstill_rate", "standstill"))
+
+
+def variants():
+    """name -> (agent, options builder): the paper's and the product's configuration of each agent."""
+    from merge_offline.agents import (default_st_config, default_supervisor_config, paper_st_config,
+                                      paper_supervisor_config)
+    return {
+        "st (paper)": ("st", lambda t: {"st_config": paper_st_config()}),
+        "st (courteous)": ("st", lambda t: {"st_config": default_st_config()}),
+        "combined (paper)": ("combined", lambda t: {"st_config": paper_st_config(), "trained_on": t,
+                                                    "supervisor_config": paper_supervisor_config()}),
+        "combined (product)": ("combined", lambda t: {"st_config": default_st_config(), "trained_on": t,
+                                                      "supervisor_config": default_supervisor_config()}),
+    }
+
+
+PAIRS = (("st (courteous)", "st (paper)"), ("combined (product)", "combined (paper)"))
+
+
+def run(traffic: list[str], episodes: int, seed: int, workers: int, bar=None) -> dict:
+    from merge_offline.evaluation import evaluate
+    from merge_world.statistics import paired_summary
+    from sumo_bridge.metrics import summarize
+    out: dict = {}
+    for t in traffic:
+        rows = {name: evaluate(agent, t, episodes, seed, workers, options(t), bar=bar)
+                for name, (agent, options) in variants().items()}
+        out[t] = {"summary": {name: summarize(r) for name, r in rows.items()},
+                  "paired": {f"{a} - {b}": paired_summary(rows[a], rows[b]) for a, b in PAIRS}}
+    return out
+
+
+def _pct(x) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{100 * x:.1f}"
+
+
+def _num(x, digits=2) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def markdown(result: dict) -> str:
+    lines = []
+    for t, cell in result["cells"].items():
+        lines += [f"### {t}", "",
+                  "| agent | " + " | ".join(label + " (%)" for _, label in RATES) + " | time to merge (s) | mean abs jerk |",
+                  "|---|" + "---:|" * (len(RATES) + 2)]
+        for name, s in cell["summary"].items():
+            lines.append(f"| {name} | " + " | ".join(_pct(s.get(k)) for k, _ in RATES)
+                         + f" | {_num(s['time_to_merge'])} | {_num(s['mean_abs_jerk'], 3)} |")
+        lines += ["", "| paired (same seeds) | time to merge (s) [95% CI] | mean abs jerk [95% CI] |", "|---|---|---|"]
+        for pair, p in cell["paired"].items():
+            ttm, jerk = p["time_to_merge"], p["mean_abs_jerk"]
+            lines.append(f"| {pair} | {_num(ttm['mean'])} [{_num(ttm['ci95'][0])}, {_num(ttm['ci95'][1])}] "
+                         f"({ttm['verdict']}, n={ttm['n']}) | {_num(jerk['mean'], 3)} [{_num(jerk['ci95'][0], 3)}, "
+                         f"{_num(jerk['ci95'][1], 3)}] ({jerk['verdict']}) |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--traffic", default=",".join(TRAFFIC), help="comma-separated traffic models")
+    ap.add_argument("--episodes", type=at_least(1), default=200)
+    ap.add_argument("--seed", type=int, default=VALIDATION.start)
+    ap.add_argument("--workers", type=at_least(1), default=2)
+    ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--markdown", type=Path, default=None)
+    a = ap.parse_args(argv)
+    guard_test_range("courtesy_tradeoff", a.seed, a.episodes, decides=True)   # the courtesy weights are chosen here
+    from merge_world.progress import progress
+    from merge_world.provenance import provenance
+    from sumo_bridge.scenario import load_traffic_models
+    made = provenance()   # before any output is written: the revision of the code, not of a tree it made dirty
+    traffic = [t.strip() for t in a.traffic.split(",") if t.strip()]
+    unknown = sorted(set(traffic) - set(load_traffic_models()))
+    if unknown:
+        print(f"courtesy_tradeoff: unknown traffic model(s) {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    with progress(total=len(traffic) * len(variants()) * a.episodes, desc="courtesy trade-off") as bar:
+        cells = run(traffic, a.episodes, a.seed, a.workers, bar)
+    result = {"provenance": made, "episodes": a.episodes, "seed": a.seed, "cells": cells}
+    text = markdown(result)
+    print(text)
+    if a.json:
+        a.json.parent.mkdir(parents=True, exist_ok=True)
+        a.json.write_text(json.dumps(result, indent=2))
+    if a.markdown:
+        a.markdown.parent.mkdir(parents=True, exist_ok=True)
+        a.markdown.write_text(f"<!-- written by {made['command']}, "
+                              f"{made['date']}, {made['code_revision']} -->\n{text}")
+    return 0
