@@ -98,6 +98,16 @@ def test_reward_terms():
     assert reward(Outcome.MERGED, 2.0, w) == pytest.approx(1 - 0.5 - 0.4)
 
 
+def test_the_courtesy_term_charges_the_imposed_deceleration_beyond_the_comfortable_level_up_to_the_limit():
+    paper = RewardWeights()
+    assert reward(Outcome.RUNNING, 1.0, paper, imposed=9.0) == reward(Outcome.RUNNING, 1.0, paper)   # off
+    w = RewardWeights(courtesy=2.0)
+    base = reward(Outcome.RUNNING, 1.0, w)
+    assert reward(Outcome.RUNNING, 1.0, w, imposed=2.9) == base
+    assert reward(Outcome.RUNNING, 1.0, w, imposed=4.0) == pytest.approx(base - 2.0)
+    assert reward(Outcome.RUNNING, 1.0, w, imposed=float("inf")) == pytest.approx(base - 2.0 * 9.0)   # read up to 6
+
+
 def test_env_reward_uses_clipped_jerk():
     import gymnasium as gym
     import sumo_bridge.gym_env  # noqa: F401

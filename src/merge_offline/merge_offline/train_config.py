@@ -48,6 +48,8 @@ class TrainConfig:
     reward_success: float = 10.0     # w1: +w1 on merging, -w1 on crashing
     reward_per_step: float = 0.02    # w2: charged every 0.2 s tick, for a short time to merge
     reward_jerk: float = 0.02        # w3: times the squared jerk command, (m/s^3)^2
+    reward_courtesy: float = 0.0     # w4 (an extension; 0: the paper's reward): times the squared deceleration
+                                     # imposed on the car behind beyond 3 m/s^2 (sumo_bridge.reward), (m/s^2)^2
 
     # --- evaluation, checkpoints, output
     eval_every: int = 10_000         # steps between deterministic evaluations (run at the next episode end)
@@ -78,7 +80,8 @@ class TrainConfig:
         check(self.eval_seed_base in VALIDATION, f"eval_seed_base must lie in the validation range {VALIDATION.start}..{VALIDATION.stop - 1} (merge_world.seeds), got {self.eval_seed_base}")
         check(self.checkpoint_every >= 0, "checkpoint_every must be >= 0")
         check(self.torch_threads >= 1, "torch_threads must be >= 1")
-        check(min(self.reward_success, self.reward_per_step, self.reward_jerk) >= 0, "reward weights must be >= 0")
+        check(min(self.reward_success, self.reward_per_step, self.reward_jerk, self.reward_courtesy) >= 0,
+              "reward weights must be >= 0")
 
     # --- derived values
     def run_name(self) -> str:
@@ -90,7 +93,7 @@ class TrainConfig:
         return (root or Path.cwd()) / "runs" / "train" / self.run_name()
 
     def reward_weights(self) -> RewardWeights:
-        return RewardWeights(self.reward_success, self.reward_per_step, self.reward_jerk)
+        return RewardWeights(self.reward_success, self.reward_per_step, self.reward_jerk, self.reward_courtesy)
 
     def scaled_noise_sigma(self, jerk_min: float, jerk_max: float) -> float:
         """The exploration std in SB3's [-1, 1] action space: SB3 adds the noise after scaling the action."""

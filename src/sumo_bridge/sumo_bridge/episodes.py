@@ -24,6 +24,9 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
     return (undiscounted sum of rewards of the clipped commands). ``trace`` collects (tick, jerk) if given.
     ``episode_id``: None continues the simulation's own count."""
     snap = sim.reset(traffic, seed, episode_id=episode_id)
+    if reward_weights is not None and reward_weights.courtesy > 0:
+        from merge_world.courtesy import follower_reaction
+        follower = follower_reaction(sim.vehicle.follower)
     agent.reset()
     ret = 0.0
     while True:
@@ -34,7 +37,9 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
             trace.append((snap.tick, jerk))
         res = sim.step(jerk)
         if reward_weights is not None:
-            ret += reward(res.outcome, min(max(jerk, sim.limits.jerk_min), sim.limits.jerk_max), reward_weights)
+            imposed = follower.of_snapshot(res.snapshot) if reward_weights.courtesy > 0 else 0.0
+            ret += reward(res.outcome, min(max(jerk, sim.limits.jerk_min), sim.limits.jerk_max), reward_weights,
+                          imposed)
         snap = res.snapshot
         if res.done:
             break

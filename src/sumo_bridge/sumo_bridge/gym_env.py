@@ -4,6 +4,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+from merge_world.courtesy import follower_reaction
 from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
 from merge_world.seeds import training_seed
 from .reward import RewardWeights, reward
@@ -27,6 +28,7 @@ class MergeEnv(gym.Env):
         self.traffic = traffic
         self.obs_spec = spec
         self.weights = weights
+        self.follower = follower_reaction(self.sim.vehicle.follower)   # the reward's courtesy term reads it
         lim = self.sim.limits
         self.action_space = gym.spaces.Box(np.float32(lim.jerk_min), np.float32(lim.jerk_max), (1,), np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (spec.size,), np.float32)
@@ -43,7 +45,8 @@ class MergeEnv(gym.Env):
         jerk = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
                              self.action_space.low[0], self.action_space.high[0]))
         res = self.sim.step(jerk)
-        r = reward(res.outcome, jerk, self.weights)
+        imposed = self.follower.of_snapshot(res.snapshot) if self.weights.courtesy > 0 else 0.0
+        r = reward(res.outcome, jerk, self.weights, imposed)
         terminated = res.outcome in (Outcome.MERGED, Outcome.CRASHED)
         truncated = res.outcome == Outcome.TIMED_OUT
         info = {"outcome": res.outcome.name.lower(), "applied_jerk": res.applied_jerk}
