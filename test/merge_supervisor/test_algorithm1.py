@@ -69,21 +69,18 @@ def test_rl_standing_still(planner):
     assert (d.controller, d.rule) == ("st", "rl_standing_still")
 
 
-@pytest.mark.parametrize("configuration", ["paper", "product"])
-def test_the_planners_feasible_plans_pass_the_terminal_clearance(configuration):
+def test_the_planners_feasible_plans_pass_the_terminal_clearance():
     """The QP corridor keeps more than the bumper gap d_min leaves (0.1 m for 5 m cars): else the terminal check
     rejects ST plans that the planner itself calls feasible (with a 0.05 m corridor: 2-6 a medium episode). The
-    product's courteous planner and check agree the same way on which cars count (followers yield)."""
+    paper's planner: the courteous one lets its followers react, which f-hat and the terminal check do not."""
     import numpy as np
 
     from merge_offline.agents import make_agent, paper_st_config, paper_supervisor_config
     from merge_supervisor.algorithm1 import plan_min_centre_clearance
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
-    options = {"st_config": paper_st_config(), "supervisor_config": paper_supervisor_config()} \
-        if configuration == "paper" else {}
-    agent = make_agent("combined", trained_on="medium", **options)
-    assert agent.cfg.courtesy == (configuration == "product")
+    agent = make_agent("combined", trained_on="medium", st_config=paper_st_config(),
+                       supervisor_config=paper_supervisor_config())
     plans, plan = [], agent.planner.plan
     agent.planner.plan = lambda snap: plans.append((snap, plan(snap))) or plans[-1][1]
     sim = MergeSimulation()
@@ -94,8 +91,7 @@ def test_the_planners_feasible_plans_pass_the_terminal_clearance(configuration):
         sim.close()
     feasible = [(s, p) for s, p in plans if p.feasible]
     assert len(feasible) > 200
-    worst = min(plan_min_centre_clearance(s, np.asarray(p.t), np.asarray(p.s), followers_yield=agent.cfg.courtesy)
-                for s, p in feasible)
+    worst = min(plan_min_centre_clearance(s, np.asarray(p.t), np.asarray(p.s)) for s, p in feasible)
     assert worst >= agent.cfg.d_min, f"a feasible ST plan comes within {worst:.3f} m (centre distance)"
 
 

@@ -1,6 +1,6 @@
-"""The courteous ST planner (w_courtesy > 0) on constructed scenes: it waits before the conflict area rather than
-cut in where the only gap would force the car behind to its braking limit, still merges where a gap lets the
-follower brake comfortably, and the paper's planner (weights 0) is unchanged by the extension."""
+"""The courteous ST planner (courtesy on) on constructed scenes: it waits before the conflict area rather than cut
+in where the only gap would force the car behind to its braking limit, still merges where a gap lets the follower
+brake comfortably, and with courtesy off its weights change nothing (the paper's planner)."""
 from dataclasses import replace
 
 import numpy as np
@@ -14,8 +14,7 @@ from st_planner.planner import STPlanner
 
 MERGE, CONFLICT = 161.5, 152.0
 PAPER = STPlannerConfig()
-COURTEOUS = replace(PAPER, w_courtesy=30.0, courtesy_comfortable_decel=2.5, w_courtesy_limit=100.0,
-                    hold_before_conflict=True)
+COURTEOUS = replace(PAPER, courtesy=True)
 
 
 @pytest.fixture(scope="module")
@@ -35,17 +34,31 @@ def imposed_along(snap, plan) -> float:
                                V[:, k], L) for k in range(plan.t.size))
 
 
-def test_it_waits_before_the_conflict_area_when_the_only_gaps_would_force_the_follower_to_its_limit(planners):
+def entry_time(plan) -> float:
+    """When the plan's front enters the conflict area (inf: it does not, within the horizon)."""
+    inside = np.nonzero(plan.s > CONFLICT)[0]
+    return float(plan.t[inside[0]]) if inside.size else np.inf
+
+
+def test_it_waits_for_a_gap_instead_of_cutting_in_where_the_follower_would_brake_beyond_its_limit(planners):
     paper, courteous = planners
-    # a dense 7 m/s platoon, 6 m bumper gaps: a 5 m ego entering from 2 m/s makes the car behind brake at its limit
-    snap = make_snapshot(ego_s=150.0, ego_v=2.0, cars=platoon(200.0, 12, 11.0), merge_s=MERGE, conflict_s=CONFLICT)
-    p = paper.plan(snap)
-    assert p.feasible and p.s.max() > CONFLICT, "the paper's planner creeps into the junction"
-    assert imposed_along(snap, p) >= COURTEOUS.follower.decel
-    c = courteous.plan(snap)
+    # 7 m/s cars 6 m apart (bumper) pass the junction's entry, then a 30 m gap: a 5 m ego at 2 m/s, 2 m before it
+    cars = platoon(163.0, 4, 11.0) + platoon(90.0, 4, 11.0)
+    snap = make_snapshot(ego_s=150.0, ego_v=2.0, cars=cars, merge_s=MERGE, conflict_s=CONFLICT)
+    p, c = paper.plan(snap), courteous.plan(snap)
+    assert p.feasible and entry_time(p) < 1.5, "the paper's planner creeps into the junction at once"
+    assert imposed_along(snap, p) > COURTEOUS.follower.decel
     assert c.feasible and c.source.endswith("+qp"), (c.source, c.reason)
-    assert c.s.max() <= CONFLICT + 1e-6, f"entered the conflict area up to {c.s.max() - CONFLICT:.2f} m"
-    assert imposed_along(snap, c) == 0.0
+    assert entry_time(c) > entry_time(p) + 1.5, f"entered at {entry_time(c):.1f} s, the paper's at {entry_time(p):.1f} s"
+    assert imposed_along(snap, c) <= 3.0   # the metric's comfortable level
+
+
+def test_where_every_gap_forces_the_limit_it_still_merges(planners):
+    _, courteous = planners
+    # a dense platoon without end: the cost is bounded, so the ego takes a gap instead of waiting for ever
+    snap = make_snapshot(ego_s=150.0, ego_v=2.0, cars=platoon(200.0, 12, 11.0), merge_s=MERGE, conflict_s=CONFLICT)
+    c = courteous.plan(snap)
+    assert c.feasible and entry_time(c) < np.inf
 
 
 def test_it_merges_into_a_gap_that_lets_the_follower_brake_comfortably(planners):
@@ -58,9 +71,9 @@ def test_it_merges_into_a_gap_that_lets_the_follower_brake_comfortably(planners)
     assert imposed_along(snap, c) <= COURTEOUS.courtesy_comfortable_decel
 
 
-def test_zero_courtesy_weights_are_the_paper_planner(planners):
+def test_with_courtesy_off_its_weights_change_nothing(planners):
     paper, _ = planners
-    again = STPlanner(replace(PAPER, hold_before_conflict=False, courtesy_comfortable_decel=2.0))
+    again = STPlanner(replace(PAPER, w_courtesy=99.0, w_courtesy_limit=1e6, hold_before_conflict=False))
     snap = make_snapshot(ego_s=150.0, ego_v=2.0, cars=platoon(200.0, 12, 11.0), merge_s=MERGE, conflict_s=CONFLICT)
     a, b = paper.plan(snap), again.plan(snap)
     assert np.array_equal(a.j, b.j) and a.cost == b.cost and not paper.spec.courtesy

@@ -96,6 +96,18 @@ def default_supervisor_config():
     return config_from_params(_installed_params("merge_supervisor"))
 
 
+def courteous_st_config():
+    """The installed ST planner with its courtesy on (docs/courtesy.md)."""
+    import dataclasses
+    return dataclasses.replace(default_st_config(), courtesy=True)
+
+
+def courteous_supervisor_config():
+    """The installed Algorithm 1 with its courtesy check on."""
+    import dataclasses
+    return dataclasses.replace(default_supervisor_config(), courtesy=True)
+
+
 def paper_st_config():
     """The paper's planner (no courtesy), with the shared vehicle model's limits and f-hat."""
     from st_planner.config import STPlannerConfig

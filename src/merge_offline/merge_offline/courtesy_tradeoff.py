@@ -1,13 +1,13 @@
 """What a merge imposes on the highway cars behind the ego, against time to merge and jerk: the paper's ST planner
-and Algorithm 1 beside the product's courteous ones (the installed st_planner and merge_supervisor parameter files),
-per traffic model, paired on the same seeds.
+and Algorithm 1 beside their courtesy extension (the installed st_planner and merge_supervisor parameter files with
+``courtesy`` on), per traffic model, paired on the same seeds.
 
     merge_courtesy_tradeoff [--traffic heavy,medium,low,moderate,fast] [--episodes 200] [--seed 10000000]
                             [--workers 2] [--json docs/courtesy.json] [--markdown docs/courtesy.md]
 
 Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
 (merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
-traffic model and agent: the courteous minus the paper's, per episode (time to merge where both merged), with a 95%
+traffic model and agent: the courteous minus the paper's configuration, per episode (time to merge where both merged), with a 95%
 interval. The courtesy weights are chosen on this output, so it runs on validation seeds; the test range is refused.
 """
 from __future__ import annotations
@@ -28,20 +28,24 @@ RATES = (("merge_rate", "merged"), ("crash_rate", "crashed"), ("timeout_rate", "
 
 
 def variants():
-    """name -> (agent, options builder): the paper's and the product's configuration of each agent."""
-    from merge_offline.agents import (default_st_config, default_supervisor_config, paper_st_config,
+    """name -> (agent, options builder): each agent in the paper's configuration and with the courtesy extension."""
+    from merge_offline.agents import (courteous_st_config, courteous_supervisor_config, paper_st_config,
                                       paper_supervisor_config)
     return {
         "st (paper)": ("st", lambda t: {"st_config": paper_st_config()}),
-        "st (courteous)": ("st", lambda t: {"st_config": default_st_config()}),
+        "st (courteous)": ("st", lambda t: {"st_config": courteous_st_config()}),
         "combined (paper)": ("combined", lambda t: {"st_config": paper_st_config(), "trained_on": t,
                                                     "supervisor_config": paper_supervisor_config()}),
-        "combined (product)": ("combined", lambda t: {"st_config": default_st_config(), "trained_on": t,
-                                                      "supervisor_config": default_supervisor_config()}),
+        "combined (courteous ST)": ("combined", lambda t: {"st_config": courteous_st_config(), "trained_on": t,
+                                                           "supervisor_config": paper_supervisor_config()}),
+        "combined (courteous ST + check)": ("combined", lambda t: {"st_config": courteous_st_config(),
+                                                                   "trained_on": t,
+                                                                   "supervisor_config": courteous_supervisor_config()}),
     }
 
 
-PAIRS = (("st (courteous)", "st (paper)"), ("combined (product)", "combined (paper)"))
+PAIRS = (("st (courteous)", "st (paper)"), ("combined (courteous ST)", "combined (paper)"),
+         ("combined (courteous ST + check)", "combined (paper)"))
 
 
 def run(traffic: list[str], episodes: int, seed: int, workers: int, bar=None) -> dict:

@@ -16,6 +16,7 @@ import numpy as np
 from merge_recorder.episode_metrics import OUTCOMES, Recomputed, RecordedSettings, compare, recompute, recorded_settings
 from merge_recorder.mcap_io import Decoders, RecordingError, load_recording, message_fields
 from merge_world.config import ConfigError
+from merge_world.imposed_braking import ImposedBraking
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RESULT_TOPIC, RL_PLAN_TOPIC, ST_PLAN_TOPIC, WORLD_TOPIC
 
 from .errors import ReportInputError
@@ -95,7 +96,7 @@ class EpisodeTrace:
                 **c.imposed.as_dict(), "rules": rules}
 
 
-IMPOSED_FIELDS = ("imposed_max_brake", "hard_braking_cars", "imposed_at_limit", "follower_standstill")
+IMPOSED_FIELDS = tuple(ImposedBraking().as_dict())   # the figures EpisodeResult carries of imposed braking
 
 
 @dataclass

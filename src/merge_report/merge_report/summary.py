@@ -7,12 +7,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from merge_world.statistics import finite
+
 OUTCOME_ORDER = ("merged", "crashed", "timed_out")
 PAIRED_METRICS = {"mean_abs_jerk": "mean |jerk| (m/s³)", "time_to_merge": "time to merge (s)"}
-
-
-def _finite(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 @dataclass
@@ -39,8 +37,8 @@ def summarize(label: str, rows: list[dict]) -> GroupSummary:
     return GroupSummary(
         label=label, episodes=len(rows), outcomes=outcomes,
         time_to_merge=[float(r["time_to_merge"]) for r in rows
-                       if r["outcome"] == "merged" and _finite(r.get("time_to_merge"))],
-        mean_abs_jerk=[float(r["mean_abs_jerk"]) for r in rows if _finite(r.get("mean_abs_jerk"))],
+                       if r["outcome"] == "merged" and finite(r.get("time_to_merge"))],
+        mean_abs_jerk=[float(r["mean_abs_jerk"]) for r in rows if finite(r.get("mean_abs_jerk"))],
         rules=dict(sorted(rules.items(), key=lambda kv: -kv[1])))
 
 

@@ -5,8 +5,9 @@ merge_supervisor:
     rollout_ticks: 5       # n: RL rollout length, ticks
     d_min: 5.1             # m, centre distance (5 m car + 0.1 m)
     strictly_better: true  # the "ST strictly better" comparison (lines 21-23)
-    courtesy: true         # an extension (false: the paper's Algorithm 1): a rollout imposing more than
-    courtesy_decel: 3.0    #   courtesy_decel m/s^2 on the highway car behind is not safe enough ("rl_rollout_discourteous")
+    courtesy: false        # an extension (false: the paper's Algorithm 1): a rollout imposing more than
+    courtesy_decel: 3.0    #   courtesy_decel m/s^2 on the car behind is not safe enough ("rl_rollout_discourteous");
+                           #   off in the product: with the shipped policies it imposes more (docs/courtesy.md)
     input_deadline: 0.3    # s wall: fallbacks after this (below the bridge's command_deadline)
     fallback_decel: 2.0    # m/s^2
     st_plan_topic: /merge/st_plan

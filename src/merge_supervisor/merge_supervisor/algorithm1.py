@@ -10,11 +10,10 @@
 Courtesy (an extension; ``courtesy = False`` is the paper's Algorithm 1): a rollout state x_i in which the ego
 imposes more than ``courtesy_decel`` on the highway car behind it (merge_world.courtesy, the follower's reaction
 of the shared vehicle model; a car beside the ego imposes an infinite one) is not safe enough either -> ST
-("rl_rollout_discourteous"), checked after safety. The cars behind the ego are then its followers, which react:
-IsUnsafe and the terminal clearance measure to the others only, as the courteous ST planner does.
+("rl_rollout_discourteous"), checked after safety. IsUnsafe and the terminal clearance stay the paper's: every car,
+followers included, none of which f-hat makes react.
 
-IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, measured centre to centre for full-length cars
-(with the courtesy check on, the cars behind the ego are its followers: the courtesy check's, not this one's):
+IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, measured centre to centre for full-length cars:
 the route bumper gap (world.route_gap) < d_min - (L_ego + L_car) / 2. With 5 m cars and d_min = 5.1 this is a bumper
 gap below 0.1 m, as in the paper. The steps are split (rollout_check / terminal_check / compare) so the node can run
 step 2 through a planner service and the in-process agent through a direct call, with the same rules.
@@ -80,15 +79,14 @@ class Decision:
 
 
 def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.ndarray,
-                              prediction: PredictionParams = PredictionParams(), followers_yield: bool = False) -> float:
-    """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat;
-    with ``followers_yield`` not to the cars whose front is behind the ego's (world.min_centre_clearance)."""
+                              prediction: PredictionParams = PredictionParams()) -> float:
+    """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat."""
     if not snap.others:
         return math.inf
     S, _, L = predict_obstacles(snap, times, prediction)
     e_len = snap.ego.length
     s_e = np.asarray(s_abs, dtype=float)[None, :]
-    on = (S > snap.merge_s) & ~(followers_yield & (S < s_e))
+    on = S > snap.merge_s
     rear = np.maximum(S - L[:, None], snap.merge_s)
     gap = np.where(rear >= s_e, rear - s_e,
                    np.where(S <= s_e - e_len, (s_e - e_len) - S, -np.minimum(S - (s_e - e_len), s_e - rear)))
@@ -107,7 +105,7 @@ def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], c
     """
     jerk_of = (lambda i, x: jerks[i]) if jerks is not None else (lambda i, x: policy(x))
     states, commands, applied, unsafe = rollout_world(x0, cfg.rollout_ticks, jerk_of, x0.dt, model,
-                                                      stop_when=lambda x: is_unsafe(x, cfg.d_min, cfg.courtesy))
+                                                      stop_when=lambda x: is_unsafe(x, cfg.d_min))
     if unsafe:
         return Rollout(states, commands, applied, len(commands))
     discourteous = None
@@ -125,8 +123,7 @@ def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig,
     """Lines 8-11: True when the ST plan from x_n is feasible and keeps d_min along its whole horizon."""
     if plan is None or not plan.feasible:
         return False
-    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction,
-                                     cfg.courtesy) >= cfg.d_min
+    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction) >= cfg.d_min
 
 
 def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig) -> str:

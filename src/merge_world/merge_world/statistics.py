@@ -35,8 +35,9 @@ def mean_interval(values) -> tuple[float, float, float]:
 PAIRED_METRICS = ("mean_abs_jerk", "time_to_merge")
 
 
-def _finite(x) -> bool:
-    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+def finite(x) -> bool:
+    """A real, finite number (None, a bool, NaN or inf is not)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def paired_diffs(rows: list[dict], baseline: list[dict], key=lambda r: r["seed"]) -> tuple[int, dict[str, list]]:
@@ -53,10 +54,10 @@ def paired_diffs(rows: list[dict], baseline: list[dict], key=lambda r: r["seed"]
     diffs: dict[str, list] = {m: [] for m in PAIRED_METRICS}
     for k in common:
         a, b = mine[k], base[k]
-        if _finite(a.get("mean_abs_jerk")) and _finite(b.get("mean_abs_jerk")):
+        if finite(a.get("mean_abs_jerk")) and finite(b.get("mean_abs_jerk")):
             diffs["mean_abs_jerk"].append(a["mean_abs_jerk"] - b["mean_abs_jerk"])
-        if a["outcome"] == b["outcome"] == "merged" and _finite(a.get("time_to_merge")) \
-                and _finite(b.get("time_to_merge")):
+        if a["outcome"] == b["outcome"] == "merged" and finite(a.get("time_to_merge")) \
+                and finite(b.get("time_to_merge")):
             diffs["time_to_merge"].append(a["time_to_merge"] - b["time_to_merge"])
     return len(common), diffs
 

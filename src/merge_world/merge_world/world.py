@@ -123,25 +123,21 @@ def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_
     return -min(car_s - (ego_s - ego_len), ego_s - car_rear)  # overlap depth
 
 
-def min_centre_clearance(snap: WorldSnapshot, followers_yield: bool = False) -> float:
+def min_centre_clearance(snap: WorldSnapshot) -> float:
     """Algorithm 1's distance of a state: the smallest centre-to-centre distance along the route between the ego and
-    a car on it, i.e. min of (bumper gap + (L_ego + L_car) / 2); inf when no car is on the route. With
-    ``followers_yield`` (the courtesy extension) not to the cars whose front is behind the ego's: they react to the
-    ego, and what that costs them is the courtesy check's (merge_world.courtesy)."""
+    a car on it, i.e. min of (bumper gap + (L_ego + L_car) / 2); inf when no car is on the route."""
     e = snap.ego
     best = math.inf
     for c in snap.others:
-        if followers_yield and c.s < e.s:
-            continue
         g = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
         if g < math.inf:
             best = min(best, g + 0.5 * (e.length + c.length))
     return best
 
 
-def is_unsafe(snap: WorldSnapshot, d_min: float, followers_yield: bool = False) -> bool:
+def is_unsafe(snap: WorldSnapshot, d_min: float) -> bool:
     """Algorithm 1's IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, centre to centre."""
-    return min_centre_clearance(snap, followers_yield) < d_min
+    return min_centre_clearance(snap) < d_min
 
 
 _VEHICLE_FIELDS = ("x", "y", "s", "speed", "accel", "length")

@@ -16,10 +16,12 @@ st_planner:
     w5: 10.0
     v_star: 30.0
     d_c: 5.0
-    # courtesy (beyond the paper, st_planner/config.py; all 0 / false is the paper's planner): the cars behind the
-    # ego are followers that react to it (merge_world.courtesy), not obstacles, and what the plan imposes on them is
-    # a cost; the ego waits before the conflict area (the junction's entry) instead of creeping into it. Chosen on
-    # validation seeds with scripts/courtesy_tradeoff.py (docs/courtesy.md).
+    # courtesy (beyond the paper, st_planner/config.py; false: the paper's planner): the cars behind the ego are
+    # followers that react to it (merge_world.courtesy), not obstacles, and what the plan imposes on them is a cost;
+    # the ego waits before the conflict area (the junction's entry) instead of creeping into it. Off in the product:
+    # inside Algorithm 1, with the shipped policies, it imposes more braking than the paper's planner does
+    # (docs/courtesy.md). Turn it on for a run with --param st_planner:courtesy:=true.
+    courtesy: false
     w_courtesy: 10.0                  # per (m/s^2)^2 of imposed deceleration above the comfortable level
     courtesy_comfortable_decel: 2.5   # m/s^2 (the imposed-braking metric counts beyond 3)
     w_courtesy_limit: 30.0            # once the follower would have to brake beyond its limit

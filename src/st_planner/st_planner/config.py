@@ -7,7 +7,8 @@ The limits (v in [0, 30] m/s, a in [-6, 4.5] m/s^2, j in [-5, 5] m/s^3) and the 
 not the planner's own: they are the shared vehicle model's (merge_world.vehicle), which the node and the tools
 put into ``limits``, ``prediction`` and ``follower``.
 
-Courtesy (beyond the paper; 0 weights = the paper's planner): the lattice step into a node in the conflict area
+Courtesy (beyond the paper; ``courtesy: false``, the default, is the paper's planner): the lattice step into a node in
+the conflict area
 costs w_courtesy * (b - courtesy_comfortable_decel)^2 for the deceleration b it imposes on the car behind
 (merge_world.courtesy), read up to courtesy_limit_decel, plus w_courtesy_limit once b exceeds it; the cars behind
 the ego are its followers, not obstacles; and the QP keeps the ego before the conflict area for as long as the
@@ -39,12 +40,14 @@ class STPlannerConfig:
     w5: float = 10.0
     v_star: float = 30.0          # m/s
     d_c: float = 5.0              # m
-    # courtesy (0 weights: the paper's cost)
-    w_courtesy: float = 0.0       # per (m/s^2)^2 of imposed deceleration above courtesy_comfortable_decel
-    courtesy_comfortable_decel: float = 3.0   # m/s^2
-    w_courtesy_limit: float = 0.0  # once the imposed deceleration exceeds courtesy_limit_decel
-    courtesy_limit_decel: float = 6.0         # m/s^2
-    hold_before_conflict: bool = False  # the QP stays before the conflict area while the lattice path does
+    # courtesy (an extension; off: the paper's cost). The weights, chosen on validation seeds (docs/courtesy.md),
+    # act only with courtesy on.
+    courtesy: bool = False
+    w_courtesy: float = 10.0      # per (m/s^2)^2 of imposed deceleration above courtesy_comfortable_decel
+    courtesy_comfortable_decel: float = 2.5   # m/s^2 (the imposed-braking metric counts beyond 3)
+    w_courtesy_limit: float = 30.0  # once the imposed deceleration exceeds courtesy_limit_decel
+    courtesy_limit_decel: float = 6.0         # m/s^2, the follower's limit
+    hold_before_conflict: bool = True  # the QP stays before the conflict area while the lattice path does
     # output grid / QP
     tick_dt: float = 0.2          # s
     qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)

@@ -18,11 +18,11 @@ Cost of a step into node (k, i), multiplied by dt so that the sum approximates t
     dt * ( [w1 if d_min < d_c else w2 / d_min] (0 when no obstacle is on the route)
            + w3 (v - v*)^2 + w4 a^2 + w5 j^2 )
 
-Courtesy (an extension of the paper; off when w_courtesy = w_courtesy_limit = 0, the paper's planner)
+Courtesy (an extension of the paper; off, the paper's planner, unless the config's ``courtesy`` is on)
     A node whose ego front is in the conflict area has a follower (``merge_world.courtesy.follower_of``: the
     nearest predicted car behind the ego's front; ``_imposed`` says how its state is read). The step into it adds
         dt * ( w_courtesy * max(0, min(b, limit_decel) - comfortable_decel)^2 + [w_courtesy_limit if b > limit_decel] )
-    and dt * w1 when the follower overlaps the ego (a car beside it in the conflict area).
+    (a car beside the ego in the conflict area: b beyond any limit).
     where b is the deceleration that the ego, at the step's v and a, imposes on that follower
     (``merge_world.courtesy``: a Krauss driver's reaction). So the cheapest path waits before the merge point
     rather than entering the lane slower than the follower can accept, and cuts in only where the gap allows it.
@@ -58,6 +58,7 @@ from merge_world.jit_cache import drop_stale
 
 INF = np.inf
 TOL = 1e-9
+BESIDE = 1e3   # m/s^2: the imposed deceleration of passing a car in the conflict area (beyond any limit)
 
 # status codes
 FOUND = 0
@@ -92,9 +93,11 @@ class LatticeSpec:
 
     @classmethod
     def from_config(cls, cfg) -> "LatticeSpec":
+        on = cfg.courtesy
         return cls(cfg.lattice_dt, cfg.ds, cfg.n_layers, cfg.n_cells, cfg.v_min, cfg.v_max, cfg.a_min, cfg.a_max,
                    cfg.j_min, cfg.j_max, cfg.w1, cfg.w2, cfg.w3, cfg.w4, cfg.w5, cfg.v_star, cfg.d_c,
-                   cfg.w_courtesy, cfg.courtesy_comfortable_decel, cfg.w_courtesy_limit, cfg.courtesy_limit_decel)
+                   cfg.w_courtesy if on else 0.0, cfg.courtesy_comfortable_decel,
+                   cfg.w_courtesy_limit if on else 0.0, cfg.courtesy_limit_decel)
 
     @property
     def courtesy(self) -> bool:
@@ -137,12 +140,14 @@ class LatticeResult:
 
 
 @njit(cache=True)
-def _compact(front, rear, on):
-    """Per layer, the (front, rear) of the obstacles on the route: arrays (K, M) plus counts (K,)."""
+def _compact(front, rear, on, follows):
+    """Per layer, the (front, rear) of the obstacles on the route and whether each is a follower that yields
+    (``follows``, per obstacle): arrays (K, M) plus counts (K,)."""
     M = front.shape[0]
     K = front.shape[1]
     fr = np.empty((K, max(M, 1)))
     rr = np.empty((K, max(M, 1)))
+    yf = np.zeros((K, max(M, 1)), dtype=np.bool_)
     cnt = np.zeros(K, dtype=np.int64)
     for k in range(K):
         c = 0
@@ -150,22 +155,23 @@ def _compact(front, rear, on):
             if on[m, k]:
                 fr[k, c] = front[m, k]
                 rr[k, c] = rear[m, k]
+                yf[k, c] = follows[m]
                 c += 1
         cnt[k] = c
-    return fr, rr, cnt
+    return fr, rr, yf, cnt
 
 
 @njit(cache=True, inline="always")
-def _min_gap(s, ego_len, fr, rr, cnt, k, followers_yield):
-    """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap). With
-    ``followers_yield`` (the courtesy cost on) a car whose front is behind the ego's is its follower, not an
-    obstacle: it reacts to the ego, and what that costs it is the courtesy term."""
+def _min_gap(s, ego_len, fr, rr, yf, cnt, k):
+    """Smallest bumper gap from an ego with front s to the obstacles of layer k (inf: none; < 0: overlap). An
+    obstacle that yields (``yf``: with the courtesy cost on, a car behind the ego's rear at layer 0) is not one
+    while its front is behind the ego's: it reacts to the ego, and what that costs it is the courtesy term."""
     best = INF
     rear_e = s - ego_len
     for m in range(cnt[k]):
         f = fr[k, m]
         r = rr[k, m]
-        if followers_yield and f < s:
+        if yf[k, m] and f < s:
             continue
         if r >= s:
             g = r - s
@@ -190,9 +196,9 @@ def _node_cost(g, w1, w2, dc):
 
 
 @njit(cache=True, inline="always")
-def _get_node_cost(k, i, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous):
+def _get_node_cost(k, i, ds, ego_len, fr, rr, yf, cnt, w1, w2, dc, ncost, nstamp, call_id):
     if nstamp[k, i] != call_id:
-        ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, cnt, k, courteous), w1, w2, dc)
+        ncost[k, i] = _node_cost(_min_gap(i * ds, ego_len, fr, rr, yf, cnt, k), w1, w2, dc)
         nstamp[k, i] = call_id
     return ncost[k, i]
 
@@ -203,8 +209,6 @@ def _courtesy_cost(b, w):
     follower brakes at its limit whatever b says, and a bounded cost lets the ego still merge where every gap asks
     that much (dense traffic) instead of waiting for ever. Beyond the limit (the follower cannot keep its gap: a
     collision unless it is luckier than its model) w_courtesy_limit is added, as w1 is inside d_c."""
-    if b == INF:   # the follower overlaps the ego: a collision in waiting, weighted as the inside of d_c (w1)
-        return w[0]
     over = min(b, w[10]) - w[8]
     c = w[7] * over * over if over > 0.0 else 0.0
     if b > w[10]:
@@ -215,20 +219,21 @@ def _courtesy_cost(b, w):
 @njit(cache=True, inline="always")
 def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
     """The deceleration an ego with front s, speed v and acceleration a at layer k imposes on its follower (0: none;
-    inf: a car beside it). ``fol``: (car fronts (M, K), car speeds (M, K), car lengths (M,), [conflict area's start,
+    BESIDE: a car beside it). ``fol``: (car fronts (M, K), car speeds (M, K), car lengths (M,), [conflict area's start,
     follower range]) relative to the ego's s.
 
     f-hat does not make the follower react to the ego, so once the ego has cut in, the follower's predicted front
     runs into it. The follower's reaction is therefore read from where it was when the ego entered the conflict area
     (the entry layer estimated from this node's speed and acceleration; layer 0 when the ego is inside already),
-    with the ego's speed then. An overlap at layer k counts only with a car that was beside or ahead of the ego at layer 0: the ego passes
-    a car in the conflict area, a collision whatever the car does."""
+    with the ego's speed then. An overlap at layer k counts only with a car that was beside or ahead of the ego at
+    layer 0: the ego passes a car in the conflict area, which then brakes at its limit (BESIDE; the collision itself
+    is the obstacle test's, where the car is on the route)."""
     conflict = fol[3][0]
     g, vf, m = follower_of(s, ego_len, conflict, fol[0][:, k], fol[1][:, k], fol[2], fol[3][1])
     if g == INF:
         return 0.0
     if g < 0.0 and fol[0][m, 0] > -ego_len:
-        return INF
+        return BESIDE
     # s since the ego entered: back along this node's speed and acceleration, (s - conflict) = v T - a T^2 / 2
     d = s - conflict
     if a > 1e-6 and v * v >= 2.0 * a * d:
@@ -242,12 +247,12 @@ def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
     if g == INF:
         return 0.0
     if g < 0.0:
-        return INF                                   # it entered beside a car
+        return BESIDE                                # it entered beside a car
     return lookup(table, g, vf, v_in, a, fparams)
 
 
 @njit(cache=True)
-def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
+def _dp_kernel(v0, a0, ego_len, fr, rr, yf, cnt, K, n_s, ds, dt, lim, w,
                cost, vel, acc, par, stamp, ncost, nstamp, call_id, path_out,
                courteous, fol, table, fparams):
     """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND."""
@@ -255,7 +260,7 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     kv = ds / dt
     inv_dt = 1.0 / dt
-    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous) == INF:
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, yf, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
         return START_COLLIDES, INF
     cost[0, 0] = 0.0
     vel[0, 0] = v0
@@ -294,7 +299,7 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
                     continue
                 # (inlined by hand: a call passing the work arrays costs ~40 ns per transition)
                 if nstamp[k + 1, i2] != call_id:
-                    nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k + 1, courteous), w1, w2, dc)
+                    nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, yf, cnt, k + 1), w1, w2, dc)
                     ncost[k + 1, i2] = nc
                     nstamp[k + 1, i2] = call_id
                 else:
@@ -335,14 +340,14 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, w,
 
 
 @njit(cache=True)
-def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min, n_a,
-                  bits, vlist, ncost, nstamp, call_id, w, path_out, max_expansions, courteous):
+def _exact_kernel(v0, a0, ego_len, fr, rr, yf, cnt, K, n_s, ds, dt, lim, n_v, d2min, n_a,
+                  bits, vlist, ncost, nstamp, call_id, w, path_out, max_expansions):
     """Exact DFS over (layer, cell, d1, d2).  Returns (status, expansions).  Clears the bits it set."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, dc = w[0], w[1], w[6]
     kv = ds / dt
     inv_dt = 1.0 / dt
-    if _get_node_cost(0, 0, ds, ego_len, fr, rr, cnt, w1, w2, dc, ncost, nstamp, call_id, courteous) == INF:
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, yf, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
         return START_COLLIDES, 0
     si = np.zeros(K, dtype=np.int64)
     sd1 = np.zeros(K, dtype=np.int64)
@@ -411,7 +416,7 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
                 continue
             k2 = d + 1
             if nstamp[k2, i2] != call_id:
-                nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, cnt, k2, courteous), w1, w2, dc)
+                nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, yf, cnt, k2), w1, w2, dc)
                 ncost[k2, i2] = nc
                 nstamp[k2, i2] = call_id
             else:
@@ -468,7 +473,7 @@ def _exact_kernel(v0, a0, ego_len, fr, rr, cnt, K, n_s, ds, dt, lim, n_v, d2min,
 
 
 @njit(cache=True)
-def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w, courteous, fol, table, fparams):
+def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, yf, cnt, ds, dt, lim, w, courteous, fol, table, fparams):
     """Cost of a lattice path (same terms as the DP); inf if it violates a limit or collides."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
@@ -477,7 +482,7 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w, courte
     inv_dt = 1.0 / dt
     if cells[0] != 0:
         return INF
-    if _node_cost(_min_gap(0.0, ego_len, fr, rr, cnt, 0, courteous), w1, w2, dc) == INF:
+    if _node_cost(_min_gap(0.0, ego_len, fr, rr, yf, cnt, 0), w1, w2, dc) == INF:
         return INF
     v = v0
     a = a0
@@ -489,7 +494,7 @@ def path_cost_kernel(cells, v0, a0, ego_len, fr, rr, cnt, ds, dt, lim, w, courte
         if (v2 < vmin - TOL or v2 > vmax + TOL or a2 < amin - TOL or a2 > amax + TOL
                 or j2 < jmin - TOL or j2 > jmax + TOL):
             return INF
-        nc = _node_cost(_min_gap(cells[k] * ds, ego_len, fr, rr, cnt, k, courteous), w1, w2, dc)
+        nc = _node_cost(_min_gap(cells[k] * ds, ego_len, fr, rr, yf, cnt, k), w1, w2, dc)
         if nc == INF:
             return INF
         dv = v2 - vstar
@@ -541,6 +546,15 @@ class STLattice:
                       np.ascontiguousarray(length, dtype=np.float64).reshape(-1),
                       np.array([float(conflict), float(self.follower.model.range)]))
 
+    @staticmethod
+    def _follows(courteous: bool, fol, ego_len: float, n: int) -> np.ndarray:
+        """Which obstacles are followers that yield: with the courtesy cost on, the cars behind the ego's rear at
+        layer 0 (the obstacles are the cars in ``fol``'s order). A car beside or ahead of the ego stays an obstacle
+        whatever the ego does: passing it is a collision, not the car's to avoid."""
+        if not courteous:
+            return np.zeros(n, dtype=np.bool_)
+        return fol[0][:, 0] <= -ego_len
+
     def solve(self, v0: float, a0: float, ego_len: float, front: np.ndarray, rear: np.ndarray, on: np.ndarray,
               exact_fallback: bool = True, force_exact: bool = False,
               max_expansions: int = 50_000_000, cars=None) -> LatticeResult:
@@ -554,13 +568,13 @@ class STLattice:
         front = np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K)
         rear = np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K)
         on = np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K)
-        fr, rr, cnt = _compact(front, rear, on)
+        fr, rr, yf, cnt = _compact(front, rear, on, self._follows(courteous, fol, ego_len, front.shape[0]))
         self.call_id += 1
         cid = self.call_id
         t0 = time.perf_counter()
         status, cost = (NO_PATH, INF)
         if not force_exact:
-            status, cost = _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
+            status, cost = _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
                                       sp.dt, self.lim, self.w, self.cost, self.vel, self.acc, self.par,
                                       self.stamp, self.ncost, self.nstamp, cid, self.path,
                                       courteous, fol, self.table, self.fparams)
@@ -570,13 +584,13 @@ class STLattice:
             return LatticeResult(True, "dp", status, cells, cells * sp.ds, float(cost), (t1 - t0) * 1e3, 0.0)
         if status == START_COLLIDES or not (exact_fallback or force_exact):
             return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0)
-        status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, cnt, K, sp.n_cells, sp.ds,
+        status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
                                      sp.dt, self.lim, sp.n_v, sp.d2_min, sp.n_a, self.bits, self.vlist,
-                                     self.ncost, self.nstamp, cid, self.w, self.path, max_expansions, courteous)
+                                     self.ncost, self.nstamp, cid, self.w, self.path, max_expansions)
         t2 = time.perf_counter()
         if status == FOUND:
             cells = self.path.copy()
-            cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, cnt, sp.ds, sp.dt,
+            cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, sp.ds, sp.dt,
                                     self.lim, self.w, courteous, fol, self.table, self.fparams)
             return LatticeResult(True, "exact_search", status, cells, cells * sp.ds, float(cost),
                                  (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
@@ -585,11 +599,12 @@ class STLattice:
     def path_cost(self, cells, v0, a0, ego_len, front, rear, on, cars=None) -> float:
         K = self.spec.n_layers
         courteous, fol = self._followers(cars, K)
-        fr, rr, cnt = _compact(np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K),
-                               np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K),
-                               np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K))
+        front = np.ascontiguousarray(front, dtype=np.float64).reshape(-1, K)
+        fr, rr, yf, cnt = _compact(front, np.ascontiguousarray(rear, dtype=np.float64).reshape(-1, K),
+                                   np.ascontiguousarray(on, dtype=np.bool_).reshape(-1, K),
+                                   self._follows(courteous, fol, ego_len, front.shape[0]))
         return float(path_cost_kernel(np.asarray(cells, dtype=np.int64), float(v0), float(a0), float(ego_len),
-                                      fr, rr, cnt, self.spec.ds, self.spec.dt, self.lim, self.w, courteous, fol,
+                                      fr, rr, yf, cnt, self.spec.ds, self.spec.dt, self.lim, self.w, courteous, fol,
                                       self.table, self.fparams))
 
 

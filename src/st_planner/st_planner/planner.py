@@ -6,8 +6,9 @@ to the current state is not planned) and ``jerk_command = j[1]``, the jerk to ap
 trajectory is always the exact ``ego_step`` roll-out of its jerk sequence, so it is exactly what the simulator
 bridge will do with those commands.
 
-Courtesy (config w_courtesy, w_courtesy_limit; lattice.py): the cars behind the ego are its followers, which react
-to it: not obstacles, but what the plan imposes on them is a cost. The paper's planner (weights 0) treats every car
+Courtesy (config courtesy, w_courtesy, w_courtesy_limit; lattice.py): the cars behind the ego (behind its rear now) are its
+followers, which react to it: not obstacles while they stay behind its front, but what the plan imposes on them is
+a cost. The paper's planner (courtesy off) treats every car
 as an obstacle that does not react.
 
 Sources, in order of preference:
@@ -77,14 +78,15 @@ def rollout(v0, a0, jerks, dt, lim):
 @njit(cache=True)
 def traj_min_gap(s_abs, ego_len, S, L, merge_s, followers_yield=False):
     """Smallest route_gap between the ego trajectory s_abs (T,) and the cars S (M, T) (inf if none on route); with
-    ``followers_yield`` not to the cars whose front is behind the ego's (the lattice's rule with courtesy on)."""
+    ``followers_yield`` not to a car behind the ego's rear at t = 0 while its front is behind the ego's (the
+    lattice's rule with courtesy on)."""
     best = np.inf
     for t in range(s_abs.shape[0]):
         es = s_abs[t]
         er = es - ego_len
         for m in range(S.shape[0]):
             cs = S[m, t]
-            if cs <= merge_s or (followers_yield and cs < es):
+            if cs <= merge_s or (followers_yield and cs < es and S[m, 0] <= s_abs[0] - ego_len):
                 continue
             cr = max(cs - L[m], merge_s)
             if cr >= es:
@@ -116,7 +118,8 @@ def corridor(s_dp_lat, ego_len, Flat, Rlat, Onlat, Ftick, Rtick, Ontick, margin,
     An obstacle is 'below' the path (the ego is ahead of it) if at its first on-route lattice node the ego's rear
     is at or beyond its front; otherwise it is 'above'.  Below -> lower bound front + L_e + margin, above ->
     upper bound rear - margin, at every tick where the obstacle is on the route.  Inputs are relative to ego s.
-    With ``followers_yield`` a car below is the ego's follower and bounds nothing (the lattice's rule).
+    With ``followers_yield`` a car below that was behind the ego's rear at layer 0 is the ego's follower and bounds
+    nothing (the lattice's rule).
     """
     M = Flat.shape[0]
     T = Ftick.shape[1]
@@ -128,7 +131,7 @@ def corridor(s_dp_lat, ego_len, Flat, Rlat, Onlat, Ftick, Rtick, Ontick, margin,
             if Onlat[m, k]:
                 side = 1 if s_dp_lat[k] - ego_len >= Flat[m, k] else -1
                 break
-        if side == 0 or (side == 1 and followers_yield):
+        if side == 0 or (side == 1 and followers_yield and Flat[m, 0] <= -ego_len):
             continue
         for t in range(1, T):
             if not Ontick[m, t]:
@@ -301,7 +304,7 @@ class STPlanner:
             Rtick = np.maximum(Stick - L[:, None], merge) - s0
             lower, upper = corridor(res.s, Le, Flat, Rlat, Onlat, Ftick, Rtick, Stick > merge,
                                     cfg.qp_corridor_margin, yields)
-            if cfg.hold_before_conflict:
+            if cfg.courtesy and cfg.hold_before_conflict:
                 self._hold_before_conflict(res.s, snapshot.conflict_start - s0, upper)
             qr = self.qp.solve(v0, a0, s_ref, lower, upper)
             prefix = "dp" if res.source == "dp" else "exact_search"
