@@ -47,12 +47,13 @@ def repeats(quick: int):
         [pytest.param(i, marks=pytest.mark.slow) for i in range(quick, 10)]
 
 
-def test_the_unchanged_chain_is_identical_from_tick_0_ten_times(chain_recording):
-    for attempt in range(10):
-        out = check(chain_recording["path"], "--nodes", *CHAIN, "--limit", "6", *GENEROUS)
-        assert out.returncode == 0, f"attempt {attempt}: " + out.stdout + out.stderr
-        assert ALL_ANSWERS in out.stdout, out.stdout
-        assert "identical: 6 ticks from episode 1 tick 0, every answer on" in out.stdout, out.stdout
+@pytest.mark.parametrize("attempt", repeats(3))
+def test_the_unchanged_chain_is_identical_from_tick_0_every_time(chain_recording, attempt):
+    """Three checks in the quick suite, ten under --full: each starts the chain afresh (discovery, JIT warm-up)."""
+    out = check(chain_recording["path"], "--nodes", *CHAIN, "--limit", "6", *GENEROUS)
+    assert out.returncode == 0, f"attempt {attempt}: " + out.stdout + out.stderr
+    assert ALL_ANSWERS in out.stdout, out.stdout
+    assert "identical: 6 ticks from episode 1 tick 0, every answer on" in out.stdout, out.stdout
 
 
 @pytest.mark.parametrize("attempt", repeats(2))
