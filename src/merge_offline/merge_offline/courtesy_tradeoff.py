@@ -7,8 +7,9 @@ and Algorithm 1 beside their courtesy extension (the installed st_planner and me
 
 Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
 (merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
-traffic model and agent: the courteous minus the paper's configuration, per episode (time to merge where both merged), with a 95%
-interval. The courtesy weights are chosen on this output, so it runs on validation seeds; the test range is refused.
+traffic model and agent: the courteous minus the paper's configuration, per episode (time to merge where both
+merged), with a 95% interval. The courtesy weights are chosen on this output, so it runs on validation seeds; the
+test range is refused.
 """
 from __future__ import annotations
 
@@ -73,7 +74,8 @@ def markdown(result: dict) -> str:
     lines = []
     for t, cell in result["cells"].items():
         lines += [f"### {t}", "",
-                  "| agent | " + " | ".join(label + " (%)" for _, label in RATES) + " | time to merge (s) | mean abs jerk |",
+                  "| agent | " + " | ".join(label + " (%)" for _, label in RATES)
+                  + " | time to merge (s) | mean abs jerk |",
                   "|---|" + "---:|" * (len(RATES) + 2)]
         for name, s in cell["summary"].items():
             lines.append(f"| {name} | " + " | ".join(_pct(s.get(k)) for k, _ in RATES)
