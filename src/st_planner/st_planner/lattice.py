@@ -53,12 +53,11 @@ import numpy as np
 from numba import njit
 
 from merge_world import courtesy
-from merge_world.courtesy import follower_of, lookup
+from merge_world.courtesy import OVERLAP, follower_of, lookup
 from merge_world.jit_cache import drop_stale
 
 INF = np.inf
 TOL = 1e-9
-BESIDE = 1e3   # m/s^2: the imposed deceleration of passing a car in the conflict area (beyond any limit)
 
 # status codes
 FOUND = 0
@@ -219,21 +218,21 @@ def _courtesy_cost(b, w):
 @njit(cache=True, inline="always")
 def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
     """The deceleration an ego with front s, speed v and acceleration a at layer k imposes on its follower (0: none;
-    BESIDE: a car beside it). ``fol``: (car fronts (M, K), car speeds (M, K), car lengths (M,), [conflict area's start,
+    OVERLAP: a car beside it). ``fol``: (car fronts (M, K), car speeds (M, K), car lengths (M,), [conflict area's start,
     follower range]) relative to the ego's s.
 
     f-hat does not make the follower react to the ego, so once the ego has cut in, the follower's predicted front
     runs into it. The follower's reaction is therefore read from where it was when the ego entered the conflict area
     (the entry layer estimated from this node's speed and acceleration; layer 0 when the ego is inside already),
     with the ego's speed then. An overlap at layer k counts only with a car that was beside or ahead of the ego at
-    layer 0: the ego passes a car in the conflict area, which then brakes at its limit (BESIDE; the collision itself
+    layer 0: the ego passes a car in the conflict area, which then brakes at its limit (OVERLAP; the collision itself
     is the obstacle test's, where the car is on the route)."""
     conflict = fol[3][0]
     g, vf, m = follower_of(s, ego_len, conflict, fol[0][:, k], fol[1][:, k], fol[2], fol[3][1])
     if g == INF:
         return 0.0
     if g < 0.0 and fol[0][m, 0] > -ego_len:
-        return BESIDE
+        return OVERLAP
     # s since the ego entered: back along this node's speed and acceleration, (s - conflict) = v T - a T^2 / 2
     d = s - conflict
     if a > 1e-6 and v * v >= 2.0 * a * d:
@@ -247,7 +246,7 @@ def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
     if g == INF:
         return 0.0
     if g < 0.0:
-        return BESIDE                                # it entered beside a car
+        return OVERLAP                                # it entered beside a car
     return lookup(table, g, vf, v_in, a, fparams)
 
 
