@@ -26,5 +26,6 @@ setup(
         "merge_bench_st = merge_offline.bench_st:main",
         "merge_bench = merge_offline.bench:main",
         "merge_bench_live_view = merge_offline.bench_live_view:main",
+        "merge_golden_trace = merge_offline.golden:main",
     ]},
 )
