@@ -5,6 +5,7 @@
   <description>Offline tools on the simulator: in-process evaluation (local processes or Ray), the agents it runs, DDPG training.</description>
   <maintainer email="merge-stack@example.com">merge stack</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>merge_interfaces</exec_depend>
   <exec_depend>merge_world</exec_depend>
   <exec_depend>sumo_bridge</exec_depend>
   <exec_depend>st_planner</exec_depend>

@@ -27,5 +27,6 @@ setup(
         "merge_bench = merge_offline.bench:main",
         "merge_bench_live_view = merge_offline.bench_live_view:main",
         "merge_golden_trace = merge_offline.golden:main",
+        "merge_bench_speed = merge_offline.bench_speed:main",
     ]},
 )

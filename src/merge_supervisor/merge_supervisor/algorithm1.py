@@ -26,11 +26,12 @@ from dataclasses import dataclass, field, fields
 from typing import Callable, NamedTuple
 
 import numpy as np
+from numba import njit
 
 from merge_world.config import check, from_dict
 from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
-from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance  # noqa: F401 (re-exported)
+from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
 
 
 @dataclass(frozen=True)
@@ -79,19 +80,42 @@ class Decision:
 
 
 def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.ndarray,
-                              prediction: PredictionParams = PredictionParams()) -> float:
-    """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat."""
+                              prediction: PredictionParams = PredictionParams(), predicted=None) -> float:
+    """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat.
+    ``predicted``: (fronts at ``times``, lengths), f-hat's prediction from ``snap`` already made (the plan's)."""
     if not snap.others:
         return math.inf
-    S, _, L = predict_obstacles(snap, times, prediction)
-    e_len = snap.ego.length
-    s_e = np.asarray(s_abs, dtype=float)[None, :]
-    on = S > snap.merge_s
-    rear = np.maximum(S - L[:, None], snap.merge_s)
-    gap = np.where(rear >= s_e, rear - s_e,
-                   np.where(S <= s_e - e_len, (s_e - e_len) - S, -np.minimum(S - (s_e - e_len), s_e - rear)))
-    centre = np.where(on, gap + 0.5 * (e_len + L[:, None]), np.inf)
-    return float(centre.min())
+    if predicted is not None:
+        S, L = predicted
+    else:
+        S, _, L = predict_obstacles(snap, times, prediction)
+    return _min_centre_clearance(np.ascontiguousarray(S, dtype=np.float64), np.asarray(L, dtype=np.float64),
+                                 np.asarray(s_abs, dtype=np.float64), float(snap.ego.length), float(snap.merge_s))
+
+
+@njit(cache=True)
+def _min_centre_clearance(S, L, s_e, e_len, merge_s):
+    """min over cars m and times i of the centre distance (world.route_gap + (L_ego + L_car) / 2) between the ego
+    front s_e[i] and car front S[m, i]; inf for a car not yet past the merge point."""
+    best = math.inf
+    for m in range(S.shape[0]):
+        half = 0.5 * (e_len + L[m])
+        for i in range(S.shape[1]):
+            f = S[m, i]
+            if not f > merge_s:
+                continue
+            rear = max(f - L[m], merge_s)
+            e = s_e[i]
+            if rear >= e:
+                gap = rear - e
+            elif f <= e - e_len:
+                gap = (e - e_len) - f
+            else:
+                gap = -min(f - (e - e_len), e - rear)
+            c = gap + half
+            if c < best:
+                best = c
+    return best
 
 
 def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], cfg: SupervisorConfig,
@@ -123,7 +147,9 @@ def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig,
     """Lines 8-11: True when the ST plan from x_n is feasible and keeps d_min along its whole horizon."""
     if plan is None or not plan.feasible:
         return False
-    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction) >= cfg.d_min
+    made = getattr(plan, "predicted", None)   # the ST planner's own f-hat prediction from x_n, when it is this one
+    predicted = made[:2] if made is not None and made[2] == prediction else None
+    return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction, predicted) >= cfg.d_min
 
 
 def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig) -> str:
@@ -169,6 +195,7 @@ def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_
     ``model``: the vehicle model (default the paper's). The planner plans from x_n (a safe rollout only), then from
     x_0."""
     t0 = time.perf_counter()
+    validate_snapshot(x0)   # once: the planner does not check it again, nor the rollout's states built from it
     rollout = states, commands, _, unsafe, discourteous = rollout_check(x0, policy, cfg, model=model)
     prediction = model.prediction if model is not None else PredictionParams()
     terminal_ok = None if unsafe is not None or discourteous is not None else \

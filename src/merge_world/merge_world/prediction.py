@@ -22,7 +22,7 @@ from numba import njit
 
 from . import kinematics as _kinematics
 from .config import check
-from .world import VehicleState, WorldSnapshot
+from .world import VehicleState, WorldSnapshot, is_validated, mark_valid
 
 
 @dataclass(frozen=True)
@@ -167,6 +167,9 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
         ids, ys, lengths = [o.id for o in others], [o.y for o in others], [o.length for o in others]
     limits = model.limits
     states, commands, applied = [x0], [], []
+    valid = is_validated(x0)
+    fixed = {"episode_id": x0.episode_id, "merge_s": x0.merge_s, "goal_s": x0.goal_s, "dt": x0.dt,
+             "sensor_range": x0.sensor_range, "path": x0.path, "conflict_s": x0.conflict_s}
     for i in range(1, n + 1):
         x = states[-1]
         u = float(jerk_of(i - 1, x))
@@ -180,11 +183,12 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
             s_k, v_k = S[:, k], V[:, k]
             xs, ss, vs = (x_0 + (s_k - s0)).tolist(), s_k.tolist(), v_k.tolist()
             acc = ((v_k - V[:, k - n_sub]) / dt).tolist()
-            moved = tuple(VehicleState.of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
-                          for c in sorted(range(len(ss)), key=ss.__getitem__))
-        nxt = WorldSnapshot(time=x.time + dt, tick=x.tick + 1, episode_id=x.episode_id, merge_s=x.merge_s,
-                            goal_s=x.goal_s, ego=new_ego, others=moved, dt=x.dt, sensor_range=x.sensor_range,
-                            path=x.path, conflict_s=x.conflict_s)
+            of_floats = VehicleState.of_floats
+            moved = tuple([of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
+                           for c in np.argsort(s_k, kind="stable").tolist()])
+        nxt = WorldSnapshot.of_fields(time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved, **fixed)
+        if valid:   # f-hat of a valid snapshot is valid (finite, speeds >= 0, the same cars): not checked again
+            mark_valid(nxt)
         states.append(nxt)
         commands.append(u)
         applied.append(j1)

@@ -32,7 +32,8 @@ class VehicleState:
         """The same as the constructor for arguments of the right types, 2.5x faster: a frozen dataclass's
         __init__ sets each field through object.__setattr__. For f-hat rollouts, which build ~75 a decision."""
         v = object.__new__(cls)
-        v.__dict__.update(id=id, x=x, y=y, s=s, speed=speed, accel=accel, length=length)
+        d = v.__dict__
+        d["id"], d["x"], d["y"], d["s"], d["speed"], d["accel"], d["length"] = id, x, y, s, speed, accel, length
         return v
 
     def moved(self, ds: float, speed: float, accel: float, path: "EgoPath | None" = None) -> "VehicleState":
@@ -42,7 +43,7 @@ class VehicleState:
             x, y = path.xy(s)
         else:
             x, y = self.x + ds, self.y
-        return VehicleState(self.id, float(x), float(y), float(s), float(speed), float(accel), self.length)
+        return VehicleState.of_floats(self.id, float(x), float(y), float(s), float(speed), float(accel), self.length)
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,16 @@ class WorldSnapshot:
     sensor_range: float = 125.0  # m
     path: EgoPath | None = None  # ego route geometry: not in WorldState, it comes once per route (EgoRoute message)
     conflict_s: float = 0.0     # m, where the conflict area starts (the junction's entry, <= merge_s); 0: not known
+
+    @classmethod
+    def of_fields(cls, *, time, tick, episode_id, merge_s, goal_s, ego, others, dt, sensor_range, path,
+                  conflict_s) -> "WorldSnapshot":
+        """The constructor without its per-field object.__setattr__ (every field given, of the right types): for
+        f-hat rollouts, which build five a decision."""
+        w = object.__new__(cls)
+        w.__dict__.update(time=time, tick=tick, episode_id=episode_id, merge_s=merge_s, goal_s=goal_s, ego=ego,
+                          others=others, dt=dt, sensor_range=sensor_range, path=path, conflict_s=conflict_s)
+        return w
 
     @property
     def conflict_start(self) -> float:
@@ -162,11 +173,28 @@ def _check_vehicle(v, role: str) -> None:
         raise ValueError(f"world state: field 'length' of vehicle {v.id!r} ({role}) must be > 0: {v.length!r}")
 
 
+_VALID = "_validated"   # set in a snapshot's __dict__ once validate_snapshot passed it (the snapshot is frozen)
+
+
+def is_validated(snap: WorldSnapshot) -> bool:
+    return bool(snap.__dict__.get(_VALID))
+
+
+def mark_valid(snap: WorldSnapshot) -> WorldSnapshot:
+    """For code that builds a snapshot from a validated one by arithmetic that keeps it valid (f-hat's rollout):
+    the planners then skip re-checking it. Never for a snapshot built from outside input."""
+    snap.__dict__[_VALID] = True
+    return snap
+
+
 def validate_snapshot(snap: WorldSnapshot) -> None:
     """Raise ValueError naming the field and vehicle when a snapshot cannot be planned on (NaN/inf, negative speed,
-    non-positive length, duplicate ids, bad types). Vectorised: the per-vehicle checks run only to name a failure."""
+    non-positive length, duplicate ids, bad types). Vectorised: the per-vehicle checks run only to name a failure.
+    A snapshot that passed once is not checked again (it is frozen)."""
     if not isinstance(snap, WorldSnapshot):
         raise ValueError(f"snapshot must be a WorldSnapshot, got {type(snap).__name__}")
+    if is_validated(snap):
+        return
     for name in ("time", "merge_s", "goal_s", "dt", "sensor_range", "conflict_s"):
         _check_number(getattr(snap, name), f"world state: field {name!r}")
     if snap.conflict_s > snap.merge_s:
@@ -193,3 +221,4 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ValueError(f"world state: duplicate vehicle id {dup!r}")
+    mark_valid(snap)

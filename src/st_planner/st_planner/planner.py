@@ -57,6 +57,7 @@ class Plan:
     min_gap: float = math.inf  # smallest predicted bumper gap along the plan (m)
     lattice_t: np.ndarray | None = None  # the lattice path the plan smooths (s from now), None when none was found
     lattice_s: np.ndarray | None = None  # its absolute path coordinate
+    predicted: tuple | None = None  # (fronts (n_cars, N+1) at t, lengths, PredictionParams): f-hat's cars planned around
 
 
 @njit(cache=True)
@@ -346,7 +347,7 @@ class STPlanner:
         return Plan(t=self.t_tick.copy(), s=s + s0, v=v, a=a, j=j, feasible=feasible, reason=why,
                     cost=float(res.cost), jerk_command=float(j[1]), source=source, timing=timing,
                     min_gap=float(gap), lattice_t=self.t_lat.copy() if res.found else None,
-                    lattice_s=res.s + s0 if res.found else None)
+                    lattice_s=res.s + s0 if res.found else None, predicted=(Stick, L, cfg.prediction))
 
 
 def profile_min_gap(snapshot: WorldSnapshot, plan_or_s, times=None, config: STPlannerConfig | None = None) -> float:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import osqp
+from numba import njit
 import scipy.sparse as sp
 
 from .config import STPlannerConfig
@@ -118,8 +119,22 @@ class QPSmoother:
 
     def _reference_state(self, v0: float, a0: float, s_ref: np.ndarray) -> np.ndarray:
         """(s, v, a, j) of the reference path by backward differences: the deterministic warm start."""
-        dt = self.cfg.tick_dt
-        v = np.diff(np.concatenate(([0.0], s_ref))) / dt
-        a = np.diff(np.concatenate(([v0], v))) / dt
-        j = np.diff(np.concatenate(([a0], a))) / dt
-        return np.concatenate((s_ref, v, a, j))
+        return _backward_differences(s_ref, float(v0), float(a0), self.cfg.tick_dt)
+
+
+@njit(cache=True)
+def _backward_differences(s_ref, v0, a0, dt):
+    """(s_1..s_N, v_1..v_N, a_1..a_N, j_1..j_N) with v_i = (s_i - s_{i-1}) / dt from s_0 = 0, a_i and j_i likewise
+    from v0 and a0."""
+    N = s_ref.shape[0]
+    out = np.empty(4 * N)
+    s, v, a = 0.0, v0, a0
+    for i in range(N):
+        v1 = (s_ref[i] - s) / dt
+        a1 = (v1 - v) / dt
+        out[i] = s_ref[i]
+        out[N + i] = v1
+        out[2 * N + i] = a1
+        out[3 * N + i] = (a1 - a) / dt
+        s, v, a = s_ref[i], v1, a1
+    return out

@@ -1,0 +1,465 @@
+"""Where a tick's time goes, and how fast the agents run against an earlier revision, in one run.
+
+    merge_bench_speed [--baseline CHECKOUT] [--graph] [--hogs 2 --hog-episodes 100] [--json runs/speed.json]
+
+- Stages, in-process: the combined and ST agents' ticks split into the simulation (SUMO's step, the snapshot,
+  the rest), Algorithm 1's rollout (f-hat and the safety checks, the policy), the two ST plans (f-hat's prediction,
+  the DP kernel, the QP, the rest) and the terminal check, in ms a tick; and the floor beside it: the simulation
+  step alone and one ST plan, the parts no glue code can remove.
+- --baseline CHECKOUT: a built checkout of another revision (scripts/setup.sh run in it). Episodes/s of the ST and
+  combined agents, measured alternately in that checkout's environment and this one's, ``--rounds`` times on the same
+  seeds and weights; the ratio of the medians is printed (this machine's speed drifts between minutes, so only
+  ratios measured side by side mean anything).
+- --graph: the node graph's tick round trip (median, p99) and its hops, from an observer's arrival times
+  (world state -> ST plan / RL plan -> decision -> command -> next tick); --hogs N starts N busy processes beside a
+  graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
+
+Seeds: the validation range (merge_world.seeds), heavy traffic, the shipped heavy policy.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from merge_world.seeds import VALIDATION
+
+FIRST_SEED = VALIDATION.start + 2000
+
+
+def pct(x) -> dict:
+    x = np.asarray(x, dtype=float) * 1e3
+    return {"median_ms": float(np.median(x)), "p99_ms": float(np.percentile(x, 99)), "n": int(x.size)}
+
+
+# ------------------------------------------------------------------------------------------- stages, in-process
+class StageTimer:
+    """Wall time per named stage, by wrapping callables on objects and modules (instance or module attributes; the
+    classes are untouched). Nested stages are timed inclusively; ``report`` subtracts what it is told to."""
+
+    def __init__(self):
+        self.seconds = collections.defaultdict(float)
+        self.calls = collections.defaultdict(int)
+
+    def wrap(self, owner, attr: str, stage: str) -> None:
+        inner = getattr(owner, attr)
+        seconds, calls, clock = self.seconds, self.calls, time.perf_counter
+
+        def timed(*args, **kwargs):
+            t = clock()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                seconds[stage] += clock() - t
+                calls[stage] += 1
+        setattr(owner, attr, timed)
+
+
+def _instrumented(agent_name: str, model_dir):
+    """A simulation and an agent with every stage wrapped in one StageTimer."""
+    import libsumo
+    import merge_supervisor.algorithm1 as algorithm1
+    import st_planner.lattice as lattice_module
+    from merge_offline.agents import make_agent
+    from sumo_bridge.simulation import MergeSimulation
+    sim = MergeSimulation()
+    agent = make_agent(agent_name, model_dir=model_dir)
+    timer = StageTimer()
+    timer.wrap(sim, "step", "simulation")
+    timer.wrap(sim, "_snapshot", "simulation: snapshot")
+    timer.wrap(libsumo, "simulationStep", "simulation: SUMO step")
+    planner = agent.planner
+    timer.wrap(planner, "plan", "ST plan")
+    timer.wrap(planner, "_predict", "ST plan: f-hat prediction")
+    timer.wrap(planner.lattice, "solve", "ST plan: DP")
+    timer.wrap(lattice_module, "_dp_kernel", "kernel: DP")
+    timer.wrap(planner.qp, "solve", "ST plan: QP")
+    solve, ext = planner.qp.solve, planner.qp.solver._solver
+
+    def qp_solve(*args):   # OSQP's own clock: the ADMM iterations and the polish, no Python around them
+        r = solve(*args)
+        timer.seconds["kernel: OSQP"] += ext.info.solve_time
+        return r
+    planner.qp.solve = qp_solve
+    if agent_name == "combined":
+        timer.wrap(agent, "act", "Algorithm 1")
+        timer.wrap(algorithm1, "rollout_world", "Algorithm 1: rollout")
+        timer.wrap(agent.policy, "_forward", "kernel: policy MLP")   # the TorchPolicy's own
+        timer.wrap(agent, "policy", "Algorithm 1: rollout: policy")
+        timer.wrap(algorithm1, "terminal_check", "Algorithm 1: terminal check")
+    return sim, agent, timer
+
+
+def stage_table(timer: StageTimer, ticks: int, wall: float) -> dict:
+    """ms a tick per stage, each parent's own time ('rest') apart."""
+    ms = {k: v / ticks * 1e3 for k, v in timer.seconds.items()}
+    out = {"tick_ms": wall / ticks * 1e3, "ticks": ticks, "stages_ms": {}}
+    st = out["stages_ms"]
+    st["simulation: SUMO step"] = ms.get("simulation: SUMO step", 0.0)
+    st["simulation: snapshot"] = ms.get("simulation: snapshot", 0.0)
+    st["simulation: rest"] = ms["simulation"] - st["simulation: SUMO step"] - st["simulation: snapshot"]
+    for k in ("f-hat prediction", "DP", "QP"):
+        st[f"ST plan: {k}"] = ms.get(f"ST plan: {k}", 0.0)
+    st["ST plan: rest"] = ms["ST plan"] - sum(st[f"ST plan: {k}"] for k in ("f-hat prediction", "DP", "QP"))
+    if "Algorithm 1" in ms:
+        st["Algorithm 1: rollout: policy"] = ms["Algorithm 1: rollout: policy"]
+        st["Algorithm 1: rollout: f-hat, checks"] = ms["Algorithm 1: rollout"] - ms["Algorithm 1: rollout: policy"]
+        st["Algorithm 1: terminal check"] = ms["Algorithm 1: terminal check"]
+        st["Algorithm 1: rest"] = (ms["Algorithm 1"] - ms["Algorithm 1: rollout"] - ms["ST plan"]
+                                   - ms["Algorithm 1: terminal check"])
+    st["episode loop: rest"] = out["tick_ms"] - ms["simulation"] - ms.get("Algorithm 1", ms["ST plan"])
+    out["plans_per_tick"] = timer.calls["ST plan"] / ticks
+    # the compiled kernels inside those stages: SUMO's step, the DP, OSQP, the policy's three matrix products
+    out["kernels_ms"] = kernels = {"SUMO step": st["simulation: SUMO step"], "DP": ms.get("kernel: DP", 0.0),
+                                   "OSQP": ms.get("kernel: OSQP", 0.0),
+                                   "policy MLP": ms.get("kernel: policy MLP", 0.0)}
+    out["kernels_share"] = sum(kernels.values()) / out["tick_ms"]
+    return out
+
+
+def bench_stages(model_dir, episodes: int) -> dict:
+    from sumo_bridge.episodes import run_episode
+    out = {}
+    for name in ("combined", "st"):
+        sim, agent, timer = _instrumented(name, model_dir)
+        run_episode(sim, agent, "heavy", FIRST_SEED - 1)     # warm-up, untimed
+        timer.seconds.clear()
+        timer.calls.clear()
+        traces = [[] for _ in range(episodes)]
+        t = time.perf_counter()
+        ticks = sum(run_episode(sim, agent, "heavy", FIRST_SEED + i, trace=traces[i])["ticks"]
+                    for i in range(episodes))
+        out[name] = stage_table(timer, ticks, time.perf_counter() - t)
+        sim.close()
+        if name == "combined":
+            out["floor"] = bench_floor(model_dir, traces)
+    return out
+
+
+def bench_floor(model_dir, traces) -> dict:
+    """What no glue code can remove, on the combined agent's own episodes: the simulation alone (its commands
+    replayed: the same episodes, no agent), one ST plan and one policy call on each snapshot it saw."""
+    from ddpg_policy.artefact import load_policy
+    from st_planner.planner import STPlanner
+    from sumo_bridge.episodes import PolicyAgent, run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    from merge_offline.agents import default_st_config
+    sim = MergeSimulation()
+    snaps: list = []
+    ticks, wall = 0, 0.0
+    for i, trace in enumerate(traces):
+        commands = iter([j for _, j in trace])
+        t = time.perf_counter()
+        ticks += run_episode(sim, PolicyAgent(lambda x: snaps.append(x) or next(commands), "replay"), "heavy",
+                             FIRST_SEED + i)["ticks"]
+        wall += time.perf_counter() - t
+    sim.close()
+    planner = STPlanner(default_st_config())
+    policy = load_policy(model_dir)
+    plan_t, policy_t = [], []
+    for x in snaps:
+        t = time.perf_counter()
+        planner.plan(x)
+        plan_t.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        policy(x)
+        policy_t.append(time.perf_counter() - t)
+    return {"simulation_tick_ms": wall / ticks * 1e3, "st_plan": pct(plan_t), "policy": pct(policy_t),
+            "ticks": ticks}
+
+
+# ------------------------------------------------------------------------------------------- side by side
+_EPISODES_PER_S = """
+import json, sys, time
+from pathlib import Path
+from merge_offline.agents import make_agent
+from sumo_bridge.episodes import run_episode
+from sumo_bridge.simulation import MergeSimulation
+agents, n, first, model = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
+sim = MergeSimulation()
+out = {}
+for name in agents:
+    agent = make_agent(name, model_dir=model)
+    run_episode(sim, agent, "heavy", first - 1)
+    t = time.perf_counter()
+    ticks = sum(run_episode(sim, agent, "heavy", first + i)["ticks"] for i in range(n))
+    out[name] = {"episodes_per_s": n / (time.perf_counter() - t), "ticks": ticks}
+print("RESULT " + json.dumps(out))
+"""
+
+
+def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir) -> dict:
+    """Episodes/s of ``agents`` measured in a fresh process in ``checkout``'s environment (its scripts/env.sh)."""
+    cmd = (f"source {checkout / 'scripts' / 'env.sh'} && exec python -c \"$MERGE_BENCH_CODE\" "
+           f"{','.join(agents)} {episodes} {FIRST_SEED} {model_dir}")
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("AMENT_", "COLCON_", "PYTHONPATH", "VIRTUAL_ENV", "MERGE_CACHE_DIR"))}
+    env["MERGE_BENCH_CODE"] = _EPISODES_PER_S
+    if not (checkout / ".venv").is_dir():   # a worktree set up with MERGE_VENV: this venv (the same wheels)
+        env["MERGE_VENV"] = sys.prefix
+    env["PATH"] = ":".join(p for p in env.get("PATH", "").split(":") if "/install/" not in p and ".venv" not in p)
+    r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, env=env, cwd=checkout)
+    line = next((ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")), None)
+    if r.returncode != 0 or line is None:
+        raise SystemExit(f"merge_bench_speed: the episodes run in {checkout} failed (exit {r.returncode}):\n"
+                         + (r.stderr or r.stdout)[-2000:])
+    return json.loads(line[len("RESULT "):])
+
+
+def bench_side_by_side(baseline: Path, here: Path, episodes: int, rounds: int, model_dir) -> dict:
+    agents = ("st", "combined")
+    runs: dict[str, dict[str, list[float]]] = {"baseline": {a: [] for a in agents}, "this": {a: [] for a in agents}}
+    for r in range(rounds):
+        order = (("baseline", baseline), ("this", here)) if r % 2 == 0 else (("this", here), ("baseline", baseline))
+        for which, tree in order:
+            res = episodes_per_s_in(tree, agents, episodes, model_dir)
+            for a in agents:
+                runs[which][a].append(res[a]["episodes_per_s"])
+    out = {"baseline": str(baseline), "baseline_revision": _revision(baseline), "rounds": rounds,
+           "episodes": episodes, "runs": runs}
+    for a in agents:
+        old, new = float(np.median(runs["baseline"][a])), float(np.median(runs["this"][a]))
+        out[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
+                  "ratio_per_round": [n / o for n, o in zip(runs["this"][a], runs["baseline"][a])]}
+    return out
+
+
+def _revision(tree: Path) -> str:
+    r = subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    dirty = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()
+    return r.stdout.strip() + ("+dirty" if dirty else "")
+
+
+# ------------------------------------------------------------------------------------------- the graph
+HOPS = ("world state -> RL plan", "world state -> ST plan", "last plan -> decision", "decision -> command",
+        "command -> next tick")
+
+
+def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
+    """One merge_run of the combined graph watched by an observer: /clock periods (the tick round trip) and, with
+    ``hops``, the arrival of each tick's messages. ``hogs`` busy processes run beside it."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
+    from merge_world import topics
+    from merge_world.ros_io import claim_domain_id
+    env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()))
+    os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
+    rclpy.init(args=[])
+    node = rclpy.create_node("bench_speed_observer")
+    clock: list[float] = []
+    seen: dict[tuple[str, int], float] = {}
+    node.create_subscription(Clock, topics.CLOCK_TOPIC, lambda m: clock.append(time.perf_counter()),
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    if hops:
+        best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+        for key, typ, topic in (("ws", WorldState, topics.WORLD_TOPIC), ("st", SpeedProfile, topics.ST_PLAN_TOPIC),
+                                ("rl", SpeedProfile, topics.RL_PLAN_TOPIC),
+                                ("dec", MergeDecision, topics.DECISION_TOPIC),
+                                ("cmd", JerkCommand, topics.COMMAND_TOPIC)):
+            def arrived(msg, key=key):
+                stamp = msg.header.stamp
+                seen.setdefault((key, stamp.sec * 10 ** 9 + stamp.nanosec), time.perf_counter())
+            node.create_subscription(typ, topic, arrived, best_effort)
+    hog_procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(hogs)]
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "merge_launch.run", "--agent", "combined", "--episodes",
+                                 str(episodes), "--seed", str(FIRST_SEED), "--traffic", "heavy", "--no-record",
+                                 "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        while proc.poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        log = proc.stdout.read()
+    finally:
+        for h in hog_procs:
+            h.kill()
+            h.wait()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if proc.returncode != 0:
+        raise SystemExit(f"merge_bench_speed: the graph run failed (exit {proc.returncode}):\n{log[-2000:]}")
+    summary = [ln.strip() for ln in log.splitlines() if "fallback / rejected" in ln]
+    out = {"episodes": episodes, "hogs": hogs, "tick_round_trip": pct(np.diff(clock)),
+           "graph_summary": summary[-1] if summary else "", "fallbacks": _fallbacks(summary[-1] if summary else "")}
+    if hops:
+        out["hops"] = _hops(seen, clock)
+    return out
+
+
+def _fallbacks(summary: str) -> int | None:
+    try:
+        return int(summary.split(":")[-1].split("/")[0])
+    except (ValueError, IndexError):
+        return None
+
+
+def _hops(seen: dict, clock: list[float]) -> dict:
+    """Per tick (keyed by the world state's stamp): the hop durations between the observer's arrival times."""
+    by_key = collections.defaultdict(dict)
+    for (key, stamp), t in seen.items():
+        by_key[stamp][key] = t
+    clocks = np.asarray(clock)
+    series = {h: [] for h in HOPS}
+    for stamp, a in by_key.items():
+        if not all(k in a for k in ("ws", "st", "rl", "dec", "cmd")):
+            continue
+        nxt = clocks[clocks > a["cmd"]]
+        series["world state -> RL plan"].append(a["rl"] - a["ws"])
+        series["world state -> ST plan"].append(a["st"] - a["ws"])
+        series["last plan -> decision"].append(a["dec"] - max(a["st"], a["rl"]))
+        series["decision -> command"].append(a["cmd"] - a["dec"])
+        if nxt.size:
+            series["command -> next tick"].append(nxt[0] - a["cmd"])
+    return {h: pct(v) for h, v in series.items() if v}
+
+
+# ------------------------------------------------------------------------------------------- report
+def print_stages(res: dict) -> None:
+    for name in ("combined", "st"):
+        r = res[name]
+        print(f"{name}: {r['tick_ms']:.3f} ms a tick over {r['ticks']} ticks ({r['plans_per_tick']:.2f} ST plans a tick)")
+        for k, v in r["stages_ms"].items():
+            print(f"  {k:40s} {v:7.3f} ms  {100 * v / r['tick_ms']:5.1f}%")
+        print("  of which compiled kernels: " + ", ".join(f"{k} {v:.3f} ms" for k, v in r["kernels_ms"].items())
+              + f": {100 * r['kernels_share']:.0f}% of the tick")
+    f = res["floor"]
+    print(f"floor: simulation tick alone {f['simulation_tick_ms']:.3f} ms; one ST plan median "
+          f"{f['st_plan']['median_ms']:.3f} ms (p99 {f['st_plan']['p99_ms']:.3f}); one policy call median "
+          f"{f['policy']['median_ms']:.3f} ms")
+
+
+def markdown(res: dict) -> str:
+    """The run as a page (docs/bench_speed.md): every figure from ``res``, with its provenance."""
+    lines = ["# Where a tick's time goes", "",
+             f"Written by `{res['command']}` on {res['date']} at revision {res['code_revision']} "
+             f"({res['machine']['cpus']} CPUs, load {res['machine']['load_avg_1min']:.2f} at the start); "
+             f"heavy traffic, validation seeds from {res['first_seed']}, the shipped heavy policy. "
+             "Timings are wall clock on a shared machine: compare them as ratios within one run.", ""]
+    if "stages" in res:
+        c, s = res["stages"]["combined"], res["stages"]["st"]
+        lines += ["## In-process, per tick", "",
+                  "| stage | combined (ms) | share | ST alone (ms) | share |", "|---|---|---|---|---|"]
+        for k in c["stages_ms"]:
+            sv = s["stages_ms"].get(k)
+            lines.append(f"| {k} | {c['stages_ms'][k]:.3f} | {100 * c['stages_ms'][k] / c['tick_ms']:.1f}% | "
+                         + (f"{sv:.3f} | {100 * sv / s['tick_ms']:.1f}% |" if sv is not None else "| |"))
+        lines.append(f"| **tick** | **{c['tick_ms']:.3f}** | | **{s['tick_ms']:.3f}** | |")
+        lines += ["", f"The combined agent plans {c['plans_per_tick']:.2f} times a tick (from x_n on every safe "
+                  "rollout, and from x_0). The compiled kernels inside those stages, whose arithmetic decides the "
+                  "plans and so cannot change without changing them:", "",
+                  "| kernel | combined (ms a tick) | ST alone (ms a tick) |", "|---|---|---|"]
+        for k in c["kernels_ms"]:
+            lines.append(f"| {k} | {c['kernels_ms'][k]:.3f} | {s['kernels_ms'][k]:.3f} |")
+        lines.append(f"| **share of the tick** | **{100 * c['kernels_share']:.0f}%** | "
+                     f"**{100 * s['kernels_share']:.0f}%** |")
+        f = res["stages"]["floor"]
+        lines += ["", f"Alone, on the combined agent's own {f['ticks']} ticks: the simulation (its commands replayed, "
+                  f"no agent) {f['simulation_tick_ms']:.3f} ms a tick; one ST plan median "
+                  f"{f['st_plan']['median_ms']:.3f} ms (p99 {f['st_plan']['p99_ms']:.3f}); one policy call median "
+                  f"{f['policy']['median_ms']:.3f} ms.", ""]
+        half = c["tick_ms"] / 2
+        kern = sum(c["kernels_ms"].values())
+        lines += [f"Half of the combined tick is {half:.3f} ms; the kernels alone take {kern:.3f} ms "
+                  + ("(more: twice the speed with the same plans needs faster kernels, not less glue)."
+                     if kern >= half else "(less: the rest is glue code)."), ""]
+    if "side_by_side" in res:
+        b = res["side_by_side"]
+        lines += ["## Against an earlier revision", "",
+                  f"{b['episodes']} episodes an agent, {b['rounds']} alternated rounds, this revision against "
+                  f"{b['baseline_revision']}:", "", "| agent | earlier (episodes/s) | now | ratio | per round |",
+                  "|---|---|---|---|---|"]
+        for ag in ("st", "combined"):
+            r = b[ag]
+            lines.append(f"| {ag} | {r['baseline_episodes_per_s']:.2f} | {r['episodes_per_s']:.2f} | "
+                         f"x{r['ratio']:.2f} | " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |")
+        lines.append("")
+    if "graph" in res:
+        g = res["graph"]
+        lines += ["## The node graph", "",
+                  f"Tick round trip (consecutive /clock messages, combined agent, {g['episodes']} episodes): median "
+                  f"{g['tick_round_trip']['median_ms']:.2f} ms, p99 {g['tick_round_trip']['p99_ms']:.2f} ms over "
+                  f"{g['tick_round_trip']['n']} ticks; {g['graph_summary']}.", ""]
+        if "graph_hops" in res:
+            lines += ["Hops, from an observer subscribed to every topic (a run of its own: the observer's "
+                      "callbacks cost CPU beside the graph):", "", "| hop | median (ms) | p99 (ms) |", "|---|---|---|"]
+            for h, v in res["graph_hops"]["hops"].items():
+                lines.append(f"| {h} | {v['median_ms']:.2f} | {v['p99_ms']:.2f} |")
+            lines.append("")
+    if "graph_hogs" in res:
+        g = res["graph_hogs"]
+        lines += [f"With {g['hogs']} busy processes beside the graph, {g['episodes']} episodes: median "
+                  f"{g['tick_round_trip']['median_ms']:.2f} ms, p99 {g['tick_round_trip']['p99_ms']:.2f} ms; "
+                  f"{g['graph_summary']}.", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    from .agents import default_model_dir
+    ap = argparse.ArgumentParser(prog="merge_bench_speed", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=20, help="heavy episodes per measurement")
+    ap.add_argument("--baseline", type=Path, help="a built checkout of another revision to compare with")
+    ap.add_argument("--rounds", type=int, default=3, help="alternated baseline / this runs")
+    ap.add_argument("--graph", action="store_true", help="the node graph's tick and hops")
+    ap.add_argument("--graph-episodes", type=int, default=5)
+    ap.add_argument("--hogs", type=int, default=0, help="busy processes beside a graph run")
+    ap.add_argument("--hog-episodes", type=int, default=100)
+    ap.add_argument("--no-stages", action="store_true")
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--markdown", type=Path, help="the run as a page (docs/bench_speed.md)")
+    a = ap.parse_args(argv)
+    for name in ("episodes", "rounds", "graph_episodes", "hog_episodes"):
+        if getattr(a, name) < 1:
+            ap.error(f"--{name.replace('_', '-')} must be >= 1")
+    if a.hogs < 0:
+        ap.error("--hogs must be >= 0")
+    if a.baseline is not None and not (a.baseline / "install" / "setup.bash").is_file():
+        ap.error(f"--baseline {a.baseline}: not a built checkout (run scripts/setup.sh in it)")
+    model_dir = default_model_dir("heavy")
+    res: dict = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
+                 "first_seed": FIRST_SEED, "traffic": "heavy"}
+    if not a.no_stages:
+        res["stages"] = bench_stages(model_dir, a.episodes)
+        print_stages(res["stages"])
+    if a.baseline is not None:
+        here = Path(__file__).resolve()
+        here = next(p for p in here.parents if (p / "scripts" / "env.sh").is_file() and (p / "src").is_dir())
+        res["side_by_side"] = sbs = bench_side_by_side(a.baseline.resolve(), here, a.episodes, a.rounds, model_dir)
+        for ag in ("st", "combined"):
+            print(f"{ag}: {sbs[ag]['episodes_per_s']:.2f} episodes/s against {sbs[ag]['baseline_episodes_per_s']:.2f} "
+                  f"at {sbs['baseline_revision']}: x{sbs[ag]['ratio']:.2f} (per round: "
+                  + ", ".join(f"x{r:.2f}" for r in sbs[ag]["ratio_per_round"]) + ")")
+    if a.graph:
+        res["graph"] = g = graph_run(model_dir, a.graph_episodes, hops=False)
+        t = g["tick_round_trip"]
+        print(f"graph tick round trip: median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms over {t['n']} ticks; "
+              f"{g['graph_summary']}")
+        res["graph_hops"] = gh = graph_run(model_dir, a.graph_episodes, hops=True)
+        print("hops (an observer on every topic, which costs CPU itself):")
+        for h, v in gh["hops"].items():
+            print(f"  {h:28s} median {v['median_ms']:.2f} ms  p99 {v['p99_ms']:.2f} ms")
+    if a.hogs:
+        res["graph_hogs"] = gh = graph_run(model_dir, a.hog_episodes, hops=False, hogs=a.hogs)
+        t = gh["tick_round_trip"]
+        print(f"graph with {a.hogs} busy processes beside it, {a.hog_episodes} episodes: median {t['median_ms']:.2f} ms,"
+              f" p99 {t['p99_ms']:.2f} ms; {gh['graph_summary']}")
+    from merge_world.provenance import provenance
+    res = {**provenance(), **res}
+    for path, text in ((a.json, json.dumps(res, indent=2) + "\n"), (a.markdown, markdown(res) + "\n")):
+        if path is not None:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

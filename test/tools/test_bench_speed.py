@@ -1,0 +1,84 @@
+"""merge_bench_speed's bookkeeping on constructed timings (no timing is asserted: speed figures live in the
+benchmark's output, not in tests), its stage split on a short real run, and its usage errors."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from merge_offline import bench_speed
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_stage_timer_counts_each_call_and_passes_results_and_errors_through():
+    class Thing:
+        def work(self, x):
+            if x < 0:
+                raise ValueError("negative")
+            return 2 * x
+    thing, timer = Thing(), bench_speed.StageTimer()
+    timer.wrap(thing, "work", "work")
+    assert thing.work(3) == 6
+    with pytest.raises(ValueError, match="negative"):
+        thing.work(-1)
+    assert timer.calls["work"] == 2 and timer.seconds["work"] >= 0.0
+    assert Thing().work(1) == 2            # the class itself is untouched
+
+
+def test_the_stage_table_splits_each_parent_into_its_parts_and_the_rest():
+    timer = bench_speed.StageTimer()
+    timer.seconds.update({"simulation": 3.0, "simulation: SUMO step": 1.0, "simulation: snapshot": 0.5,
+                          "ST plan": 4.0, "ST plan: f-hat prediction": 0.5, "ST plan: DP": 2.0, "ST plan: QP": 1.0,
+                          "Algorithm 1": 8.0, "Algorithm 1: rollout": 2.0, "Algorithm 1: rollout: policy": 1.5,
+                          "Algorithm 1: terminal check": 0.5})
+    timer.calls["ST plan"] = 2000
+    t = bench_speed.stage_table(timer, 1000, 12.0)
+    st = t["stages_ms"]
+    assert t["tick_ms"] == 12.0 and t["plans_per_tick"] == 2.0
+    assert st["simulation: rest"] == 1.5
+    assert st["ST plan: rest"] == 0.5
+    assert st["Algorithm 1: rollout: f-hat, checks"] == 0.5
+    assert st["Algorithm 1: rest"] == 1.5
+    assert st["episode loop: rest"] == 1.0
+    assert sum(st.values()) == pytest.approx(t["tick_ms"])
+
+
+def test_hops_are_taken_per_tick_from_the_arrival_times():
+    ns = 10 ** 9
+    seen = {("ws", 0): 1.000, ("rl", 0): 1.002, ("st", 0): 1.003, ("dec", 0): 1.004, ("cmd", 0): 1.005,
+            ("ws", ns // 5): 2.000, ("rl", ns // 5): 2.001}          # an incomplete tick is left out
+    hops = bench_speed._hops(seen, [0.5, 1.008, 2.5])
+    assert hops["world state -> RL plan"]["median_ms"] == pytest.approx(2.0)
+    assert hops["world state -> ST plan"]["median_ms"] == pytest.approx(3.0)
+    assert hops["last plan -> decision"]["median_ms"] == pytest.approx(1.0)
+    assert hops["decision -> command"]["median_ms"] == pytest.approx(1.0)
+    assert hops["command -> next tick"]["median_ms"] == pytest.approx(3.0)
+    assert {v["n"] for v in hops.values()} == {1}
+    assert bench_speed._fallbacks("fallback / rejected commands: 3 / 0") == 3
+
+
+def test_a_short_run_splits_the_combined_tick_into_stages_that_add_up(tmp_path):
+    out = tmp_path / "speed.json"
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), "--episodes", "1",
+                        "--json", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    import json
+    res = json.loads(out.read_text())
+    assert {"command", "date", "code_revision"} <= set(res)
+    combined = res["stages"]["combined"]
+    assert combined["plans_per_tick"] > 1.0          # the plan from x_n on every safe rollout, and from x_0
+    assert sum(combined["stages_ms"].values()) == pytest.approx(combined["tick_ms"], rel=1e-9)
+    assert min(combined["stages_ms"]["ST plan: DP"], combined["stages_ms"]["simulation: SUMO step"]) > 0
+    assert res["stages"]["floor"]["ticks"] == combined["ticks"]   # the same episodes, replayed without the agent
+    assert "combined:" in r.stdout and "floor:" in r.stdout
+
+
+@pytest.mark.parametrize("args, message", [(["--episodes", "0"], "--episodes must be >= 1"),
+                                           (["--baseline", "/nonexistent"], "not a built checkout")])
+def test_usage_errors_name_the_argument(args, message):
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), *args], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 2 and message in r.stderr
