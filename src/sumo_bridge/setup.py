@@ -9,7 +9,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ['config/sumo_bridge.param.yaml', 'config/scenario.yaml', 'config/traffic_models.yaml']),
+        ("share/" + package_name + "/config", ['config/sumo_bridge.param.yaml', 'config/scenario.yaml', 'config/traffic_models.yaml',
+                                                    'config/traffic_models_idm.yaml']),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -85,7 +85,7 @@ def _instrumented(agent_name: str, model_dir):
 
     def qp_solve(*args):   # OSQP's own clock: the ADMM iterations and the polish, no Python around them
         r = solve(*args)
-        timer.seconds["kernel: OSQP"] += ext.info.solve_time
+        timer.seconds["kernel: OSQP"] += ext.info.solve_time + ext.info.polish_time
         return r
     planner.qp.solve = qp_solve
     if agent_name == "combined":

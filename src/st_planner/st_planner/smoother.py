@@ -87,21 +87,13 @@ class QPSmoother:
 
     def solve(self, v0: float, a0: float, s_ref: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> QPResult:
         """s_ref, lower, upper: (N,) at ticks 1..N, relative to the current position."""
-        N = self.N
-        lower = np.maximum(np.asarray(lower, dtype=np.float64), -1e6)
-        upper = np.minimum(np.asarray(upper, dtype=np.float64), 1e6)
-        if np.any(lower > upper):
-            return QPResult(False, "corridor empty", None, 0)
+        bad = _fill_vectors(np.asarray(s_ref, dtype=np.float64), np.asarray(lower, dtype=np.float64),
+                            np.asarray(upper, dtype=np.float64), float(v0), float(a0), self.N, self.row_s,
+                            self.q, self.l, self.u)
+        if bad:
+            return QPResult(False, "corridor empty" if bad == 1 else "non-finite reference or corridor", None, 0)
         iS, iV, iA, iJ = self.idx
-        self.q[:] = 0.0
-        self.q[iS:iS + N] = -2.0 * np.asarray(s_ref, dtype=np.float64)
-        # equality right-hand sides: a_1 = a0 + dt j_1, v_1 = v0 + dt a_1, s_1 = 0 + dt v_1
-        self.l[0] = self.u[0] = a0
-        self.l[N] = self.u[N] = v0
-        self.l[2 * N] = self.u[2 * N] = 0.0
-        b = self.row_s
-        self.l[b:b + N] = lower
-        self.u[b:b + N] = upper
+        N = self.N
         # the extension's own calls: osqp.OSQP's wrappers (derivative caches, a SimpleNamespace of every info field,
         # the +-OSQP_INFTY clip our finite bounds never reach) cost 20 us a solve (osqp pinned in requirements.txt)
         ext = self.solver._solver
@@ -120,6 +112,30 @@ class QPSmoother:
     def _reference_state(self, v0: float, a0: float, s_ref: np.ndarray) -> np.ndarray:
         """(s, v, a, j) of the reference path by backward differences: the deterministic warm start."""
         return _backward_differences(s_ref, float(v0), float(a0), self.cfg.tick_dt)
+
+
+@njit(cache=True)
+def _fill_vectors(s_ref, lower, upper, v0, a0, N, row_s, q, l, u):
+    """The solve's data in place: q = -2 s_ref on s (0 elsewhere); the equality right-hand sides a_1 = a0 + dt j_1,
+    v_1 = v0 + dt a_1, s_1 = 0 + dt v_1; the corridor (clipped to +-1e6) on s. 0, or 1 when the corridor is
+    empty somewhere, 2 when an input is NaN."""
+    for i in range(N):
+        if np.isnan(lower[i]) or np.isnan(upper[i]) or np.isnan(s_ref[i]):
+            return 2
+        if max(lower[i], -1e6) > min(upper[i], 1e6):
+            return 1
+    q[:] = 0.0
+    for i in range(N):
+        q[i] = -2.0 * s_ref[i]
+        l[row_s + i] = max(lower[i], -1e6)
+        u[row_s + i] = min(upper[i], 1e6)
+    l[0] = a0
+    u[0] = a0
+    l[N] = v0
+    u[N] = v0
+    l[2 * N] = 0.0
+    u[2 * N] = 0.0
+    return 0
 
 
 @njit(cache=True)

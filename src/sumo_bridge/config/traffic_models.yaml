@@ -1,7 +1,8 @@
 # The paper's five traffic models (Section VI). A traffic model is data: add one here, no code change needed.
 # headway_min/max: front-to-front time gap between consecutive highway cars, s, drawn uniformly (not quantised).
 # speed: the highway cars' desired and initial speed, m/s.
-# driver: SUMO Krauss parameters of the highway cars. Krauss keeps a gap >= min_gap + speed*tau, so tau 0.4 s and
+# driver: how the highway cars drive (sumo_bridge.scenario.DriverParams: model krauss | idm, their parameters, and
+#   the imperfections sigma, action_step, speed_dev). Krauss keeps a gap >= min_gap + speed*tau, so tau 0.4 s and
 #   min_gap 0.5 m are what carries 1.2 s headways at 7 m/s (3.4 m bumper gap); tau 0.5 + min_gap 1 (4.5 m) cannot.
 heavy: &heavy
   headway_min: 1.2

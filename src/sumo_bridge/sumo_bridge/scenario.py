@@ -17,24 +17,52 @@ def config_file(name: str) -> Path:
     return share_file(PACKAGE, "config/" + name)
 
 
+CAR_FOLLOWING_MODELS = ("krauss", "idm")   # SUMO's carFollowModel Krauss (the paper's) and IDM
+
+
 @dataclass(frozen=True)
 class DriverParams:
-    """SUMO Krauss parameters of the highway cars."""
-    tau: float = 0.4             # s, reaction time
+    """How the highway cars drive: SUMO's car-following model and its parameters, and the driver's imperfections.
+
+    Both models read tau (Krauss: the reaction time its safe speed assumes; IDM: the desired time headway T),
+    min_gap (the standstill gap s0), accel, decel and emergency_decel. IDM also reads delta (its acceleration
+    exponent) and stepping (the internal integration step). Imperfections: sigma (Krauss's dawdling; IDM has none),
+    action_step (drivers decide only every this many seconds, a reaction delay; 0: every simulation step) and
+    speed_dev (each car's desired speed drawn around the model's speed with this relative spread; 0: all equal).
+    """
+    model: str = "krauss"        # carFollowModel: krauss | idm
+    tau: float = 0.4             # s, reaction time (Krauss) / desired time headway (IDM)
     min_gap: float = 0.5         # m, standstill gap
-    sigma: float = 0.0           # driver imperfection (0 = deterministic)
+    sigma: float = 0.0           # Krauss's driver imperfection (0 = deterministic)
     accel: float = 4.5           # m/s^2
     decel: float = 6.0           # m/s^2, comfortable braking
     emergency_decel: float = 6.0  # m/s^2
     length: float = 5.0          # m
+    delta: float = 4.0           # IDM's acceleration exponent
+    stepping: float = 0.25       # s, IDM's internal integration step
+    action_step: float = 0.0     # s, how often a driver decides (0: every simulation step)
+    speed_dev: float = 0.0       # relative spread of the desired speeds (0: every car drives the model's speed)
 
     def __post_init__(self) -> None:
+        check(self.model in CAR_FOLLOWING_MODELS,
+              f"model must be one of {', '.join(CAR_FOLLOWING_MODELS)}, got {self.model!r}")
         check(self.tau > 0, "tau must be > 0")
         check(self.min_gap >= 0, "min_gap must be >= 0")
         check(0 <= self.sigma <= 1, "sigma must be in [0, 1]")
         check(self.accel > 0 and self.decel > 0 and self.emergency_decel >= self.decel,
               "need accel > 0, decel > 0, emergency_decel >= decel")
         check(self.length > 0, "length must be > 0")
+        check(0 < self.delta <= 10, "delta must be in (0, 10]")
+        check(0 < self.stepping <= 1, "stepping must be in (0, 1] s")
+        check(0 <= self.action_step <= 5, "action_step must be in [0, 5] s")
+        check(0 <= self.speed_dev <= 0.5, "speed_dev must be in [0, 0.5]")
+        if self.model == "idm":
+            check(self.sigma == 0, "sigma is Krauss's imperfection; the IDM has none (use action_step or speed_dev)")
+        else:
+            defaults = DriverParams.__dataclass_fields__
+            for name in ("delta", "stepping"):
+                check(getattr(self, name) == defaults[name].default,
+                      f"{name} is an IDM parameter; this driver's model is {self.model!r}")
 
 
 @dataclass(frozen=True)
@@ -51,6 +79,8 @@ class TrafficModel:
         check(0 < self.speed <= 30, f"speed must be in (0, 30] m/s ({self.name})")
         check(self.headway_min * self.speed > self.driver.length,
               f"headway_min * speed must exceed the car length, or cars overlap ({self.name})")
+        check(self.speed * (1 + 3 * self.driver.speed_dev) <= 30,
+              f"speed * (1 + 3 speed_dev) must be <= 30 m/s, the road's limit ({self.name})")
 
 
 @dataclass(frozen=True)

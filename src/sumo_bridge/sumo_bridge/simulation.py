@@ -84,6 +84,29 @@ class StepResult:
 _ACTIVE: "MergeSimulation | None" = None
 
 
+_ROAD_SPEED_LIMIT = 30.0      # m/s, every edge of the network (network/merge.edg.xml)
+# the SUMO vehicle type a highway car's type starts from, by car-following model: the default type is SUMO's Krauss;
+# the IDM's is defined, with the driver's IDM parameters, in an additional file (_driver_type_args)
+_HW_BASE_TYPE = {"krauss": "DEFAULT_VEHTYPE", "idm": "hw_idm"}
+
+
+def _driver_type_args(driver) -> list[str]:
+    """SUMO options that define the highway cars' base type when SUMO's default (Krauss) is not it: an additional
+    file with the IDM type and its parameters (written once per parameter set, in the network's cache folder)."""
+    if driver.model == "krauss":
+        return []
+    import hashlib
+    from .network import cache_dir
+    xml = (f'<additional>\n  <vType id="{_HW_BASE_TYPE[driver.model]}" carFollowModel="IDM" '
+           f'delta="{driver.delta!r}" stepping="{driver.stepping!r}"/>\n</additional>\n')
+    out = cache_dir() / f"hw-{driver.model}-{hashlib.sha256(xml.encode()).hexdigest()[:16]}.add.xml"
+    if not out.is_file():
+        tmp = out.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(xml)
+        tmp.replace(out)     # atomic: parallel workers never read a half-written file
+    return ["--additional-files", str(out)]
+
+
 class MergeSimulation:
     def __init__(self, scenario: ScenarioParams | None = None, traffic_models: dict[str, TrafficModel] | None = None,
                  vehicle: VehicleModel | None = None):
@@ -138,8 +161,9 @@ class MergeSimulation:
         model = traffic if isinstance(traffic, TrafficModel) else traffic_model(traffic, self.models)
         if not (isinstance(seed, (int, np.integer)) and 0 <= int(seed) < 2**63):
             raise ValueError(f"seed must be an integer in [0, 2^63), got {seed!r}")
+        self._check_driver(model)
         ls = self._libsumo()
-        args = self._sumo_args + ["--seed", str(int(seed) % 2**31)]
+        args = self._sumo_args + ["--seed", str(int(seed) % 2**31)] + _driver_type_args(model.driver)
         if self._started:
             ls.simulation.load(args[1:])
         else:
@@ -147,7 +171,9 @@ class MergeSimulation:
             self._started = True
         self.route()
         self._episode_id = self._episode_id + 1 if episode_id is None else int(episode_id)
-        ego_rng, traffic_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(2))
+        # children 0 and 1 are what they were before the driver generator (child 2) existed
+        ego_rng, traffic_rng, self._driver_rng = (np.random.default_rng(s)
+                                                  for s in np.random.SeedSequence(int(seed)).spawn(3))
         e = self.params.ego
         v0 = float(ego_rng.uniform(e.start_speed_min, e.start_speed_max))
 
@@ -168,14 +194,11 @@ class MergeSimulation:
             x_a = x - model.speed * self._dt
             vid = self._new_car_id()
             if x_a >= g.hw_out_x0:
-                ls.vehicle.add(vid, "r_out", typeID="hw", depart="now", departPos=repr(x_a - g.hw_out_x0),
-                               departSpeed=repr(model.speed), departLane="0")
+                self._add_car(ls, vid, "r_out", repr(x_a - g.hw_out_x0))
             elif x_a <= g.hw_in_x1:
-                ls.vehicle.add(vid, "r_hw", typeID="hw", depart="now", departPos=repr(x_a - g.hw_in_x0),
-                               departSpeed=repr(model.speed), departLane="0")
+                self._add_car(ls, vid, "r_hw", repr(x_a - g.hw_in_x0))
             else:
-                ls.vehicle.add(vid, "r_hw", typeID="hw", depart="now", departPos="0",
-                               departSpeed=repr(model.speed), departLane="0")
+                self._add_car(ls, vid, "r_hw", "0")
                 junction_cars.append((vid, x_a - g.hw_in_x1))
         # the upstream stream: the next car's front crosses the highway's start at entry time t_k (episode time)
         self._next_entry = self._first_entry_time(model, traffic_rng)
@@ -268,21 +291,27 @@ class MergeSimulation:
         model = self._model
         while self._next_entry <= episode_time + 1e-9:
             pos = model.speed * (episode_time - self._next_entry)
-            ls.vehicle.add(self._new_car_id(), "r_hw", typeID="hw", depart="now", departPos=repr(pos),
-                           departSpeed=repr(model.speed), departLane="0")
+            vid = self._new_car_id()
+            self._add_car(ls, vid, "r_hw", repr(pos))
             self._next_entry += self._traffic_rng.uniform(model.headway_min, model.headway_max)
 
     def _new_car_id(self) -> str:
         self._car_count += 1
         return f"hw{self._car_count:04d}"
 
+    def _check_driver(self, model: TrafficModel) -> None:
+        step = model.driver.action_step
+        if step and abs(step / self.params.tick - round(step / self.params.tick)) > 1e-9:
+            raise ConfigError(f"traffic_models.{model.name}.driver.action_step ({step} s) must be a multiple of the "
+                              f"simulation tick ({self.params.tick} s)")
+
     def _define_types(self, ls, model: TrafficModel) -> None:
         d, e, lim = model.driver, self.params.ego, self.limits
         vt = ls.vehicletype
-        for tid, length, accel, decel, emerg, vmax in (
-                ("hw", d.length, d.accel, d.decel, d.emergency_decel, model.speed),
-                ("ego", e.length, lim.accel_max, -lim.accel_min, -lim.accel_min, lim.speed_max)):
-            vt.copy("DEFAULT_VEHTYPE", tid)
+        for tid, base, length, accel, decel, emerg, vmax in (
+                ("hw", _HW_BASE_TYPE[d.model], d.length, d.accel, d.decel, d.emergency_decel, model.speed),
+                ("ego", "DEFAULT_VEHTYPE", e.length, lim.accel_max, -lim.accel_min, -lim.accel_min, lim.speed_max)):
+            vt.copy(base, tid)
             vt.setLength(tid, length)
             vt.setAccel(tid, accel)
             vt.setDecel(tid, decel)
@@ -292,8 +321,30 @@ class MergeSimulation:
             vt.setSpeedDeviation(tid, 0.0)
         vt.setTau("hw", d.tau)
         vt.setMinGap("hw", d.min_gap)
-        vt.setImperfection("hw", d.sigma)
+        if d.model == "krauss":
+            vt.setImperfection("hw", d.sigma)
         vt.setImperfection("ego", 0.0)
+        if d.action_step:
+            vt.setActionStepLength("hw", d.action_step, True)
+        if d.speed_dev:   # each car's own desired speed (_set_desired_speed): the type's cap must not clip it
+            vt.setMaxSpeed("hw", _ROAD_SPEED_LIMIT)
+
+    def _add_car(self, ls, vid: str, route: str, depart_pos: str) -> None:
+        """Insert a highway car at the model's speed. With speed_dev, its desired speed is drawn ~ speed (1 +
+        speed_dev z), z ~ N(0, 1) clipped to +-3, from the episode's driver generator (its own child of the seed:
+        the other draws are unchanged), and it departs at no more than that; SUMO's desired speed is the road's
+        limit times the car's speed factor."""
+        model = self._model
+        speed = model.speed
+        desired = None
+        if model.driver.speed_dev:
+            z = float(np.clip(self._driver_rng.standard_normal(), -3.0, 3.0))
+            desired = model.speed * (1.0 + model.driver.speed_dev * z)
+            speed = min(speed, desired)
+        ls.vehicle.add(vid, route, typeID="hw", depart="now", departPos=depart_pos, departSpeed=repr(speed),
+                       departLane="0")
+        if desired is not None:
+            ls.vehicle.setSpeedFactor(vid, desired / _ROAD_SPEED_LIMIT)
 
     # ------------------------------------------------------------------ observation
     def _snapshot(self, ls, tick: int) -> WorldSnapshot:
