@@ -10,7 +10,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", ['config/sumo_bridge.param.yaml', 'config/scenario.yaml', 'config/traffic_models.yaml',
-                                                    'config/traffic_models_idm.yaml']),
+                                                    'config/traffic_models_idm.yaml', 'config/sensor_models.yaml']),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

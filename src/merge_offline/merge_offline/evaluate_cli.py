@@ -33,6 +33,8 @@ def main(argv=None) -> int:
                     "or one of --traffic-file")
     ap.add_argument("--traffic-file", type=Path, help="your traffic models (the shipped file's format), added to the "
                     "shipped ones for this evaluation and its workers")
+    ap.add_argument("--sensor", default=None, help="what the agent sees of the highway cars: a sensor model of "
+                    "sumo_bridge's config/sensor_models.yaml (perfect, moderate, strong; default perfect)")
     ap.add_argument("--episodes", type=at_least(1), default=100)
     ap.add_argument("--seed", type=at_least(0), default=0)
     ap.add_argument("--workers", type=at_least(1), default=min(2, os.cpu_count() or 1))
@@ -47,6 +49,10 @@ def main(argv=None) -> int:
         if a.traffic_file:
             os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it
         traffic_model(a.traffic, load_traffic_models())
+        if a.sensor:
+            from sumo_bridge.sensor import SENSOR_ENV, sensor_model
+            sensor_model(a.sensor)
+            os.environ[SENSOR_ENV] = a.sensor                                  # the workers inherit it
     except ConfigError as exc:
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2
@@ -69,7 +75,8 @@ def main(argv=None) -> int:
         s = summarize(results)
         print(format_summary(s, f"{agent} on {a.traffic}, seeds {a.seed}..{a.seed + a.episodes - 1}"))
         print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
-        docs.append({"agent": agent, "traffic": a.traffic, "episodes": a.episodes, "seed": a.seed,
+        docs.append({"agent": agent, "traffic": a.traffic, "sensor": a.sensor or "perfect", "episodes": a.episodes,
+                     "seed": a.seed,
                      "rl_model": options.get("model_dir") or f"models/{options['trained_on']}" if agent != "st" else None,
                      "workers": a.workers, "wall_s": wall, "code_revision": prov["code_revision"],
                      "provenance": prov, **s,

@@ -152,7 +152,8 @@ def _run_on_ray(jobs: list, workers: int, address: str | None, bar=None) -> list
     started = not ray.is_initialized()
     if started:
         env = {"env_vars": {k: os.environ[k] for k in ("MERGE_CACHE_DIR", "PYTHONPATH", "MERGE_TRAFFIC_FILE",
-                                                         "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH") if k in os.environ}}
+                                                         "MERGE_SENSOR_MODEL", "LD_LIBRARY_PATH", "AMENT_PREFIX_PATH")
+                            if k in os.environ}}
         if address:
             with bars_set_aside():   # Ray logs its start to stderr
                 ray.init(address=address, runtime_env=env, log_to_driver=False)

@@ -13,3 +13,4 @@ sumo_bridge:
     min_subscribers: 1       # world-state subscribers to wait for before the first episode (run.sh sets the graph's)
     min_result_subscribers: 0  # episode-result subscribers to wait for too (run.sh: 1, its own)
     start_delay: 0.5         # s wall after they appear, for the rest of the graph's discovery
+    sensor_model: ""         # what the graph sees of the highway cars: perfect | moderate | strong (config/sensor_models.yaml); "": $MERGE_SENSOR_MODEL, else perfect

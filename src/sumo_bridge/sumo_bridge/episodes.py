@@ -23,7 +23,8 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
     """One episode; returns EpisodeMetrics.as_dict() plus the agent name, and with ``reward_weights`` the paper's RL
     return (undiscounted sum of rewards of the clipped commands). ``trace`` collects (tick, jerk) if given.
     ``episode_id``: None continues the simulation's own count."""
-    snap = sim.reset(traffic, seed, episode_id=episode_id)
+    sim.reset(traffic, seed, episode_id=episode_id)
+    snap = sim.observation     # what the sensor model shows the agent (the truth when it is perfect)
     if reward_weights is not None and reward_weights.courtesy > 0:
         from merge_world.courtesy import follower_reaction
         follower = follower_reaction(sim.vehicle.follower)
@@ -40,7 +41,7 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
             imposed = follower.of_snapshot(res.snapshot) if reward_weights.courtesy > 0 else 0.0
             ret += reward(res.outcome, min(max(jerk, sim.limits.jerk_min), sim.limits.jerk_max), reward_weights,
                           imposed)
-        snap = res.snapshot
+        snap = res.observation
         if res.done:
             break
     out = sim.metrics.as_dict()

@@ -38,8 +38,8 @@ class MergeEnv(gym.Env):
         super().reset(seed=seed)
         traffic = (options or {}).get("traffic", self.traffic)
         self.episode_seed = int(seed) if seed is not None else training_seed(self.np_random)
-        snap = self.sim.reset(traffic, self.episode_seed)
-        return build_observation(snap, self.obs_spec), {"episode_seed": self.episode_seed, "traffic": traffic}
+        self.sim.reset(traffic, self.episode_seed)
+        return build_observation(self.sim.observation, self.obs_spec), {"episode_seed": self.episode_seed, "traffic": traffic}
 
     def step(self, action):
         jerk = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0],
@@ -52,7 +52,7 @@ class MergeEnv(gym.Env):
         info = {"outcome": res.outcome.name.lower(), "applied_jerk": res.applied_jerk}
         if res.done:
             info["metrics"] = self.sim.metrics.as_dict()
-        return build_observation(res.snapshot, self.obs_spec), r, terminated, truncated, info
+        return build_observation(res.observation, self.obs_spec), r, terminated, truncated, info
 
     def close(self):
         self.sim.close()

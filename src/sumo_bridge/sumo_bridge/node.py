@@ -60,6 +60,9 @@ class BridgeParams:
     traffic_file: str = param("", "a user's traffic models, added to package://sumo_bridge/config/traffic_models.yaml "
                                   "(empty: $MERGE_TRAFFIC_FILE, or none)")
     vehicle_model_file: str = vehicle_model_file_param()
+    sensor_model: str = param("", "what the graph sees of the highway cars: a model of "
+                              "package://sumo_bridge/config/sensor_models.yaml (perfect, moderate, strong); empty: "
+                              "$MERGE_SENSOR_MODEL, else perfect. The episode's metrics keep the truth")
     world_topic: str = param(WORLD_TOPIC, "output: the world state every tick (WorldState)")
     route_topic: str = param(ROUTE_TOPIC, "output, latched: the ego's route (EgoRoute)")
     command_topic: str = param(COMMAND_TOPIC, "input: the ego's jerk per tick (JerkCommand)")
@@ -87,7 +90,8 @@ class SumoBridge(Node):
         if self.p.traffic_model not in models:
             raise ConfigError(f"sumo_bridge.traffic_model: unknown traffic model {self.p.traffic_model!r}; "
                               f"known: {', '.join(sorted(models))}")
-        self.sim = MergeSimulation(scenario, models, load_vehicle_model(self.p.vehicle_model_file))
+        self.sim = MergeSimulation(scenario, models, load_vehicle_model(self.p.vehicle_model_file),
+                                   self.p.sensor_model or None)
         self.traffic = self.p.traffic_model
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         # the route first, latched: the nodes that need geometry subscribe to the world state once they have it
@@ -133,7 +137,7 @@ class SumoBridge(Node):
         self.publish_state()
 
     def publish_state(self) -> None:
-        snap = self.sim.snapshot
+        snap = self.sim.observation    # what the sensor model shows the graph; the metrics keep the truth
         stamp = self.clock_offset + snap.time
         self.clock_pub.publish(Clock(clock=to_time(stamp)))
         self.world_pub.publish(snapshot_to_msg(snap, stamp))

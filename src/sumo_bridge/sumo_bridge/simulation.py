@@ -20,6 +20,7 @@ from merge_world.kinematics import ego_step
 from merge_world.vehicle import VehicleModel, load_vehicle_model
 from .network import build_network, sumo_home
 from .scenario import ScenarioParams, TrafficModel, load_scenario, load_traffic_models, traffic_model
+from .sensor import Sensor, SensorModel, sensor_model
 from .geometry import RouteGeometry, route_geometry
 from merge_world.world import VehicleState, WorldSnapshot, route_gap
 
@@ -72,9 +73,11 @@ class EpisodeMetrics:
 
 @dataclass(frozen=True)
 class StepResult:
-    snapshot: WorldSnapshot
+    snapshot: WorldSnapshot   # the ground truth (the metrics and the outcome are computed on it)
     outcome: Outcome
     applied_jerk: float  # m/s^3 after clipping to the jerk, acceleration and speed limits
+    observation: WorldSnapshot | None = None   # what the sensor model shows the agent (sensor.py); the truth when
+                                               # the sensing is perfect
 
     @property
     def done(self) -> bool:
@@ -109,8 +112,11 @@ def _driver_type_args(driver) -> list[str]:
 
 class MergeSimulation:
     def __init__(self, scenario: ScenarioParams | None = None, traffic_models: dict[str, TrafficModel] | None = None,
-                 vehicle: VehicleModel | None = None):
+                 vehicle: VehicleModel | None = None, sensor: SensorModel | str | None = None):
+        """``sensor``: what the agent is shown (a SensorModel or its name in config/sensor_models.yaml; default
+        $MERGE_SENSOR_MODEL, else perfect)."""
         self.params = scenario or load_scenario()
+        self.sensor = Sensor(sensor_model(sensor))
         self.models = traffic_models if traffic_models is not None else load_traffic_models()
         self.vehicle = vehicle or load_vehicle_model()
         self.limits = self.vehicle.limits
@@ -127,7 +133,8 @@ class MergeSimulation:
         self._started = False
         self.geometry: RouteGeometry | None = None
         self.metrics: EpisodeMetrics | None = None
-        self.snapshot: WorldSnapshot | None = None
+        self.snapshot: WorldSnapshot | None = None      # the ground truth
+        self.observation: WorldSnapshot | None = None   # what the sensor shows of it
         self._outcome = Outcome.RUNNING
 
     # ------------------------------------------------------------------ lifecycle
@@ -171,9 +178,10 @@ class MergeSimulation:
             self._started = True
         self.route()
         self._episode_id = self._episode_id + 1 if episode_id is None else int(episode_id)
-        # children 0 and 1 are what they were before the driver generator (child 2) existed
-        ego_rng, traffic_rng, self._driver_rng = (np.random.default_rng(s)
-                                                  for s in np.random.SeedSequence(int(seed)).spawn(3))
+        # children 0 and 1 are what they were before the drivers' (child 2) and the sensor's (child 3) existed
+        ego_rng, traffic_rng, self._driver_rng, sensor_rng = (np.random.default_rng(s)
+                                                              for s in np.random.SeedSequence(int(seed)).spawn(4))
+        self.sensor.reset(sensor_rng)
         e = self.params.ego
         v0 = float(ego_rng.uniform(e.start_speed_min, e.start_speed_max))
 
@@ -219,6 +227,7 @@ class MergeSimulation:
         self.metrics = EpisodeMetrics(self._episode_id, model.name, int(seed), v0,
                                       imposed=ImposedBraking(self.params.imposed_braking))
         self.snapshot = self._snapshot(ls, tick=0)
+        self.observation = self.sensor.observe(self.snapshot)
         self._update_metrics(self.snapshot)
         return self.snapshot
 
@@ -264,7 +273,8 @@ class MergeSimulation:
                 self._outcome = Outcome.TIMED_OUT
         m.outcome = self._outcome
         self.snapshot = snap
-        return StepResult(snap, self._outcome, j_applied)
+        self.observation = self.sensor.observe(snap)
+        return StepResult(snap, self._outcome, j_applied, self.observation)
 
     @property
     def outcome(self) -> Outcome:
