@@ -32,13 +32,13 @@ def artefact(tmp_path_factory):
     return d
 
 
-def run_graph(agent: str, traffic: str, episodes: int, seed: int, model_dir, out) -> dict:
+def run_graph(agent: str, traffic: str, episodes: int, seed: int, model_dir, out, extra=()) -> dict:
     cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", agent, "--traffic", traffic,
            "--episodes", str(episodes), "--seed", str(seed), "--json", str(out), "--timeout", "240",
            "--param", f"ddpg_policy:model_dir:={model_dir}",
            # generous deadlines: this test is about equal decisions, not timing on a loaded 2-core machine
            "--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0",
-           "--param", "supervisor_st:input_deadline:=3.0"]
+           "--param", "supervisor_st:input_deadline:=3.0", *extra]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return json.loads(out.read_text())
@@ -62,3 +62,23 @@ def test_graph_matches_in_process(agent, artefact, tmp_path):
             g["time_to_merge"] == pytest.approx(l["time_to_merge"], abs=1e-9)
         if agent == "combined":   # the same rule decided every tick (the bridge's counts vs the in-process agent's)
             assert g["rules"] == l["rules"]
+
+
+def test_under_a_noisy_sensor_the_graph_sees_and_decides_what_the_in_process_agent_does(artefact, tmp_path):
+    """The bridge's sensor model draws from the episode's seed: the graph's nodes are shown the same noisy world
+    states as the in-process agent, decide the same, and the truth's metrics agree."""
+    traffic, seed = "heavy", 41
+    graph = run_graph("combined", traffic, 1, seed, artefact, tmp_path / "graph.json",
+                      ["--param", "sumo_bridge:sensor_model:=strong"])
+    sim = MergeSimulation(sensor="strong")
+    local = run_episode(sim, make_agent("combined", model_dir=artefact), traffic, seed)
+    sim.close()
+    sim = MergeSimulation(sensor="perfect")
+    perfect = run_episode(sim, make_agent("combined", model_dir=artefact), traffic, seed)
+    sim.close()
+    g = graph["episodes"][0]
+    assert g["mean_abs_jerk"] != pytest.approx(perfect["mean_abs_jerk"], abs=1e-6)   # the noise was there
+    assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0
+    assert (g["outcome"], g["ticks"], g["rules"]) == (local["outcome"], local["ticks"], local["rules"])
+    assert g["mean_abs_jerk"] == pytest.approx(local["mean_abs_jerk"], abs=1e-9)
+    assert g["min_gap"] == pytest.approx(local["min_gap"], abs=1e-9)

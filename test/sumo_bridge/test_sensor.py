@@ -21,8 +21,9 @@ SEED = 10_000_777
 
 
 def truth_at(tick: int, n: int = 40):
-    """A world with n highway cars 10 m apart, everyone at 7 m/s, moved 1.4 m a tick."""
-    snap = make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(60.0 + 10.0 * i + 1.4 * tick, 7.0) for i in range(n)])
+    """A world with n highway cars 5 m apart within 110 m of the ego (the truth lists only cars in the sensor
+    range), everyone at 7 m/s and moved 0.05 m a tick (a constructed scene: enough to tell the ticks apart)."""
+    snap = make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(10.0 + 5.0 * i + 0.05 * tick, 7.0) for i in range(n)])
     return snap.__class__(**{**snap.__dict__, "tick": tick, "time": 0.2 * tick})
 
 
@@ -49,13 +50,14 @@ def test_latency_shows_the_cars_as_they_were_that_many_ticks_ago_and_the_ego_as_
 
 def test_noise_has_the_configured_spread_and_no_bias():
     obs = run(SensorModel(position_sd=0.5, speed_sd=0.3, accel_sd=0.8), ticks=50, n=40)
-    ds = np.array([c.s - t.s for o, k in zip(obs, range(50)) for c, t in zip(o.others, truth_at(k).others)])
+    ds = np.array([c.s - {t.id: t for t in truth_at(k).others}[c.id].s for k, o in enumerate(obs) for c in o.others])
     dv = np.array([c.speed - 7.0 for o in obs for c in o.others])
     da = np.array([c.accel for o in obs for c in o.others])
     assert ds.size == 2000
     for x, sd in ((ds, 0.5), (dv, 0.3), (da, 0.8)):
         assert abs(x.mean()) < 4 * sd / np.sqrt(x.size) and abs(x.std() / sd - 1) < 0.08
-    assert all(abs((c.x - c.s) - (t.x - t.s)) < 1e-9 for c, t in zip(obs[0].others, truth_at(0).others))   # x with s
+    truth = {t.id: t for t in truth_at(0).others}
+    assert all(abs((c.x - c.s) - (truth[c.id].x - truth[c.id].s)) < 1e-9 for c in obs[0].others)   # x with s
 
 
 def test_drops_are_independent_with_the_configured_rate_and_the_rest_stay_sorted_and_valid():
@@ -67,6 +69,18 @@ def test_drops_are_independent_with_the_configured_rate_and_the_rest_stay_sorted
         assert [c.s for c in o.others] == sorted(c.s for c in o.others)
         assert min(c.speed for c in o.others) >= 0.0
         validate_snapshot(o)
+
+
+def test_no_car_is_reported_beyond_the_sensor_range_of_the_ego_as_it_is_now():
+    """Latency and noise move cars; the sensor still reports only what is within its range of the current ego (the
+    graph's input guard drops a world state that lists a car beyond it)."""
+    sensor = Sensor(SensorModel(position_sd=3.0))
+    sensor.reset(np.random.default_rng(3))
+    edge = make_snapshot(ego_s=100.0, cars=[(100.0 + 120.0 + 0.1 * i, 7.0) for i in range(40)])   # 120-124 m ahead
+    assert all((c.x - edge.ego.x) ** 2 + (c.y - edge.ego.y) ** 2 <= edge.sensor_range ** 2 for c in edge.others)
+    seen = sensor.observe(edge)
+    assert all((c.x - seen.ego.x) ** 2 + (c.y - seen.ego.y) ** 2 <= seen.sensor_range ** 2 for c in seen.others)
+    assert 5 < len(seen.others) < 40        # the noise moved some past the range and left others within it
 
 
 def test_the_same_seed_sees_the_same_and_another_seed_does_not():

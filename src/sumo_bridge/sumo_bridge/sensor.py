@@ -8,7 +8,8 @@ Per tick, from the truth's cars (already within the sensor range):
 2. dropped detections: each car is missing with probability ``drop_prob``, independently per tick;
 3. noise: front position (s, and x with it: the highway is straight along +x) + N(0, position_sd), speed +
    N(0, speed_sd) (clipped at 0), acceleration + N(0, accel_sd);
-then the cars are sorted by s again, as a world state's are. Every draw comes from the episode's sensor generator,
+then a car that its latency or its noise puts beyond the sensor range of the ego as it is now is not reported, and
+the cars are sorted by s again, as a world state's are. Every draw comes from the episode's sensor generator,
 a child of the episode's seed of its own (the traffic's and the ego's draws are unchanged by it).
 
 The models by name are in config/sensor_models.yaml; "perfect" (all zero) is the paper's sensing and returns the
@@ -105,7 +106,8 @@ class Sensor:
         da = rng.normal(0.0, m.accel_sd, n) if m.accel_sd else np.zeros(n)
         seen = [VehicleState(c.id, c.x + float(ds[i]), c.y, c.s + float(ds[i]), max(c.speed + float(dv[i]), 0.0),
                              c.accel + float(da[i]), c.length) for i, c in enumerate(cars) if keep[i]]
-        seen.sort(key=lambda c: c.s)
+        e, r2 = truth.ego, truth.sensor_range ** 2
+        seen = sorted((c for c in seen if (c.x - e.x) ** 2 + (c.y - e.y) ** 2 <= r2), key=lambda c: c.s)
         return WorldSnapshot(time=truth.time, tick=truth.tick, episode_id=truth.episode_id, merge_s=truth.merge_s,
                              goal_s=truth.goal_s, ego=truth.ego, others=tuple(seen), dt=truth.dt,
                              sensor_range=truth.sensor_range, path=truth.path, conflict_s=truth.conflict_s)
