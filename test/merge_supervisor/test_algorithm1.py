@@ -106,3 +106,71 @@ def test_a_rollout_that_forces_the_car_behind_to_brake_hard_is_not_safe_enough_w
     # the same rollout with the car far behind imposes nothing: the courtesy check lets it through
     far = make_snapshot(ego_s=151.5, ego_v=2.0, cars=[(60.0, 7.0), (185.0, 7.0)], conflict_s=152.0)
     assert decide(far, const(0.0), planner.plan, SupervisorConfig(courtesy=True)).rule != "rl_rollout_discourteous"
+
+
+def test_a_policy_that_crawls_smoothly_keeps_the_ego_in_the_paper_and_hands_over_once_its_lag_exceeds_the_budget(
+        planner):
+    """Free road, 5 m/s: ST accelerates; a policy that brakes gently travels less with far less jerk. The paper's
+    rules keep it on every tick (not standing still, and not both slower and jerkier). The liveness rule counts the
+    shortfall per tick, (d_ST - d_RL) / k, and hands over on the tick the sum passes the budget."""
+    from merge_supervisor.algorithm1 import ProgressLag
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=5.0, cars=[])
+    crawl = const(-0.3)
+    cfg = SupervisorConfig(liveness=True, liveness_ratio=1.0, liveness_budget=2.0)
+    paper = decide(snap, crawl, planner.plan)
+    assert (paper.controller, paper.rule) == ("rl", "rl_safe")
+    d_st = paper.st_plan.s[5] - paper.st_plan.s[0]
+    d_rl = paper.rl_states[5].ego.s - paper.rl_states[0].ego.s
+    per_tick = (d_st - d_rl) / 5
+    assert 0 < d_rl < d_st and per_tick > 0.05
+    lag, rules = ProgressLag(), []
+    for _ in range(int(2.0 / per_tick) + 2):
+        rules.append(decide(snap, crawl, planner.plan, cfg, lag=lag).rule)
+    first = rules.index("rl_too_slow")
+    assert set(rules[:first]) == {"rl_safe"} and set(rules[first:]) == {"rl_too_slow"}
+    assert first == int(2.0 / per_tick)           # the tick on which the summed shortfall passes 2 m
+    assert lag.value == pytest.approx(per_tick * len(rules))
+    # the paper's Algorithm 1 (liveness off) keeps the policy however long it crawls
+    assert {decide(snap, crawl, planner.plan, SupervisorConfig(), lag=ProgressLag()).rule for _ in range(3)} == \
+        {"rl_safe"}
+
+
+def test_a_rollout_ahead_of_st_pays_the_lag_back(planner):
+    """The lag never goes below 0, and a rollout that travels more than the ST plan reduces it: a policy behind on
+    some ticks and ahead on others keeps the ego."""
+    from merge_supervisor.algorithm1 import ProgressLag
+    cfg = SupervisorConfig(liveness=True, liveness_ratio=1.0, liveness_budget=2.0)
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=5.0, cars=[])
+    lag = ProgressLag()
+    lag.value = 1.5
+    d = decide(snap, const(5.0), planner.plan, cfg, lag=lag)   # full throttle: ahead of ST's smooth acceleration
+    d_st = d.st_plan.s[5] - d.st_plan.s[0]
+    d_rl = d.rl_states[5].ego.s - d.rl_states[0].ego.s
+    assert d_rl > d_st and lag.value == pytest.approx(max(0.0, 1.5 + (d_st - d_rl) / 5))
+    assert d.rule != "rl_too_slow"
+    lag.value = 0.0
+    decide(snap, const(5.0), planner.plan, cfg, lag=lag)
+    assert lag.value == 0.0
+
+
+def test_once_behind_the_policy_gets_the_ego_back_only_when_it_has_made_up_the_whole_lag(planner):
+    from merge_supervisor.algorithm1 import ProgressLag
+    cfg = SupervisorConfig(liveness=True, liveness_ratio=1.0, liveness_budget=2.0)
+    snap = make_snapshot(ego_s=MERGE_S + 10.0, ego_v=5.0, cars=[])
+    lag = ProgressLag()
+    lag.value = 2.5
+    assert decide(snap, const(-0.3), planner.plan, cfg, lag=lag).rule == "rl_too_slow" and lag.behind
+    ahead = decide(snap, const(5.0), planner.plan, cfg, lag=lag)       # ahead of ST, but the lag is not 0 yet
+    assert 0 < lag.value < 2.5 and (ahead.controller, ahead.rule) == ("st", "rl_too_slow")
+    while lag.value > 0:
+        last = decide(snap, const(5.0), planner.plan, cfg, lag=lag)
+    assert not lag.behind and last.rule == "rl_safe"
+
+
+@pytest.mark.parametrize("field, value, message", [("liveness_ratio", 0.0, "liveness_ratio must be in"),
+                                                   ("liveness_ratio", 1.5, "liveness_ratio must be in"),
+                                                   ("liveness_budget", -1.0, "liveness_budget must be >= 0")])
+def test_a_bad_liveness_setting_is_refused(field, value, message):
+    from merge_world.config import ConfigError
+    with pytest.raises((ConfigError, ValueError), match=message):
+        SupervisorConfig(liveness=True, **{field: value})

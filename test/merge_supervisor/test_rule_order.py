@@ -54,15 +54,16 @@ def recorded_ticks(traffic: str, seed: int, agent, episode_id: int) -> list:
 @pytest.mark.parametrize("episode, traffic, seed", [(1, "heavy", 0), (2, "low", 2)])   # in episode order
 def test_the_node_and_the_in_process_agent_decide_every_tick_alike(supervisor, episode, traffic, seed):
     from merge_offline.agents import make_agent
-    from merge_supervisor.algorithm1 import decide
+    from merge_supervisor.algorithm1 import ProgressLag, decide
     from merge_world.ros_io import snapshot_to_msg, speed_profile_msg
     from merge_world.rollout import policy_rollout
     from rclpy.serialization import serialize_message
     node, sent = supervisor
     agent = make_agent("combined", trained_on=traffic)
     rules = {}
+    lag = ProgressLag()   # the liveness rule's, carried through the episode as the node carries its own
     for snap in recorded_ticks(traffic, seed, agent, episode):
-        expected = decide(snap, agent.policy, agent.planner.plan, agent.cfg, agent.vehicle)
+        expected = decide(snap, agent.policy, agent.planner.plan, agent.cfg, agent.vehicle, lag)
         world = snapshot_to_msg(snap)
         rl = speed_profile_msg(world.header, snap.episode_id, snap.tick, "rl",
                                policy_rollout(snap, agent.policy, agent.cfg.rollout_ticks, agent.vehicle))

@@ -5,7 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from merge_offline.courtesy_tradeoff import PAIRS, RATES, markdown
+from merge_offline.tradeoff import COURTESY_PAIRS as PAIRS, RATES, markdown
 
 ROOT = Path(__file__).resolve().parents[2]
 

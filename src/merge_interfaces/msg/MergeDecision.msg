@@ -4,7 +4,8 @@ uint32 episode_id
 uint32 tick
 string controller        # "rl", "st", or "fallback"
 string rule              # which rule fired: "rl_safe", "rl_rollout_unsafe", "rl_rollout_discourteous",
-                         #   "rl_terminal_unsafe", "st_strictly_better", "rl_standing_still", "rl_missing",
+                         #   "rl_terminal_unsafe", "st_strictly_better", "rl_standing_still", "rl_too_slow",
+                         #   "rl_missing",
                          #   "st_missing", ...
 float64 jerk             # m/s^3, the command published
 float64 decision_time    # s, wall time spent in Algorithm 1 for this tick (its computations, not the waits for inputs)

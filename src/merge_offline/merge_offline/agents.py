@@ -64,13 +64,16 @@ class CombinedAgent:
         self.cfg = supervisor_config or default_supervisor_config()
         self.vehicle = load_vehicle_model()
         self.rules: dict[str, int] = {}
+        from merge_supervisor.algorithm1 import ProgressLag
+        self.lag = ProgressLag()     # the liveness rule's, per episode
 
     def reset(self) -> None:
         self.rules = {}
+        self.lag.reset()
 
     def act(self, snapshot: WorldSnapshot) -> float:
         from merge_supervisor.algorithm1 import decide
-        d = decide(snapshot, self.policy, self.planner.plan, self.cfg, self.vehicle)
+        d = decide(snapshot, self.policy, self.planner.plan, self.cfg, self.vehicle, self.lag)
         self.rules[d.rule] = self.rules.get(d.rule, 0) + 1
         return d.jerk
 

@@ -8,6 +8,9 @@ merge_supervisor:
     courtesy: false        # an extension (false: the paper's Algorithm 1): a rollout imposing more than
     courtesy_decel: 3.0    #   courtesy_decel m/s^2 on the car behind is not safe enough ("rl_rollout_discourteous");
                            #   off in the product: with the shipped policies it imposes more (docs/courtesy.md)
+    liveness: false        # an extension (false: the paper's Algorithm 1): ST takes over ("rl_too_slow") once the
+    liveness_ratio: 0.9    #   policy's rollouts have fallen behind liveness_ratio x the ST plans' progress by more
+    liveness_budget: 5.0   #   than liveness_budget m over the episode (docs/liveness.md)
     input_deadline: 0.3    # s wall: fallbacks after this (below the bridge's command_deadline)
     fallback_decel: 2.0    # m/s^2
     st_plan_topic: /merge/st_plan

@@ -7,6 +7,17 @@
    travelled over the first k ticks: RL stands still (d_RL = 0) -> ST ("rl_standing_still"); with the strictly-better
    test, d_RL < d_ST and j_RL > j_ST -> ST ("st_strictly_better"); otherwise RL ("rl_safe").
 
+Liveness (an extension; ``liveness = False`` is the paper's Algorithm 1): the comparison keeps the policy for its
+smoothness only while it does not fall behind what ST offers. The paper's rules let a policy that crawls smoothly keep
+the ego for as long as its rollouts are safe (RL stands still only at d_RL = 0, and ST is strictly better only where
+RL also jerks more), which in traffic slower than any the policy was trained on ends far later than ST, or in a
+timeout that ST alone avoids. The supervisor therefore keeps, per episode, the policy's progress lag: on every tick
+that reaches the comparison, lag <- max(0, lag + (liveness_ratio d_ST - d_RL) / k), the distance per tick by which
+the rollout falls short of (that share of) the ST plan's over the same k ticks; when the lag exceeds liveness_budget
+metres -> ST ("rl_too_slow"), until the policy's rollouts make up the difference. A policy that is behind ST on some
+ticks and ahead on others (the paper's traffic) keeps a lag near 0 and the ego; one that is behind on every tick
+hands over once it has given up the budget. (Checked after standing still; the lag counts that tick too.)
+
 Courtesy (an extension; ``courtesy = False`` is the paper's Algorithm 1): a rollout state x_i in which the ego
 imposes more than ``courtesy_decel`` on the highway car behind it (merge_world.courtesy, the follower's reaction
 of the shared vehicle model; a car beside the ego imposes an infinite one) is not safe enough either -> ST
@@ -42,11 +53,16 @@ class SupervisorConfig:
     standing_still_eps: float = 1e-6  # m: d_RL at or below this counts as "= 0"
     courtesy: bool = False          # the courtesy check (an extension; False: the paper's Algorithm 1)
     courtesy_decel: float = 3.0     # m/s^2: a rollout imposing more on the car behind is not safe enough
+    liveness: bool = False          # the liveness rule (an extension; False: the paper's Algorithm 1)
+    liveness_ratio: float = 0.9     # the share of the ST plan's progress the policy's lag is counted against
+    liveness_budget: float = 5.0    # m: the lag beyond which ST takes over ("rl_too_slow")
 
     def __post_init__(self) -> None:
         check(1 <= self.rollout_ticks <= 1000, "rollout_ticks must be in [1, 1000]")
         check(self.d_min >= 0, "d_min must be >= 0")
         check(self.courtesy_decel > 0, "courtesy_decel must be > 0")
+        check(0 < self.liveness_ratio <= 1, "liveness_ratio must be in (0, 1]")
+        check(self.liveness_budget >= 0, "liveness_budget must be >= 0")
 
 
 def config_from_params(params) -> SupervisorConfig:
@@ -55,6 +71,27 @@ def config_from_params(params) -> SupervisorConfig:
     get = params.get if isinstance(params, dict) else lambda k, d=None: getattr(params, k, d)
     return from_dict(SupervisorConfig, {f.name: get(f.name) for f in fields(SupervisorConfig)
                                         if get(f.name) is not None}, "merge_supervisor")
+
+
+class ProgressLag:
+    """The liveness rule's state for one episode: how far (m) the policy has fallen behind what ST offered, and
+    whether it is behind: from when the lag passes the budget until the policy's rollouts have made all of it up."""
+
+    def __init__(self) -> None:
+        self.value = 0.0
+        self.behind = False
+
+    def reset(self) -> None:
+        self.value = 0.0
+        self.behind = False
+
+    def update(self, d_rl: float, d_st: float, k: int, ratio: float, budget: float) -> bool:
+        self.value = max(0.0, self.value + (ratio * d_st - d_rl) / k)
+        if self.value > budget:
+            self.behind = True
+        elif self.value == 0.0:
+            self.behind = False
+        return self.behind
 
 
 class Rollout(NamedTuple):
@@ -152,24 +189,32 @@ def terminal_check(xn: WorldSnapshot, plan, cfg: SupervisorConfig,
     return plan_min_centre_clearance(xn, np.asarray(plan.t), np.asarray(plan.s), prediction, predicted) >= cfg.d_min
 
 
-def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig) -> str:
-    """Lines 12-25: the rule that decides between a safe RL rollout and the ST plan from x_0."""
+def compare(states: list[WorldSnapshot], applied: list[float], st_plan, cfg: SupervisorConfig,
+            lag: ProgressLag | None = None) -> str:
+    """Lines 12-25: the rule that decides between a safe RL rollout and the ST plan from x_0 (and, with liveness on,
+    the liveness rule between standing still and strictly better, updating the episode's ``lag``)."""
     k = min(cfg.rollout_ticks, len(st_plan.t) - 1, len(states) - 1)
     j_st = float(np.mean(np.abs(np.asarray(st_plan.j[1:k + 1]))))
     j_rl = float(np.mean(np.abs(np.asarray(applied[:k]))))
     d_st = float(st_plan.s[k] - st_plan.s[0])
     d_rl = states[k].ego.s - states[0].ego.s
+    behind = cfg.liveness and lag is not None and \
+        lag.update(d_rl, d_st, max(k, 1), cfg.liveness_ratio, cfg.liveness_budget)
     if d_rl <= cfg.standing_still_eps:
         return "rl_standing_still"
+    if behind:
+        return "rl_too_slow"
     if cfg.strictly_better and d_rl < d_st and j_rl > j_st:
         return "st_strictly_better"
     return "rl_safe"
 
 
-def rule_of(rollout: Rollout | None, terminal_ok: bool | None, st_plan, cfg: SupervisorConfig) -> str | None:
+def rule_of(rollout: Rollout | None, terminal_ok: bool | None, st_plan, cfg: SupervisorConfig,
+            lag: ProgressLag | None = None) -> str | None:
     """The rules of Algorithm 1 in their order, over what is known of a tick so far: ``rollout`` is rollout_check's
     Rollout, ``terminal_ok`` terminal_check's verdict on the ST plan from x_n,
-    ``st_plan`` the ST plan from x_0. None while an input that the next rule reads is not known yet. The one
+    ``st_plan`` the ST plan from x_0, ``lag`` the episode's ProgressLag (liveness; updated when the comparison
+    runs). None while an input that the next rule reads is not known yet. The one
     implementation of the rule order: decide() calls it with everything known, the node as its inputs arrive."""
     if rollout is None or st_plan is None:
         return None
@@ -181,7 +226,7 @@ def rule_of(rollout: Rollout | None, terminal_ok: bool | None, st_plan, cfg: Sup
         return None
     if not terminal_ok:
         return "rl_terminal_unsafe"
-    return compare(rollout.states, rollout.applied, st_plan, cfg)
+    return compare(rollout.states, rollout.applied, st_plan, cfg, lag)
 
 
 def controller_of(rule: str) -> str:
@@ -190,10 +235,10 @@ def controller_of(rule: str) -> str:
 
 
 def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_from: Callable[[WorldSnapshot], object],
-           cfg: SupervisorConfig = SupervisorConfig(), model=None) -> Decision:
+           cfg: SupervisorConfig = SupervisorConfig(), model=None, lag: ProgressLag | None = None) -> Decision:
     """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command);
-    ``model``: the vehicle model (default the paper's). The planner plans from x_n (a safe rollout only), then from
-    x_0."""
+    ``model``: the vehicle model (default the paper's); ``lag``: the episode's ProgressLag (the liveness rule; None:
+    a lag of 0 every tick). The planner plans from x_n (a safe rollout only), then from x_0."""
     t0 = time.perf_counter()
     validate_snapshot(x0)   # once: the planner does not check it again, nor the rollout's states built from it
     rollout = states, commands, _, unsafe, discourteous = rollout_check(x0, policy, cfg, model=model)
@@ -201,7 +246,7 @@ def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_
     terminal_ok = None if unsafe is not None or discourteous is not None else \
         terminal_check(states[-1], st_plan_from(states[-1]), cfg, prediction)
     st0 = st_plan_from(x0)
-    rule = rule_of(rollout, terminal_ok, st0, cfg)
+    rule = rule_of(rollout, terminal_ok, st0, cfg, lag if lag is not None else ProgressLag())
     controller = controller_of(rule)
     jerk = commands[0] if controller == "rl" else float(st0.jerk_command)
     return Decision(controller, rule, jerk, commands, states, unsafe, st0, time.perf_counter() - t0)

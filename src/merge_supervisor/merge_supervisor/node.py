@@ -38,7 +38,7 @@ from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROU
 from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 
-from .algorithm1 import Rollout, config_from_params, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
+from .algorithm1 import ProgressLag, Rollout, config_from_params, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
@@ -55,6 +55,11 @@ class SupervisorNodeParams:
                                   "the highway car behind the ego is not safe enough (false: the paper's Algorithm 1)")
     courtesy_decel: float = param(3.0, "m/s^2, the courtesy check's limit on the deceleration imposed on the car "
                                        "behind")
+    liveness: bool = param(False, "the liveness rule (an extension): when the policy's rollouts have fallen behind "
+                           "the ST plans by more than liveness_budget over the episode -> ST (rl_too_slow)")
+    liveness_ratio: float = param(0.9, "the share of the ST plan's progress the policy's lag is counted against",
+                                  range=(0.0, 1.0))
+    liveness_budget: float = param(5.0, "m: the policy's progress lag beyond which ST takes over (rl_too_slow)")
     input_deadline: float = param(0.3, "s wall after the world state: then the fallbacks apply")
     fallback_decel: float = param(2.0, "m/s^2, the brake fallback's target deceleration when no ST plan came")
     terminal_plan: str = param("service", "where the ST plan from the rollout's terminal state comes from: service "
@@ -160,6 +165,7 @@ class MergeSupervisor(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, answer_qos())
         self.drops = Drops()              # dropped inputs per reason
+        self.lag_episode, self.lag = None, ProgressLag()   # the liveness rule's state, per episode
         DropReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
@@ -265,11 +271,17 @@ class MergeSupervisor(Node):
             self.check_rollout(c)
         t0 = time.perf_counter()
         st = Profile.from_msg(c.st) if c.st is not None and c.rollout is not None else None
-        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg)
+        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg, self.lag_of(c.world.episode_id))
         if rule is None:
             return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
         controller = controller_of(rule)
         self.publish(c, c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
+
+    def lag_of(self, episode_id: int) -> ProgressLag:
+        """The liveness rule's progress lag of this episode (a new episode starts from 0)."""
+        if self.lag_episode != episode_id:
+            self.lag_episode, self.lag = episode_id, ProgressLag()
+        return self.lag
 
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""

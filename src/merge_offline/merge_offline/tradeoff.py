@@ -1,15 +1,19 @@
-"""What a merge imposes on the highway cars behind the ego, against time to merge and jerk: the paper's ST planner
-and Algorithm 1 beside their courtesy extension (the installed st_planner and merge_supervisor parameter files with
-``courtesy`` on), per traffic model, paired on the same seeds.
+"""An extension of the paper against the paper, per traffic model, paired on the same seeds: what it costs and what
+it buys in time to merge, jerk and the braking a merge imposes on the highway cars behind the ego.
 
-    merge_courtesy_tradeoff [--traffic heavy,medium,low,moderate,fast] [--episodes 200] [--seed 10000000]
-                            [--workers 2] [--json docs/courtesy.json] [--markdown docs/courtesy.md]
+    merge_tradeoff --extension courtesy|liveness [--traffic heavy,medium,low,moderate,fast] [--traffic-file F]
+                   [--episodes 200] [--seed 10000000] [--workers 2] [--json J] [--markdown M]
+
+- courtesy: the paper's ST planner and Algorithm 1 beside their courtesy extension (the installed st_planner and
+  merge_supervisor parameter files with ``courtesy`` on; docs/courtesy.md);
+- liveness: ST, the paper's Algorithm 1 and Algorithm 1 with its liveness rule (the installed merge_supervisor
+  file with ``liveness`` on; docs/liveness.md).
 
 Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
 (merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
-traffic model and agent: the courteous minus the paper's configuration, per episode (time to merge where both
-merged), with a 95% interval. The courtesy weights are chosen on this output, so it runs on validation seeds; the
-test range is refused.
+traffic model: the extension's differences, per episode (time to merge where both merged), with a 95% interval. The
+extensions' settings are chosen on this output, so it runs on validation seeds; the test range is refused. The
+policy is the one shipped for the traffic model, or for --trained-on's (default heavy) where none is.
 """
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ RATES = (("merge_rate", "merged"), ("crash_rate", "crashed"), ("timeout_rate", "
          ("standstill_rate", "standstill"))
 
 
-def variants():
+def courtesy_variants():
     """name -> (agent, options builder): each agent in the paper's configuration and with the courtesy extension."""
     from merge_offline.agents import (courteous_st_config, courteous_supervisor_config, paper_st_config,
                                       paper_supervisor_config)
@@ -45,20 +49,40 @@ def variants():
     }
 
 
-PAIRS = (("st (courteous)", "st (paper)"), ("combined (courteous ST)", "combined (paper)"),
-         ("combined (courteous ST + check)", "combined (paper)"))
+COURTESY_PAIRS = (("st (courteous)", "st (paper)"), ("combined (courteous ST)", "combined (paper)"),
+                  ("combined (courteous ST + check)", "combined (paper)"))
 
 
-def run(traffic: list[str], episodes: int, seed: int, workers: int, bar=None) -> dict:
+def liveness_variants():
+    """name -> (agent, options builder): ST, the paper's Algorithm 1, and Algorithm 1 with the liveness rule."""
+    import dataclasses
+    from merge_offline.agents import paper_supervisor_config
+    live = dataclasses.replace(paper_supervisor_config(), liveness=True)
+    return {
+        "st": ("st", lambda t: {}),
+        "combined (paper)": ("combined", lambda t: {"trained_on": t, "supervisor_config": paper_supervisor_config()}),
+        "combined (liveness)": ("combined", lambda t: {"trained_on": t, "supervisor_config": live}),
+    }
+
+
+LIVENESS_PAIRS = (("combined (paper)", "st"), ("combined (liveness)", "st"), ("combined (liveness)", "combined (paper)"))
+EXTENSIONS = {"courtesy": (courtesy_variants, COURTESY_PAIRS), "liveness": (liveness_variants, LIVENESS_PAIRS)}
+SHIPPED_POLICIES = TRAFFIC
+
+
+def run(extension: str, traffic: list[str], episodes: int, seed: int, workers: int, trained_on: str = "heavy",
+        bar=None) -> dict:
     from merge_offline.evaluation import evaluate
     from merge_world.statistics import paired_summary
     from sumo_bridge.metrics import summarize
+    variants, pairs = EXTENSIONS[extension]
     out: dict = {}
     for t in traffic:
-        rows = {name: evaluate(agent, t, episodes, seed, workers, options(t), bar=bar)
+        policy = t if t in SHIPPED_POLICIES else trained_on
+        rows = {name: evaluate(agent, t, episodes, seed, workers, options(policy), bar=bar)
                 for name, (agent, options) in variants().items()}
-        out[t] = {"summary": {name: summarize(r) for name, r in rows.items()},
-                  "paired": {f"{a} - {b}": paired_summary(rows[a], rows[b]) for a, b in PAIRS}}
+        out[t] = {"policy": policy, "summary": {name: summarize(r) for name, r in rows.items()},
+                  "paired": {f"{a} - {b}": paired_summary(rows[a], rows[b]) for a, b in pairs}}
     return out
 
 
@@ -73,7 +97,7 @@ def _num(x, digits=2) -> str:
 def markdown(result: dict) -> str:
     lines = []
     for t, cell in result["cells"].items():
-        lines += [f"### {t}", "",
+        lines += [f"### {t}" + (f" (the {cell['policy']} policy)" if cell.get("policy", t) != t else ""), "",
                   "| agent | " + " | ".join(label + " (%)" for _, label in RATES)
                   + " | time to merge (s) | mean abs jerk |",
                   "|---|" + "---:|" * (len(RATES) + 2)]
@@ -90,28 +114,49 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
+def main(argv=None, extension: str | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    if extension is None:
+        ap.add_argument("--extension", required=True, choices=sorted(EXTENSIONS))
     ap.add_argument("--traffic", default=",".join(TRAFFIC), help="comma-separated traffic models")
+    ap.add_argument("--traffic-file", type=Path, help="your traffic models, added to the shipped ones")
+    ap.add_argument("--trained-on", default="heavy", help="the policy for a traffic model with none shipped")
     ap.add_argument("--episodes", type=at_least(1), default=200)
     ap.add_argument("--seed", type=int, default=VALIDATION.start)
     ap.add_argument("--workers", type=at_least(1), default=2)
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--markdown", type=Path, default=None)
     a = ap.parse_args(argv)
-    guard_test_range("courtesy_tradeoff", a.seed, a.episodes, decides=True)   # the courtesy weights are chosen here
+    extension = extension or a.extension
+    tool = f"{extension}_tradeoff"
+    guard_test_range(tool, a.seed, a.episodes, decides=True)   # the extension's settings are chosen here
+    import os
+    from merge_world.config import ConfigError
+    from sumo_bridge.scenario import TRAFFIC_FILE_ENV
     from merge_world.progress import progress
     from merge_world.provenance import provenance
     from sumo_bridge.scenario import load_traffic_models
     made = provenance()   # before any output is written: the revision of the code, not of a tree it made dirty
     traffic = [t.strip() for t in a.traffic.split(",") if t.strip()]
-    unknown = sorted(set(traffic) - set(load_traffic_models()))
-    if unknown:
-        print(f"courtesy_tradeoff: unknown traffic model(s) {', '.join(unknown)}", file=sys.stderr)
+    try:
+        if a.traffic_file:
+            os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it
+        known = load_traffic_models()
+    except ConfigError as exc:
+        print(f"{tool}: {exc}", file=sys.stderr)
         return 2
-    with progress(total=len(traffic) * len(variants()) * a.episodes, desc="courtesy trade-off") as bar:
-        cells = run(traffic, a.episodes, a.seed, a.workers, bar)
-    result = {"provenance": made, "episodes": a.episodes, "seed": a.seed, "cells": cells}
+    unknown = sorted(set(traffic) - set(known))
+    if unknown:
+        print(f"{tool}: unknown traffic model(s) {', '.join(unknown)}", file=sys.stderr)
+        return 2
+    if a.trained_on not in SHIPPED_POLICIES:
+        print(f"{tool}: no shipped policy for --trained-on {a.trained_on!r} ({', '.join(SHIPPED_POLICIES)})",
+              file=sys.stderr)
+        return 2
+    variants, _ = EXTENSIONS[extension]
+    with progress(total=len(traffic) * len(variants()) * a.episodes, desc=f"{extension} trade-off") as bar:
+        cells = run(extension, traffic, a.episodes, a.seed, a.workers, a.trained_on, bar)
+    result = {"provenance": made, "extension": extension, "episodes": a.episodes, "seed": a.seed, "cells": cells}
     text = markdown(result)
     print(text)
     if a.json:
@@ -122,3 +167,8 @@ def main(argv=None) -> int:
         a.markdown.write_text(f"<!-- written by {made['command']}, "
                               f"{made['date']}, {made['code_revision']} -->\n{text}")
     return 0
+
+
+def courtesy_main(argv=None) -> int:
+    """merge_courtesy_tradeoff: merge_tradeoff --extension courtesy (the command docs/courtesy_tradeoff.md names)."""
+    return main(argv, extension="courtesy")
