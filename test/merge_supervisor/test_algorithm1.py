@@ -160,8 +160,9 @@ def test_once_behind_the_policy_gets_the_ego_back_only_when_it_has_made_up_the_w
     lag = ProgressLag()
     lag.value = 2.5
     assert decide(snap, const(-0.3), planner.plan, cfg, lag=lag).rule == "rl_too_slow" and lag.behind
+    before = lag.value
     ahead = decide(snap, const(5.0), planner.plan, cfg, lag=lag)       # ahead of ST, but the lag is not 0 yet
-    assert 0 < lag.value < 2.5 and (ahead.controller, ahead.rule) == ("st", "rl_too_slow")
+    assert 0 < lag.value < before and (ahead.controller, ahead.rule) == ("st", "rl_too_slow")
     while lag.value > 0:
         last = decide(snap, const(5.0), planner.plan, cfg, lag=lag)
     assert not lag.behind and last.rule == "rl_safe"
