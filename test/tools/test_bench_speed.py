@@ -48,13 +48,12 @@ def test_the_stage_table_splits_each_parent_into_its_parts_and_the_rest():
 
 def test_hops_are_taken_per_tick_from_the_arrival_times():
     ns = 10 ** 9
-    seen = {("ws", 0): 1.000, ("rl", 0): 1.002, ("st", 0): 1.003, ("dec", 0): 1.004, ("cmd", 0): 1.005,
+    seen = {("ws", 0): 1.000, ("rl", 0): 1.002, ("st", 0): 1.003, ("cmd", 0): 1.005,
             ("ws", ns // 5): 2.000, ("rl", ns // 5): 2.001}          # an incomplete tick is left out
     hops = bench_speed._hops(seen, [0.5, 1.008, 2.5])
     assert hops["world state -> RL plan"]["median_ms"] == pytest.approx(2.0)
     assert hops["world state -> ST plan"]["median_ms"] == pytest.approx(3.0)
-    assert hops["last plan -> decision"]["median_ms"] == pytest.approx(1.0)
-    assert hops["decision -> command"]["median_ms"] == pytest.approx(1.0)
+    assert hops["last plan -> command"]["median_ms"] == pytest.approx(2.0)
     assert hops["command -> next tick"]["median_ms"] == pytest.approx(3.0)
     assert {v["n"] for v in hops.values()} == {1}
     assert bench_speed._fallbacks("fallback / rejected commands: 3 / 0") == 3

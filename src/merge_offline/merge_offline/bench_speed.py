@@ -11,7 +11,7 @@
   seeds and weights; the ratio of the medians is printed (this machine's speed drifts between minutes, so only
   ratios measured side by side mean anything).
 - --graph: the node graph's tick round trip (median, p99) and its hops, from an observer's arrival times
-  (world state -> ST plan / RL plan -> decision -> command -> next tick); --hogs N starts N busy processes beside a
+  (world state -> ST plan / RL plan -> command -> next tick); --hogs N starts N busy processes beside a
   graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
 
 Seeds: the validation range (merge_world.seeds), heavy traffic, the shipped heavy policy.
@@ -239,8 +239,7 @@ def _revision(tree: Path) -> str:
 
 
 # ------------------------------------------------------------------------------------------- the graph
-HOPS = ("world state -> RL plan", "world state -> ST plan", "last plan -> decision", "decision -> command",
-        "command -> next tick")
+HOPS = ("world state -> RL plan", "world state -> ST plan", "last plan -> command", "command -> next tick")
 
 
 def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
@@ -249,7 +248,7 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
+    from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
     from merge_world import topics
     from merge_world.ros_io import claim_domain_id
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()))
@@ -263,9 +262,7 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
     if hops:
         best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         for key, typ, topic in (("ws", WorldState, topics.WORLD_TOPIC), ("st", SpeedProfile, topics.ST_PLAN_TOPIC),
-                                ("rl", SpeedProfile, topics.RL_PLAN_TOPIC),
-                                ("dec", MergeDecision, topics.DECISION_TOPIC),
-                                ("cmd", JerkCommand, topics.COMMAND_TOPIC)):
+                                ("rl", SpeedProfile, topics.RL_PLAN_TOPIC), ("cmd", JerkCommand, topics.COMMAND_TOPIC)):
             def arrived(msg, key=key):
                 stamp = msg.header.stamp
                 seen.setdefault((key, stamp.sec * 10 ** 9 + stamp.nanosec), time.perf_counter())
@@ -310,13 +307,12 @@ def _hops(seen: dict, clock: list[float]) -> dict:
     clocks = np.asarray(clock)
     series = {h: [] for h in HOPS}
     for stamp, a in by_key.items():
-        if not all(k in a for k in ("ws", "st", "rl", "dec", "cmd")):
+        if not all(k in a for k in ("ws", "st", "rl", "cmd")):
             continue
         nxt = clocks[clocks > a["cmd"]]
         series["world state -> RL plan"].append(a["rl"] - a["ws"])
         series["world state -> ST plan"].append(a["st"] - a["ws"])
-        series["last plan -> decision"].append(a["dec"] - max(a["st"], a["rl"]))
-        series["decision -> command"].append(a["cmd"] - a["dec"])
+        series["last plan -> command"].append(a["cmd"] - max(a["st"], a["rl"]))   # the supervisor's own part
         if nxt.size:
             series["command -> next tick"].append(nxt[0] - a["cmd"])
     return {h: pct(v) for h, v in series.items() if v}
