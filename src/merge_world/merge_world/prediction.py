@@ -15,6 +15,7 @@ the shared vehicle model (``merge_world.vehicle``).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,8 +188,8 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
             moved = tuple([of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
                            for c in np.argsort(s_k, kind="stable").tolist()])
         nxt = WorldSnapshot.of_fields(time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved, **fixed)
-        if valid:   # f-hat of a valid snapshot is valid (finite, speeds >= 0, the same cars): not checked again
-            mark_valid(nxt)
+        if valid and math.isfinite(s1 + v1 + a1):   # f-hat of a valid snapshot under a finite command is valid
+            mark_valid(nxt)                          # (the same cars, finite, speeds >= 0): not checked again
         states.append(nxt)
         commands.append(u)
         applied.append(j1)
