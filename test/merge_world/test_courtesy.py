@@ -76,3 +76,17 @@ def test_a_bad_follower_model_is_refused_with_its_field():
     from merge_world.config import ConfigError
     with pytest.raises((ValueError, ConfigError), match="decel"):
         FollowerModel(decel=0.0)
+
+
+def test_a_lookup_returns_the_same_on_first_use_as_after():
+    """The table stores float32: the first lookup of a cell returns the stored value too, so what the planner and
+    the checks read does not depend on what the process looked up before (the golden trace ran in any order)."""
+    from merge_world.courtesy import lookup
+    fresh, used = FollowerReaction(FollowerModel()), FollowerReaction(FollowerModel())
+    cases = [(3.7, 6.9, 2.1, 0.4), (0.6, 12.0, 1.0, 0.0), (11.2, 8.3, 5.5, 1.7)]
+
+    def read(r, c):
+        return float(lookup(r.table, *c, r.params))
+    first = [read(used, c) for c in cases]
+    assert [read(used, c) for c in cases] == first == [read(fresh, c) for c in reversed(cases)][::-1]
+    assert all(float(np.float32(x)) == x for x in first) and max(first) > 0

@@ -105,12 +105,12 @@ def lookup(table, gap, v_f, v_e, a_e, p):
     fi = min(int(math.ceil(max(v_f, 0.0) / SPEED_STEP - 1e-9)), nv - 1)
     ei = min(int(math.floor(max(v_e, 0.0) / SPEED_STEP + 1e-9)), nv - 1)
     ai = min(int(math.floor(max(a_e, 0.0) / ACCEL_STEP + 1e-9)), na - 1)
-    val = table[gi, fi, ei, ai]
-    if math.isnan(val):
-        val = reaction_decel(gi * GAP_STEP, fi * SPEED_STEP, ei * SPEED_STEP, ai * ACCEL_STEP,
-                             p[0], p[1], p[2], p[3], p[4], int(p[5]), p[6])
-        table[gi, fi, ei, ai] = val
-    return val
+    if math.isnan(table[gi, fi, ei, ai]):
+        table[gi, fi, ei, ai] = reaction_decel(gi * GAP_STEP, fi * SPEED_STEP, ei * SPEED_STEP, ai * ACCEL_STEP,
+                                               p[0], p[1], p[2], p[3], p[4], int(p[5]), p[6])
+    # the stored (float32) value, on the first use too: what a lookup returns must not depend on whether an
+    # earlier lookup of the process filled the cell
+    return table[gi, fi, ei, ai]
 
 
 @njit(cache=True)
