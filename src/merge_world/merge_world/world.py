@@ -118,6 +118,11 @@ class WorldSnapshot:
         return a[:, 0].copy(), a[:, 1].copy(), a[:, 2].copy(), a[:, 3].copy()
 
 
+def in_sensor_range(x: float, y: float, ego_x: float, ego_y: float, sensor_range: float) -> bool:
+    """The bridge's sensing rule: a car is seen when its front is within sensor_range (Euclidean) of the ego's."""
+    return (x - ego_x) ** 2 + (y - ego_y) ** 2 <= sensor_range ** 2
+
+
 def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_s: float) -> float:
     """Bumper-to-bumper gap (m) along the ego's route between the ego and one highway car.
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from merge_world.config import ConfigError, check, from_dict, load_yaml
-from merge_world.world import VehicleState, WorldSnapshot
+from merge_world.world import VehicleState, WorldSnapshot, in_sensor_range
 
 SENSOR_ENV = "MERGE_SENSOR_MODEL"   # the sensor model's name for every process of a run (the tools' --sensor)
 
@@ -106,8 +106,9 @@ class Sensor:
         da = rng.normal(0.0, m.accel_sd, n) if m.accel_sd else np.zeros(n)
         seen = [VehicleState(c.id, c.x + float(ds[i]), c.y, c.s + float(ds[i]), max(c.speed + float(dv[i]), 0.0),
                              c.accel + float(da[i]), c.length) for i, c in enumerate(cars) if keep[i]]
-        e, r2 = truth.ego, truth.sensor_range ** 2
-        seen = sorted((c for c in seen if (c.x - e.x) ** 2 + (c.y - e.y) ** 2 <= r2), key=lambda c: c.s)
+        e = truth.ego
+        seen = sorted((c for c in seen if in_sensor_range(c.x, c.y, e.x, e.y, truth.sensor_range)),
+                      key=lambda c: c.s)
         return WorldSnapshot(time=truth.time, tick=truth.tick, episode_id=truth.episode_id, merge_s=truth.merge_s,
                              goal_s=truth.goal_s, ego=truth.ego, others=tuple(seen), dt=truth.dt,
                              sensor_range=truth.sensor_range, path=truth.path, conflict_s=truth.conflict_s)

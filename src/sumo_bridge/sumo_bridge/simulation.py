@@ -22,7 +22,7 @@ from .network import build_network, sumo_home
 from .scenario import ScenarioParams, TrafficModel, load_scenario, load_traffic_models, traffic_model
 from .sensor import Sensor, SensorModel, sensor_model
 from .geometry import RouteGeometry, route_geometry
-from merge_world.world import VehicleState, WorldSnapshot, route_gap
+from merge_world.world import VehicleState, WorldSnapshot, in_sensor_range, route_gap
 
 EGO = "ego"
 _ROUTES = {"r_hw": ("hw_in", "hw_out"), "r_out": ("hw_out",), "r_ego": ("ramp", "hw_out")}
@@ -362,13 +362,13 @@ class MergeSimulation:
         v = ls.vehicle
         ex, ey = v.getPosition(EGO)
         ego = VehicleState(EGO, ex, ey, v.getDistance(EGO), v.getSpeed(EGO), self._ego_a, self.params.ego.length)
-        rng2 = self.params.sensor_range ** 2
+        rng = self.params.sensor_range
         others = []
         for vid in v.getIDList():
             if vid == EGO:
                 continue
             x, y = v.getPosition(vid)
-            if (x - ex) ** 2 + (y - ey) ** 2 > rng2:
+            if not in_sensor_range(x, y, ex, ey, rng):
                 continue
             others.append(VehicleState(vid, x, y, g.s_offset + x, v.getSpeed(vid), v.getAcceleration(vid),
                                        v.getLength(vid)))
