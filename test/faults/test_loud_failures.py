@@ -94,3 +94,39 @@ def test_a_recording_that_could_not_be_written_fails_the_run():
                           capture_output=True, text=True, timeout=200)
     assert proc.returncode == 3, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "episode   1" in proc.stdout and "recording lost:" in proc.stderr, proc.stderr[-2000:]
+
+
+# a node whose shutdown never ends: in Python (a sleep that resumes after each signal) or inside C code that never
+# returns to the interpreter, so that the Python-level signal handler cannot run at all (a mutex locked twice)
+HANGING_SHUTDOWN = """
+import ctypes, sys, time
+from merge_world.ros_io import stop_on_signals
+signals = stop_on_signals(grace_s=1.0)
+def shutdown_that_hangs():
+    if sys.argv[1] == "python":
+        time.sleep(120)
+    mutex = ctypes.create_string_buffer(64)   # zeros: PTHREAD_MUTEX_INITIALIZER
+    libc = ctypes.CDLL("libc.so.6")
+    libc.pthread_mutex_lock(mutex)
+    print("ready", flush=True)
+    libc.pthread_mutex_lock(mutex)
+if sys.argv[1] == "python":
+    print("ready", flush=True)
+shutdown_that_hangs()
+"""
+
+
+@pytest.mark.parametrize("where", ["python", "c"])
+def test_a_node_whose_shutdown_hangs_exits_after_its_grace_with_its_stacks_in_the_log(where):
+    proc = subprocess.Popen([sys.executable, "-c", HANGING_SHUTDOWN, where], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, (proc.returncode, err[-2000:])
+    assert "shutdown_that_hangs" in err and "Timeout" in err, err[-2000:]

@@ -566,10 +566,13 @@ def param_value(v):
             9: lambda: list(v.string_array_value)}.get(v.type, lambda: None)()
 
 
+CLOSE_GRACE_S = 30.0   # after SIGINT/SIGTERM: draining the queue and closing a long recording's file
+
+
 def main(args=None) -> int:
     """Own signal handling: SIGINT/SIGTERM end the spin loop, pending callbacks are drained, the file is closed."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signals = stop_on_signals()
+    signals = stop_on_signals(grace_s=CLOSE_GRACE_S)
     node = None
     code = 0
     executor = None

@@ -23,7 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 from merge_world.config import ConfigError
 from merge_world.ros_io import make_executor, stop_on_signals
 
-from .recorder_node import Recorder
+from .recorder_node import CLOSE_GRACE_S, Recorder
 
 USAGE = "usage: recording_container MODULE:CLASS [NAME:=VALUE ...] [--ros-args ...]"
 
@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     # only the ROS arguments: rcl would read the recorder's name:=value as (deprecated) remapping rules
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     rclpy.init(args=[argv[0], *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    signals = stop_on_signals()
+    signals = stop_on_signals(grace_s=CLOSE_GRACE_S)
     host = recorder = None
     code = 0
     try:

@@ -339,16 +339,45 @@ def make_executor():
     raise ConfigError(f"{EXECUTOR_ENV} must be 'single' or 'events', got {kind!r}")
 
 
-def stop_on_signals() -> dict:
+SHUTDOWN_GRACE_S = 5.0   # a node that has not ended this long after SIGINT/SIGTERM is stuck, not shutting down
+
+
+def stop_on_signals(grace_s: float = SHUTDOWN_GRACE_S) -> dict:
     """SIGINT/SIGTERM set the returned dict's "stop" instead of raising KeyboardInterrupt inside whatever callback
     runs (the EventsExecutor logs that as FATAL): the spin loop ends between callbacks and the node shuts down
-    cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO)."""
+    cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO).
+
+    The shutdown is bounded: ``grace_s`` after the first signal, a process that has not ended writes every thread's
+    stack to stderr (its log) and exits with status 1. A node whose launcher died by kill -9 gets SIGTERM from the
+    kernel and nothing else, so nobody would kill it later. The deadline is armed from a thread woken by the signal's
+    C-level handler (signal.set_wakeup_fd), so it holds even while the main thread is inside C code and never runs
+    the Python-level handler, and faulthandler's watchdog that enforces it needs no interpreter lock."""
+    import faulthandler
+    import threading
     flag = {"stop": False}
+    armed = threading.Event()
+
+    def stop() -> None:
+        flag["stop"] = True
+        if not armed.is_set():
+            armed.set()
+            faulthandler.dump_traceback_later(grace_s, exit=True)
 
     def on_signal(signum, frame) -> None:
-        flag["stop"] = True
+        stop()
+
+    def watch(fd: int) -> None:
+        import select
+        while not armed.is_set():
+            if select.select([fd], [], [])[0] and os.read(fd, 64):
+                stop()
+
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    threading.Thread(target=watch, args=(read_fd,), name="shutdown-deadline", daemon=True).start()
     return flag
 
 
