@@ -82,3 +82,38 @@ def test_under_a_noisy_sensor_the_graph_sees_and_decides_what_the_in_process_age
     assert (g["outcome"], g["ticks"], g["rules"]) == (local["outcome"], local["ticks"], local["rules"])
     assert g["mean_abs_jerk"] == pytest.approx(local["mean_abs_jerk"], abs=1e-9)
     assert g["min_gap"] == pytest.approx(local["min_gap"], abs=1e-9)
+
+
+def test_the_policy_nodes_traffic_switch_decides_as_the_in_process_one(tmp_path):
+    """Two small policies behind the traffic switch, one trained (by its signature) on the medium model's traffic:
+    until the switch has seen 150 headways no policy is trusted (ST alone, rl_unavailable), then the medium one
+    drives. The graph's policy node and supervisor make the same choice and decisions as the in-process agent."""
+    from ddpg_policy.artefact import write_artefact
+    from ddpg_policy.policy import JerkActor
+    from ddpg_policy.switching import SwitchingPolicy
+    from merge_offline.agents import CombinedAgent
+    from merge_world.traffic_sensing import SwitchParams
+    from sumo_bridge.scenario import traffic_model
+    dirs = []
+    for seed, trained_on in ((3, "medium"), (4, "fast")):
+        torch.manual_seed(seed)
+        actor = JerkActor()
+        with torch.no_grad():
+            actor.layers[-1].weight.mul_(0.05)
+        d = tmp_path / trained_on
+        write_artefact(actor, d, {"traffic_model": trained_on, "seed": seed,
+                                  "traffic_signature": traffic_model(trained_on).signature()})
+        dirs.append(str(d))
+    traffic, seed = "medium", 42
+    graph = run_graph("combined", traffic, 1, seed, dirs[0], tmp_path / "graph.json",
+                      ["--param", "ddpg_policy:switch:=true", "--param", f"ddpg_policy:switch_models:=[{','.join(dirs)}]",
+                       "--param", "ddpg_policy:switch_min_headways:=150"])
+    sim = MergeSimulation()
+    agent = CombinedAgent(switch=SwitchingPolicy(dirs, SwitchParams(min_headways=150)))
+    local = run_episode(sim, agent, traffic, seed)
+    sim.close()
+    assert set(local["policies"]) == {"none", "medium"} and local["rules"]["rl_unavailable"] == local["policies"]["none"]
+    g = graph["episodes"][0]
+    assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0
+    assert (g["outcome"], g["ticks"], g["rules"]) == (local["outcome"], local["ticks"], local["rules"])
+    assert g["mean_abs_jerk"] == pytest.approx(local["mean_abs_jerk"], abs=1e-9)

@@ -3,7 +3,8 @@ std_msgs/Header header
 uint32 episode_id
 uint32 tick
 string controller        # "rl", "st", or "fallback"
-string rule              # which rule fired: "rl_safe", "rl_rollout_unsafe", "rl_rollout_discourteous",
+string rule              # which rule fired: "rl_safe", "rl_unavailable" (no policy fits the traffic sensed),
+                         #   "rl_rollout_unsafe", "rl_rollout_discourteous",
                          #   "rl_terminal_unsafe", "st_strictly_better", "rl_standing_still", "rl_too_slow",
                          #   "rl_missing",
                          #   "st_missing", ...

@@ -27,8 +27,7 @@ class STAgent:
     name = "st"
 
     def __init__(self, config=None):
-        from st_planner.planner import STPlanner
-        self.planner = STPlanner(config or default_st_config())
+        self.planner = _st_planner(config)
 
     def reset(self) -> None:
         pass
@@ -38,44 +37,83 @@ class STAgent:
 
 
 class RLAgent:
-    """The DDPG policy alone (the paper's 'RL' column): jerk = pi(observation)."""
+    """The DDPG policy alone (the paper's 'RL' column): jerk = pi(observation). With a ``switch``
+    (ddpg_policy.switching.SwitchingPolicy), the policy of the traffic sensed, and the ST planner's command on ticks
+    where none fits."""
     name = "rl"
 
-    def __init__(self, model_dir):
+    def __init__(self, model_dir=None, switch=None, st_config=None):
         from ddpg_policy.artefact import load_policy
-        self.policy = load_policy(model_dir)
+        self.switch = switch
+        self.policy = load_policy(model_dir) if switch is None else None
+        self.planner = _st_planner(st_config) if switch is not None else None
+        self.policies_used: dict[str, int] = {}
 
     def reset(self) -> None:
-        pass
+        self.policies_used = {}
+        if self.switch is not None:
+            self.switch.reset()
 
     def act(self, snapshot: WorldSnapshot) -> float:
-        return self.policy(snapshot)
+        if self.switch is None:
+            return self.policy(snapshot)
+        policy = _switched(self, snapshot)
+        return policy(snapshot) if policy is not None else self.planner.plan(snapshot).jerk_command
 
 
 class CombinedAgent:
-    """Algorithm 1: the RL policy, supervised by the ST planner (the paper's 'Combined' column)."""
+    """Algorithm 1: the RL policy, supervised by the ST planner (the paper's 'Combined' column). With a ``switch``,
+    the policy of the traffic sensed supervised alike, and ST alone on ticks where none fits ("rl_unavailable")."""
     name = "combined"
 
-    def __init__(self, model_dir, st_config=None, supervisor_config=None):
+    def __init__(self, model_dir=None, st_config=None, supervisor_config=None, switch=None):
         from ddpg_policy.artefact import load_policy
-        from st_planner.planner import STPlanner
-        self.policy = load_policy(model_dir)
-        self.planner = STPlanner(st_config or default_st_config())
+        self.switch = switch
+        self.policy = load_policy(model_dir) if switch is None else None
+        self.planner = _st_planner(st_config)
         self.cfg = supervisor_config or default_supervisor_config()
         self.vehicle = load_vehicle_model()
         self.rules: dict[str, int] = {}
+        self.policies_used: dict[str, int] = {}
         from merge_supervisor.algorithm1 import ProgressLag
         self.lag = ProgressLag()     # the liveness rule's, per episode
 
     def reset(self) -> None:
         self.rules = {}
+        self.policies_used = {}
         self.lag.reset()
+        if self.switch is not None:
+            self.switch.reset()
 
     def act(self, snapshot: WorldSnapshot) -> float:
         from merge_supervisor.algorithm1 import decide
-        d = decide(snapshot, self.policy, self.planner.plan, self.cfg, self.vehicle, self.lag)
+        policy = self.policy if self.switch is None else _switched(self, snapshot)
+        d = decide(snapshot, policy, self.planner.plan, self.cfg, self.vehicle, self.lag)
         self.rules[d.rule] = self.rules.get(d.rule, 0) + 1
         return d.jerk
+
+
+def _st_planner(st_config):
+    from st_planner.planner import STPlanner
+    return STPlanner(st_config or default_st_config())
+
+
+def _switched(agent, snapshot: WorldSnapshot):
+    """The switch's policy for this tick (None: none fits), counted in the agent's policies_used ("none" for none)."""
+    name, policy = agent.switch.select(snapshot)
+    key = name or "none"
+    agent.policies_used[key] = agent.policies_used.get(key, 0) + 1
+    return policy
+
+
+def default_switch():
+    """The traffic switch as the graph runs it: the ddpg_policy node's installed parameter file's switch_models and
+    tolerances."""
+    from ddpg_policy.node import PolicyNodeParams
+    from ddpg_policy.switching import SwitchingPolicy
+    from merge_world.config import resolve_path
+    p = PolicyNodeParams(**{k: v for k, v in _installed_params("ddpg_policy").items() if k.startswith("switch_")})
+    return SwitchingPolicy([resolve_path(d, "ddpg_policy.switch_models") for d in p.switch_models], p.switch_params())
 
 
 def default_model_dir(trained_on: str):
@@ -129,14 +167,18 @@ def _installed_params(node: str) -> dict:
 
 
 def make_agent(name: str, **options):
-    """options: st_config, supervisor_config, model_dir (or trained_on: a traffic model whose shipped weights to use)."""
+    """options: st_config, supervisor_config, model_dir (or trained_on: a traffic model whose shipped weights to use),
+    switch (True: the traffic switch over the shipped policies instead of one policy)."""
     if name == "st":
         return STAgent(options.get("st_config"))
     if name == "gap_seeking":
         return GapSeekingAgent()
     if name in ("rl", "combined"):
-        model_dir = options.get("model_dir") or default_model_dir(options.get("trained_on") or "heavy")
+        if options.get("switch"):
+            switch, model_dir = default_switch(), None
+        else:
+            switch, model_dir = None, options.get("model_dir") or default_model_dir(options.get("trained_on") or "heavy")
         if name == "rl":
-            return RLAgent(model_dir)
-        return CombinedAgent(model_dir, options.get("st_config"), options.get("supervisor_config"))
+            return RLAgent(model_dir, switch, options.get("st_config"))
+        return CombinedAgent(model_dir, options.get("st_config"), options.get("supervisor_config"), switch)
     raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENTS)}")

@@ -20,6 +20,13 @@ from merge_world.seeds import guard_test_range
 from merge_world.provenance import provenance
 
 
+def rl_model_of(options: dict) -> str:
+    """What the JSON records as the RL policy: its folder, or the switch and the policies it chooses among."""
+    if options.get("switch"):
+        return "switch: ddpg_policy.param.yaml's switch_models"
+    return options.get("model_dir") or f"models/{options['trained_on']}"
+
+
 def main(argv=None) -> int:
     from merge_offline.agents import AGENTS
     from merge_offline.evaluation import evaluate
@@ -29,6 +36,8 @@ def main(argv=None) -> int:
                     help="'all': rl, st and combined on the same episodes (paired)")
     ap.add_argument("--model", type=Path, help="RL artefact folder (default: models/<--trained-on>)")
     ap.add_argument("--trained-on", default=None, help="traffic model whose shipped RL weights to use (default: --traffic)")
+    ap.add_argument("--switch", action="store_true", help="rl and combined: the traffic switch over the shipped "
+                    "policies (the policy of the traffic sensed each tick, ST where none fits) instead of one policy")
     ap.add_argument("--traffic", default="heavy", help="a traffic model: sumo_bridge's config/traffic_models.yaml, "
                     "or one of --traffic-file")
     ap.add_argument("--traffic-file", type=Path, help="your traffic models (the shipped file's format), added to the "
@@ -42,6 +51,8 @@ def main(argv=None) -> int:
     ap.add_argument("--address", help="Ray cluster address (with --backend ray); default: a local Ray instance")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
+    if a.switch and (a.model or a.trained_on):
+        ap.error("--switch chooses among the shipped policies: not with --model or --trained-on")
     guard_test_range("evaluate", a.seed, a.episodes, decides=False)
     from merge_world.config import ConfigError
     from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models, traffic_model
@@ -60,6 +71,8 @@ def main(argv=None) -> int:
     options = {"trained_on": a.trained_on or a.traffic}
     if a.model:
         options["model_dir"] = str(a.model)
+    if a.switch:
+        options = {"switch": True}
     docs = []
     for agent in (("rl", "st", "combined") if a.agent == "all" else (a.agent,)):
         t0 = time.perf_counter()
@@ -77,7 +90,7 @@ def main(argv=None) -> int:
         print(f"  wall {wall:.1f} s ({a.episodes / wall:.1f} episodes/s with {a.workers} workers)")
         docs.append({"agent": agent, "traffic": a.traffic, "sensor": a.sensor or "perfect", "episodes": a.episodes,
                      "seed": a.seed,
-                     "rl_model": options.get("model_dir") or f"models/{options['trained_on']}" if agent != "st" else None,
+                     "rl_model": rl_model_of(options) if agent != "st" else None,
                      "workers": a.workers, "wall_s": wall, "code_revision": prov["code_revision"],
                      "provenance": prov, **s,
                      "per_episode": results})

@@ -156,6 +156,7 @@ def main(argv=None) -> int:
 
     export_artefact(model, run_dir / "artefact", meta={
         "algorithm": cfg.algorithm, "traffic_model": cfg.traffic, "seed": cfg.seed,
+        "traffic_signature": traffic_model(cfg.traffic).signature(),
         "steps_trained": model.num_timesteps, "train_config": cfg.as_dict(),
         "observation_spec": env.unwrapped.obs_spec, "final_eval": final})
     plot_learning_curve(run_dir, run_dir / "learning_curve.png",

@@ -26,7 +26,7 @@ from .summary import OUTCOME_ORDER, PAIRED_METRICS, GroupSummary, PairedDifferen
 DPI = 100
 CONTROLLER_COLORS = {"rl": "tab:orange", "st": "tab:blue", "fallback": "tab:red"}
 # Algorithm 1's rules in its order, then the pass-through and missing-input reasons
-RULE_ORDER = ("rl_safe", "rl_rollout_unsafe", "rl_rollout_discourteous", "rl_terminal_unsafe", "rl_standing_still",
+RULE_ORDER = ("rl_safe", "rl_unavailable", "rl_rollout_unsafe", "rl_rollout_discourteous", "rl_terminal_unsafe", "rl_standing_still",
               "rl_too_slow", "st_strictly_better", "rl_terminal_unanswered", "rl_missing", "st_missing", "st_only", "rl_only",
               "bridge_fallback", NO_DECISION)
 _PALETTE = plt.get_cmap("tab20").colors

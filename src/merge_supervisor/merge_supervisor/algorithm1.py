@@ -24,6 +24,10 @@ of the shared vehicle model; a car beside the ego imposes an infinite one) is no
 ("rl_rollout_discourteous"), checked after safety. IsUnsafe and the terminal clearance stay the paper's: every car,
 followers included, none of which f-hat makes react.
 
+Traffic sensing (an extension): the agent may switch between policies trained on different traffic
+(merge_world.traffic_sensing); when none fits the traffic sensed, there is no policy to supervise -> ST
+("rl_unavailable"; in the graph, an RL plan that declares itself infeasible).
+
 IsUnsafe(d_min, x): some car on the ego's route is closer than d_min, measured centre to centre for full-length cars:
 the route bumper gap (world.route_gap) < d_min - (L_ego + L_car) / 2. With 5 m cars and d_min = 5.1 this is a bumper
 gap below 0.1 m, as in the paper. The steps are split (rollout_check / terminal_check / compare) so the node can run
@@ -43,6 +47,9 @@ from merge_world.config import check, from_dict
 from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
 from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
+
+
+RL_UNAVAILABLE = "rl_unavailable"   # the rule when there is no policy to supervise (traffic sensing)
 
 
 @dataclass(frozen=True)
@@ -234,13 +241,17 @@ def controller_of(rule: str) -> str:
     return "rl" if rule == "rl_safe" else "st"
 
 
-def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], st_plan_from: Callable[[WorldSnapshot], object],
+def decide(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float] | None, st_plan_from: Callable[[WorldSnapshot], object],
            cfg: SupervisorConfig = SupervisorConfig(), model=None, lag: ProgressLag | None = None) -> Decision:
-    """Algorithm 1 in one process: ``policy(x) -> jerk``, ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command);
+    """Algorithm 1 in one process: ``policy(x) -> jerk`` (None: no policy fits the traffic, ST alone), ``st_plan_from(x) -> Plan`` (t, s, j, feasible, jerk_command);
     ``model``: the vehicle model (default the paper's); ``lag``: the episode's ProgressLag (the liveness rule; None:
     a lag of 0 every tick). The planner plans from x_n (a safe rollout only), then from x_0."""
     t0 = time.perf_counter()
     validate_snapshot(x0)   # once: the planner does not check it again, nor the rollout's states built from it
+    if policy is None:      # no policy for this traffic: ST alone
+        st0 = st_plan_from(x0)
+        return Decision("st", RL_UNAVAILABLE, float(st0.jerk_command), st_plan=st0,
+                        decision_time=time.perf_counter() - t0)
     rollout = states, commands, _, unsafe, discourteous = rollout_check(x0, policy, cfg, model=model)
     prediction = model.prediction if model is not None else PredictionParams()
     terminal_ok = None if unsafe is not None or discourteous is not None else \

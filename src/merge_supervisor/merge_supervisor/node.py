@@ -11,7 +11,9 @@ Only plans that answer a pending (episode, tick) are used; a plan that overtakes
 (the planners can get the state first). Every tick of every stream the world input follows is decided on its own
 (a writer beside the bridge cannot displace the bridge's tick); a newer tick of the same stream supersedes an
 undecided older one. Fallbacks, each counted and reported in the decision's
-rule: no RL plan by ``input_deadline`` -> the ST plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
+rule: an RL plan marked infeasible (the policy node's traffic switch has no policy for the traffic sensed) -> the
+ST plan ("rl_unavailable"; in mode rl too, where an ST planner runs); no RL plan by ``input_deadline`` -> the ST
+plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
 -fallback_decel ("st_missing"); the terminal-state service unanswered by the deadline -> treated as unsafe -> ST
 ("rl_terminal_unanswered"); an infeasible ST plan is still the ST plan (it is the planner's safe braking profile).
 mode "st" / "rl" passes one planner's command through the same checks of tick and freshness (the agents alone).
@@ -38,7 +40,7 @@ from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROU
 from merge_world.vehicle import load_vehicle_model
 from rclpy.node import Node
 
-from .algorithm1 import ProgressLag, Rollout, config_from_params, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
+from .algorithm1 import RL_UNAVAILABLE, ProgressLag, Rollout, config_from_params, controller_of, plan_min_centre_clearance, rollout_check, rule_of, \
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
@@ -262,6 +264,10 @@ class MergeSupervisor(Node):
         if self.p.mode == "st":
             if c.st is not None:
                 self.publish(c, c.st.jerk_command, "st", "st_only")
+            return
+        if c.rl is not None and not c.rl.feasible:   # the policy node has no policy for this traffic: ST alone
+            if c.st is not None:
+                self.publish(c, c.st.jerk_command, "st", RL_UNAVAILABLE)
             return
         if self.p.mode == "rl":
             if c.rl is not None:

@@ -48,6 +48,8 @@ def run_episode(sim: MergeSimulation, agent: Agent, traffic: str, seed: int, tra
     out["agent"] = agent.name
     if isinstance(getattr(agent, "rules", None), dict):   # Algorithm 1: how many ticks each rule decided
         out["rules"] = dict(sorted(agent.rules.items()))
+    if getattr(agent, "switch", None) is not None:   # the traffic switch: how many ticks each policy drove
+        out["policies"] = dict(sorted(agent.policies_used.items()))
     if reward_weights is not None:
         out["return"] = ret
     return out

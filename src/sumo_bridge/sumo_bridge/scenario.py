@@ -82,6 +82,11 @@ class TrafficModel:
         check(self.speed * (1 + 3 * self.driver.speed_dev) <= 30,
               f"speed * (1 + 3 speed_dev) must be <= 30 m/s, the road's limit ({self.name})")
 
+    def signature(self) -> dict:
+        """What a policy trained on this model records of it for the traffic switch (merge_world.traffic_sensing):
+        the speed and headway range the ego can sense; the driver is not sensed."""
+        return {"speed": self.speed, "headway_min": self.headway_min, "headway_max": self.headway_max}
+
 
 @dataclass(frozen=True)
 class EgoParams:

@@ -1,0 +1,166 @@
+"""The traffic switch's estimate and choice (merge_world.traffic_sensing) on constructed world states, the shipped
+policies behind it (ddpg_policy.switching), and the switched agents in whole episodes."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import shutil
+
+import pytest
+
+from merge_world.config import ConfigError
+from merge_world.scenes import make_snapshot
+from merge_world.traffic_sensing import (PolicySwitch, SwitchParams, TrafficEstimate, TrafficSignature,
+                                         choose_policy, fit_distance)
+
+SHIPPED = {"heavy": TrafficSignature(7.0, 1.2, 2.0), "medium": TrafficSignature(7.0, 1.8, 2.6),
+           "low": TrafficSignature(7.0, 2.4, 3.2), "moderate": TrafficSignature(11.0, 1.2, 2.0),
+           "fast": TrafficSignature(15.0, 1.2, 2.0)}
+
+
+def platoon_state(speed: float, headway: float, n: int = 12, tick: int = 0, episode: int = 0):
+    """n highway cars at ``speed``, front to front ``headway`` seconds apart."""
+    snap = make_snapshot(ego_s=100.0, cars=[(120.0 - k * speed * headway, speed) for k in range(n)], tick=tick)
+    return dataclasses.replace(snap, episode_id=episode)
+
+
+def estimate_of(*states) -> TrafficEstimate:
+    est = TrafficEstimate()
+    for s in states:
+        est.observe(s)
+    return est
+
+
+def test_the_estimate_is_the_median_speed_and_headway_of_what_was_seen():
+    est = estimate_of(platoon_state(7.0, 1.6), platoon_state(7.0, 2.0))
+    assert len(est.speeds) == 24 and len(est.headways) == 22
+    assert est.speed == pytest.approx(7.0)
+    assert est.headway == pytest.approx(1.8)          # the median of eleven 1.6 s and eleven 2.0 s headways
+    assert math.isnan(TrafficEstimate().speed) and math.isnan(TrafficEstimate().headway)
+
+
+def test_a_queue_gives_speeds_but_no_headways():
+    est = estimate_of(platoon_state(0.5, 10.0))
+    assert len(est.speeds) == 12 and est.headways == []
+
+
+@pytest.mark.parametrize("speed, headway, chosen", [
+    (7.0, 1.6, "heavy"), (7.0, 2.2, "medium"), (7.0, 2.8, "low"), (11.0, 1.6, "moderate"), (15.0, 1.6, "fast"),
+    (6.5, 1.7, "heavy"),        # the heavy model's IDM drivers (6.5 m/s sensed on validation seeds)
+    (3.0, 2.4, None),           # a crawling queue: slower than any policy's training by far
+    (19.0, 1.55, None),         # faster than the fast model by more than its tolerance
+    (7.0, 4.0, None),           # sparser than the low model by more than the tolerance
+])
+def test_the_nearest_fitting_policy_or_none(speed, headway, chosen):
+    assert choose_policy(estimate_of(platoon_state(speed, headway)), SHIPPED) == chosen
+
+
+def test_a_policy_fits_only_within_both_tolerances():
+    p = SwitchParams(speed_tolerance=0.2, headway_tolerance=0.3)
+    heavy = SHIPPED["heavy"]
+    assert fit_distance(7.0, 1.6, heavy, p) == 0.0
+    assert fit_distance(8.4 - 1e-9, 1.6, heavy, p) == pytest.approx(1.0)     # +20% of 7 m/s: the edge
+    assert fit_distance(8.4 + 1e-6, 1.6, heavy, p) == math.inf
+    assert fit_distance(7.0, 2.3 + 1e-6, heavy, p) == math.inf                # 0.3 s beyond headway_max 2.0
+
+
+def test_no_choice_before_enough_headways():
+    few = estimate_of(platoon_state(7.0, 1.6, n=5))      # 4 headways
+    assert choose_policy(few, SHIPPED, SwitchParams(min_headways=10)) is None
+    assert choose_policy(few, SHIPPED, SwitchParams(min_headways=4)) == "heavy"
+
+
+def test_ties_go_to_the_first_name_whatever_the_catalog_order():
+    twins = {"b": TrafficSignature(7.0, 1.2, 2.0), "a": TrafficSignature(7.0, 1.2, 2.0)}
+    assert choose_policy(estimate_of(platoon_state(7.0, 1.6)), twins) == "a"
+
+
+def test_the_switch_counts_each_tick_once_and_starts_over_with_a_new_episode():
+    switch = PolicySwitch(SHIPPED)
+    assert switch.observe(platoon_state(7.0, 2.8, tick=0, episode=1)) == "low"
+    n = len(switch.estimate.headways)
+    switch.observe(platoon_state(7.0, 1.6, tick=0, episode=1))   # the same tick again (another stream): not counted
+    assert len(switch.estimate.headways) == n
+    assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=2)) == "heavy"   # a new episode: a new estimate
+    assert len(switch.estimate.headways) == n
+
+
+@pytest.mark.parametrize("bad, named", [
+    ({"speed": 7.0, "headway_min": 1.2}, "missing keys ['headway_max']"),
+    ({"speed": 7.0, "headway_min": 1.2, "headway_max": 2.0, "sigma": 0.5}, "unknown keys ['sigma']"),
+    ({"speed": float("nan"), "headway_min": 1.2, "headway_max": 2.0}, "speed must be a finite number > 0"),
+    ({"speed": 7.0, "headway_min": 2.5, "headway_max": 2.0}, "headway_min 2.5 > headway_max 2.0"),
+])
+def test_a_bad_signature_is_refused_with_the_field_named(bad, named):
+    with pytest.raises(ConfigError, match=named.replace("[", r"\[").replace("]", r"\]")):
+        TrafficSignature.from_dict(bad)
+
+
+def test_switch_params_are_validated():
+    for bad in ({"speed_tolerance": 0.0}, {"speed_tolerance": 1.5}, {"headway_tolerance": -1.0},
+                {"min_headways": 0}):
+        with pytest.raises(ConfigError):
+            SwitchParams(**bad)
+
+
+# ---------------------------------------------------------------------------------------------- the artefacts
+def test_the_shipped_policies_record_their_training_traffic():
+    from merge_offline.agents import default_model_dir
+    from sumo_bridge.scenario import traffic_model
+    from ddpg_policy.switching import SwitchingPolicy
+    names = ("heavy", "medium", "low", "moderate", "fast")
+    sp = SwitchingPolicy([default_model_dir(n) for n in names])
+    assert sorted(sp.policies) == sorted(names)
+    for n in names:   # the signature the switch reads is the traffic model's, as training writes it
+        assert sp.switch.catalog[n].as_dict() == traffic_model(n).signature()
+
+
+def test_an_artefact_without_a_signature_or_with_a_duplicate_traffic_is_refused(tmp_path):
+    from ddpg_policy.artefact import ArtefactError
+    from ddpg_policy.switching import SwitchingPolicy
+    from merge_offline.agents import default_model_dir
+    plain = tmp_path / "plain"
+    shutil.copytree(default_model_dir("heavy"), plain)
+    meta = json.loads((plain / "metadata.json").read_text())
+    del meta["traffic_signature"]
+    (plain / "metadata.json").write_text(json.dumps(meta))
+    with pytest.raises(ArtefactError, match="has no traffic_signature"):
+        SwitchingPolicy([plain])
+    with pytest.raises(ArtefactError, match="names another switched policy's traffic"):
+        SwitchingPolicy([default_model_dir("heavy"), default_model_dir("heavy")])
+
+
+# ---------------------------------------------------------------------------------------------- whole episodes
+@pytest.fixture(scope="module")
+def sim():
+    from sumo_bridge.scenario import load_traffic_models
+    from sumo_bridge.simulation import MergeSimulation
+    from merge_world.config import share_file
+    s = MergeSimulation(traffic_models=load_traffic_models(
+        extra=share_file("sumo_bridge", "config/traffic_models_unseen.yaml")))
+    yield s
+    s.close()
+
+
+def test_in_traffic_no_policy_fits_the_switched_combined_agent_is_st_alone(sim):
+    from merge_offline.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    seed = 10_700_000
+    switched = run_episode(sim, make_agent("combined", switch=True), "dense_fast", seed)
+    st = run_episode(sim, make_agent("st"), "dense_fast", seed)
+    assert set(switched["policies"]) == {"none"} and set(switched["rules"]) == {"rl_unavailable"}
+    for k in ("outcome", "ticks", "mean_abs_jerk", "time_to_merge", "min_gap"):
+        assert switched[k] == st[k] or (math.isnan(switched[k]) and math.isnan(st[k])), k
+
+
+@pytest.mark.parametrize("agent", ["rl", "combined"])
+def test_in_a_training_traffic_the_switched_agent_drives_its_policy(sim, agent):
+    from merge_offline.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    seed = 10_700_001
+    switched = run_episode(sim, make_agent(agent, switch=True), "low", seed)
+    single = run_episode(sim, make_agent(agent, trained_on="low"), "low", seed)
+    assert set(switched["policies"]) == {"low"}
+    for k in ("outcome", "ticks", "mean_abs_jerk", "time_to_merge"):
+        assert switched[k] == single[k], k
