@@ -1,13 +1,17 @@
 """An extension of the paper against the paper, per traffic model, paired on the same seeds: what it costs and what
 it buys in time to merge, jerk and the braking a merge imposes on the highway cars behind the ego.
 
-    merge_tradeoff --extension courtesy|liveness [--traffic heavy,medium,low,moderate,fast] [--traffic-file F]
+    merge_tradeoff --extension courtesy|liveness|switch [--traffic T1,T2,..] [--traffic-file F]
                    [--episodes 200] [--seed 10000000] [--workers 2] [--json J] [--markdown M]
 
 - courtesy: the paper's ST planner and Algorithm 1 beside their courtesy extension (the installed st_planner and
   merge_supervisor parameter files with ``courtesy`` on; docs/courtesy.md);
 - liveness: ST, the paper's Algorithm 1 and Algorithm 1 with its liveness rule (the installed merge_supervisor
-  file with ``liveness`` on; docs/liveness.md).
+  file with ``liveness`` on; docs/liveness.md);
+- switch: the RL agent and the paper's Algorithm 1 with one policy and with the traffic switch over the shipped
+  policies (docs/traffic_switch.md), and ST; by default on Table III's out-of-distribution cells, where the one
+  policy is the cell's mismatched one (RL trained on medium on heavy and low, on moderate on slow and fast). The
+  paired rows add the crash-rate difference.
 
 Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
 (merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
@@ -66,24 +70,67 @@ def liveness_variants():
 
 
 LIVENESS_PAIRS = (("combined (paper)", "st"), ("combined (liveness)", "st"), ("combined (liveness)", "combined (paper)"))
-EXTENSIONS = {"courtesy": (courtesy_variants, COURTESY_PAIRS), "liveness": (liveness_variants, LIVENESS_PAIRS)}
+
+
+def switch_variants():
+    """name -> (agent, options builder): the RL agent and the paper's Algorithm 1 with one policy (the cell's
+    mismatched one) and with the traffic switch over the shipped policies, and ST."""
+    from merge_offline.agents import paper_supervisor_config
+    return {
+        "rl (one policy)": ("rl", lambda t: {"trained_on": t}),
+        "rl (switch)": ("rl", lambda t: {"switch": True}),
+        "st": ("st", lambda t: {}),
+        "combined (one policy)": ("combined", lambda t: {"trained_on": t,
+                                                         "supervisor_config": paper_supervisor_config()}),
+        "combined (switch)": ("combined", lambda t: {"switch": True, "supervisor_config": paper_supervisor_config()}),
+    }
+
+
+SWITCH_PAIRS = (("rl (switch)", "rl (one policy)"), ("combined (switch)", "combined (one policy)"),
+                ("combined (switch)", "st"))
+EXTENSIONS = {"courtesy": (courtesy_variants, COURTESY_PAIRS), "liveness": (liveness_variants, LIVENESS_PAIRS),
+              "switch": (switch_variants, SWITCH_PAIRS)}
 SHIPPED_POLICIES = TRAFFIC
+# Table III's out-of-distribution cells: the traffic and the policy trained on other traffic that it evaluates there
+MISMATCHED = {"heavy": "medium", "low": "medium", "slow": "moderate", "fast": "moderate"}
+DEFAULT_TRAFFIC = {"courtesy": TRAFFIC, "liveness": TRAFFIC, "switch": tuple(MISMATCHED)}
+
+
+def policy_of(extension: str, traffic: str, trained_on: str) -> str:
+    """The one policy a cell's one-policy agents run: for the switch, Table III's mismatched policy (--trained-on's
+    elsewhere); for the others, the policy shipped for the traffic (--trained-on's where none is)."""
+    if extension == "switch":
+        return MISMATCHED.get(traffic, trained_on)
+    return traffic if traffic in SHIPPED_POLICIES else trained_on
 
 
 def run(extension: str, traffic: list[str], episodes: int, seed: int, workers: int, trained_on: str = "heavy",
         bar=None) -> dict:
     from merge_offline.evaluation import evaluate
-    from merge_world.statistics import paired_summary
+    from merge_world.statistics import paired_rate_difference, paired_summary
     from sumo_bridge.metrics import summarize
     variants, pairs = EXTENSIONS[extension]
     out: dict = {}
     for t in traffic:
-        policy = t if t in SHIPPED_POLICIES else trained_on
+        policy = policy_of(extension, t, trained_on)
         rows = {name: evaluate(agent, t, episodes, seed, workers, options(policy), bar=bar)
                 for name, (agent, options) in variants().items()}
         out[t] = {"policy": policy, "summary": {name: summarize(r) for name, r in rows.items()},
-                  "paired": {f"{a} - {b}": paired_summary(rows[a], rows[b]) for a, b in pairs}}
+                  "paired": {f"{a} - {b}": {**paired_summary(rows[a], rows[b]),
+                                            "crashed": paired_rate_difference(rows[a], rows[b], "crashed")}
+                             for a, b in pairs},
+                  "policies": {name: policy_ticks(r) for name, r in rows.items() if any("policies" in x for x in r)}}
     return out
+
+
+def policy_ticks(rows: list[dict]) -> dict:
+    """The share of ticks each policy drove (a switched agent's "policies" counts; "none": ST alone)."""
+    total: dict = {}
+    for r in rows:
+        for name, n in r.get("policies", {}).items():
+            total[name] = total.get(name, 0) + n
+    ticks = sum(total.values())
+    return {name: n / ticks for name, n in sorted(total.items())} if ticks else {}
 
 
 def _pct(x) -> str:
@@ -104,12 +151,18 @@ def markdown(result: dict) -> str:
         for name, s in cell["summary"].items():
             lines.append(f"| {name} | " + " | ".join(_pct(s.get(k)) for k, _ in RATES)
                          + f" | {_num(s['time_to_merge'])} | {_num(s['mean_abs_jerk'], 3)} |")
-        lines += ["", "| paired (same seeds) | time to merge (s) [95% CI] | mean abs jerk [95% CI] |", "|---|---|---|"]
+        lines += ["", "| paired (same seeds) | crash rate (points) [95% CI] | time to merge (s) [95% CI] | "
+                      "mean abs jerk [95% CI] |", "|---|---|---|---|"]
         for pair, p in cell["paired"].items():
-            ttm, jerk = p["time_to_merge"], p["mean_abs_jerk"]
-            lines.append(f"| {pair} | {_num(ttm['mean'])} [{_num(ttm['ci95'][0])}, {_num(ttm['ci95'][1])}] "
-                         f"({ttm['verdict']}, n={ttm['n']}) | {_num(jerk['mean'], 3)} [{_num(jerk['ci95'][0], 3)}, "
-                         f"{_num(jerk['ci95'][1], 3)}] ({jerk['verdict']}) |")
+            ttm, jerk, crash = p["time_to_merge"], p["mean_abs_jerk"], p.get("crashed")
+            crash_text = "-" if crash is None else (f"{_pct(crash['mean'])} [{_pct(crash['ci95'][0])}, "
+                                                    f"{_pct(crash['ci95'][1])}] ({crash['verdict']})")
+            lines.append(f"| {pair} | {crash_text} | {_num(ttm['mean'])} [{_num(ttm['ci95'][0])}, "
+                         f"{_num(ttm['ci95'][1])}] ({ttm['verdict']}, n={ttm['n']}) | {_num(jerk['mean'], 3)} "
+                         f"[{_num(jerk['ci95'][0], 3)}, {_num(jerk['ci95'][1], 3)}] ({jerk['verdict']}) |")
+        for name, shares in cell.get("policies", {}).items():
+            lines.append(f"\n{name} drove with: " + ", ".join(f"{k} {100 * v:.1f}% of ticks"
+                                                            for k, v in shares.items()))
         lines.append("")
     return "\n".join(lines)
 
@@ -118,7 +171,8 @@ def main(argv=None, extension: str | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     if extension is None:
         ap.add_argument("--extension", required=True, choices=sorted(EXTENSIONS))
-    ap.add_argument("--traffic", default=",".join(TRAFFIC), help="comma-separated traffic models")
+    ap.add_argument("--traffic", default=None, help="comma-separated traffic models (default: the paper's five; "
+                    "for the switch, Table III's four out-of-distribution cells)")
     ap.add_argument("--traffic-file", type=Path, help="your traffic models, added to the shipped ones")
     ap.add_argument("--trained-on", default="heavy", help="the policy for a traffic model with none shipped")
     ap.add_argument("--episodes", type=at_least(1), default=200)
@@ -137,7 +191,7 @@ def main(argv=None, extension: str | None = None) -> int:
     from merge_world.provenance import provenance
     from sumo_bridge.scenario import load_traffic_models
     made = provenance()   # before any output is written: the revision of the code, not of a tree it made dirty
-    traffic = [t.strip() for t in a.traffic.split(",") if t.strip()]
+    traffic = [t.strip() for t in (a.traffic or ",".join(DEFAULT_TRAFFIC[extension])).split(",") if t.strip()]
     try:
         if a.traffic_file:
             os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it

@@ -74,6 +74,16 @@ def paired_summary(rows: list[dict], baseline: list[dict]) -> dict:
     return out
 
 
+def paired_rate_difference(rows: list[dict], baseline: list[dict], outcome: str = "crashed") -> dict:
+    """The difference of two agents' rates of an ``outcome`` on the seeds both ran, per episode (1, 0 or -1), with
+    a paired 95% interval: ``better`` / ``worse`` only where it excludes 0 (lower is better)."""
+    base = {r["seed"]: r for r in baseline}
+    d = [(r["outcome"] == outcome) - (base[r["seed"]]["outcome"] == outcome) for r in rows if r["seed"] in base]
+    mean, lo, hi = mean_interval(d)
+    verdict = "better" if hi < 0 else "worse" if lo > 0 else "no difference shown"
+    return {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict}
+
+
 def time_to_merge_where_all_merged(groups: dict[str, list[dict]]) -> dict:
     """Each agent's mean time to merge (95% interval) over the seeds that every agent of ``groups`` merged: a
     comparison that an agent's crashes or timeouts cannot flatter."""
