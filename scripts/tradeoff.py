@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""An extension of the paper (courtesy, liveness) against the paper, per traffic model: the merge_tradeoff command
+"""An extension of the paper (courtesy, liveness, the traffic switch) against the paper, per traffic model: the merge_tradeoff command
 (merge_offline.tradeoff) run from a checkout. See --help."""
 from merge_offline.tradeoff import main
 

@@ -36,7 +36,7 @@ def test_a_user_traffic_model_is_evaluated_by_the_workers(tmp_path):
 
 @pytest.mark.parametrize("text, message", [
     (SPARSE_SLOW.replace("headway_min: 3.0", "headway_min: -1.0"), "traffic_models.sparse_slow"),
-    (SPARSE_SLOW.replace("sparse_slow:", "heavy:"), "heavy are shipped models already"),
+    (SPARSE_SLOW.replace("sparse_slow:", "heavy:"), "heavy are loaded already (shipped or from another file)"),
     (SPARSE_SLOW.replace("speed: 5.0", "speeed: 5.0"), "speeed"),
 ])
 def test_a_bad_user_model_is_a_usage_error_that_names_the_file_and_the_field(tmp_path, text, message):

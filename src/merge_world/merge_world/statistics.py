@@ -63,25 +63,30 @@ def paired_diffs(rows: list[dict], baseline: list[dict], key=lambda r: r["seed"]
 
 
 def paired_summary(rows: list[dict], baseline: list[dict]) -> dict:
-    """Mean difference and its 95% interval (paired, normal approximation) per metric: ``better`` / ``worse`` only
-    where the interval excludes 0 (lower is better for both metrics), else ``no difference shown``."""
+    """Mean difference and its 95% interval (paired, normal approximation) per metric, with its ``verdict``."""
     common, diffs = paired_diffs(rows, baseline)
     out: dict = {"episodes_in_common": common}
     for m, d in diffs.items():
         mean, lo, hi = mean_interval(d)
-        verdict = "better" if hi < 0 else "worse" if lo > 0 else "no difference shown"
-        out[m] = {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict}
+        out[m] = {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict(lo, hi, len(d))}
     return out
+
+
+def verdict(lo: float, hi: float, n: int) -> str:
+    """A paired difference's verdict (lower is better): ``better`` / ``worse`` only where its 95% interval excludes
+    0, and never from a single pair (whose interval is a point)."""
+    if n < 2:
+        return "no difference shown"
+    return "better" if hi < 0 else "worse" if lo > 0 else "no difference shown"
 
 
 def paired_rate_difference(rows: list[dict], baseline: list[dict], outcome: str = "crashed") -> dict:
     """The difference of two agents' rates of an ``outcome`` on the seeds both ran, per episode (1, 0 or -1), with
-    a paired 95% interval: ``better`` / ``worse`` only where it excludes 0 (lower is better)."""
+    a paired 95% interval and its ``verdict`` (lower is better)."""
     base = {r["seed"]: r for r in baseline}
     d = [(r["outcome"] == outcome) - (base[r["seed"]]["outcome"] == outcome) for r in rows if r["seed"] in base]
     mean, lo, hi = mean_interval(d)
-    verdict = "better" if hi < 0 else "worse" if lo > 0 else "no difference shown"
-    return {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict}
+    return {"mean": mean, "ci95": [lo, hi], "n": len(d), "verdict": verdict(lo, hi, len(d))}
 
 
 def time_to_merge_where_all_merged(groups: dict[str, list[dict]]) -> dict:

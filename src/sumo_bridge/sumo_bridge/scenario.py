@@ -138,17 +138,20 @@ def _read_traffic_models(path: Path) -> dict[str, TrafficModel]:
 
 def load_traffic_models(path: str | Path | None = None, extra: str | Path | None = None) -> dict[str, TrafficModel]:
     """The shipped traffic models (config/traffic_models.yaml, or ``path``) and a user's, from ``extra`` (default:
-    $MERGE_TRAFFIC_FILE): models added without editing the checkout, validated alike. A user's model may not reuse a
-    shipped name: the paper's models mean one thing in every table."""
+    $MERGE_TRAFFIC_FILE; several files separated by os.pathsep): models added without editing the checkout,
+    validated alike. An added model may not reuse a name already loaded: the paper's models mean one thing in every
+    table."""
     models = _read_traffic_models(resolve_path(path, "traffic file") if path else config_file("traffic_models.yaml"))
     extra = extra or os.environ.get(TRAFFIC_FILE_ENV) or None
-    if extra:
-        extra_path = resolve_path(extra, "traffic file")
+    for one in (str(extra).split(os.pathsep) if extra else []):
+        if not one:
+            continue
+        extra_path = resolve_path(one, "traffic file")
         mine = _read_traffic_models(extra_path)
         clash = sorted(set(mine) & set(models))
         if clash:
-            raise ConfigError(f"{extra_path}: traffic model(s) {', '.join(clash)} are shipped models already; give "
-                              f"yours other names")
+            raise ConfigError(f"{extra_path}: traffic model(s) {', '.join(clash)} are loaded already (shipped or "
+                              f"from another file); give yours other names")
         models.update(mine)
     return models
 
