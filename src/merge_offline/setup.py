@@ -24,6 +24,7 @@ setup(
         "merge_courtesy_tradeoff = merge_offline.tradeoff:courtesy_main",
         "merge_tradeoff = merge_offline.tradeoff:main",
         "merge_robustness = merge_offline.robustness:main",
+        "merge_sense_traffic = merge_offline.sense_traffic:main",
         "merge_plot_st_graph = merge_offline.plot_st_graph:main",
         "merge_bench_st = merge_offline.bench_st:main",
         "merge_bench = merge_offline.bench:main",
