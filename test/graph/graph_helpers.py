@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import rclpy
+from merge_launch.processes import die_with_launcher
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -18,6 +19,7 @@ def node_exe(package: str, executable: str) -> str:
     exe = Path(get_package_prefix(package)) / "lib" / package / executable
     assert exe.exists(), f"{exe} not built: run scripts/setup.sh"
     return str(exe)
+
 
 
 def start_node(package: str, executable: str, params: dict | None = None, params_file: str | None = None,
@@ -32,7 +34,9 @@ def start_node(package: str, executable: str, params: dict | None = None, params
     log_dir = ROOT / "log" / "test"
     log_dir.mkdir(parents=True, exist_ok=True)
     out = open(log_dir / f"{log_name or executable}.log", "w")
-    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy())
+    # a node dies with the test process, however that ends (a killed run leaves no node behind on the graph)
+    return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=os.environ.copy(),
+                            preexec_fn=die_with_launcher)
 
 
 def stop(proc: subprocess.Popen, timeout: float = 5.0) -> int:

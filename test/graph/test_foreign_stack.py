@@ -14,6 +14,7 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from merge_launch.processes import die_with_launcher
 from graph_helpers import node_exe, stop
 
 pytestmark = pytest.mark.graph
@@ -107,7 +108,7 @@ def test_nodes_answer_a_foreign_source_like_the_recorded_run(ros, foreign_env):
         for o in overrides:
             cmd += ["-p", o]
         return subprocess.Popen(cmd, cwd=work, env=env, stdout=open(work / f"{exe}.log", "w"),
-                                stderr=subprocess.STDOUT)
+                                stderr=subprocess.STDOUT, preexec_fn=die_with_launcher)
 
     procs = [node("st_planner", "st_planner_node", "st_planner.param.yaml"),
              node("ddpg_policy", "ddpg_policy_node", "ddpg_policy.param.yaml"),   # the shipped heavy model
