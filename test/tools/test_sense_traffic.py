@@ -4,7 +4,16 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from merge_offline.sense_traffic import main
+
+
+@pytest.fixture(autouse=True)
+def own_traffic_file_variable(monkeypatch):
+    """main() points MERGE_TRAFFIC_FILE at the IDM and unseen models for its simulation: not for later tests."""
+    from sumo_bridge.scenario import TRAFFIC_FILE_ENV
+    monkeypatch.setenv(TRAFFIC_FILE_ENV, "")
 
 
 def test_the_estimate_and_the_choice_per_traffic_model(tmp_path, capsys):
