@@ -65,7 +65,7 @@ def test_the_report_is_written_from_cached_cells_and_resumes(tmp_path, capsys):
 
 @pytest.mark.parametrize("args, named", [
     (["--sections", "traffic,weather"], "unknown section(s) weather"),
-    (["--traffic", "heavy,nosuch"], "unknown traffic model(s) nosuch"),
+    (["--traffic", "heavy,nosuch"], "unknown traffic model(s) nosuch; known: heavy"),
 ])
 def test_bad_arguments_are_usage_errors(tmp_path, capsys, args, named):
     assert robustness(tmp_path, *args) == 2

@@ -42,7 +42,6 @@ from merge_world.cli import at_least
 from merge_world.seeds import TEST, guard_test_range
 
 PAPER_TRAFFIC = ("heavy", "medium", "low", "moderate", "fast")
-TRAFFIC_FILES = ("traffic_models_idm.yaml", "traffic_models_unseen.yaml")   # sumo_bridge's config/, beside the shipped
 SENSORS = ("moderate", "strong")
 TRAFFIC_AGENTS = ("st", "rl", "combined (paper)", "combined (product)")
 NOISE_AGENTS = ("st", "combined (product)")
@@ -266,10 +265,10 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     guard_test_range("robustness", a.seed, a.episodes, decides=False)
     from merge_offline.paper_tables import code_hash
-    from merge_world.config import ConfigError, share_file
+    from merge_offline.traffic_catalog import select_traffic
+    from merge_world.config import ConfigError
     from merge_world.progress import progress, write_above
     from merge_world.provenance import provenance
-    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models
     made = provenance(sys.argv if argv is None else ["merge_robustness", *argv])
     sections = [s.strip() for s in a.sections.split(",") if s.strip()]
     unknown = sorted(set(sections) - {"traffic", "noise"})
@@ -278,16 +277,9 @@ def main(argv=None) -> int:
               f"noise", file=sys.stderr)
         return 2
     try:
-        os.environ[TRAFFIC_FILE_ENV] = os.pathsep.join(str(share_file("sumo_bridge", "config/" + f))
-                                                       for f in TRAFFIC_FILES)   # the workers inherit it
-        known = [m for m in load_traffic_models() if m != "slow"]   # "slow" is the heavy model under another name
+        traffic = select_traffic(a.traffic)
     except ConfigError as exc:
         print(f"robustness: {exc}", file=sys.stderr)
-        return 2
-    traffic = [t.strip() for t in a.traffic.split(",")] if a.traffic else known
-    bad = sorted(set(traffic) - set(known))
-    if bad:
-        print(f"robustness: unknown traffic model(s) {', '.join(bad)}; known: {', '.join(known)}", file=sys.stderr)
         return 2
     a.cache.mkdir(parents=True, exist_ok=True)
     code = code_hash()

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
@@ -20,7 +19,6 @@ import numpy as np
 
 from merge_world.cli import at_least
 
-TRAFFIC_FILES = ("traffic_models_idm.yaml", "traffic_models_unseen.yaml")
 
 
 def sense(traffic: list[str], episodes: int, seed: int, ticks: list[int]) -> dict:
@@ -94,21 +92,14 @@ def main(argv=None) -> int:
             raise ValueError
     except ValueError:
         ap.error(f"--ticks: expected comma-separated ticks >= 0, got {a.ticks!r}")
-    from merge_world.config import ConfigError, share_file
+    from merge_offline.traffic_catalog import select_traffic
+    from merge_world.config import ConfigError
     from merge_world.provenance import provenance
-    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models
     made = provenance(sys.argv if argv is None else ["merge_sense_traffic", *argv])
     try:
-        os.environ[TRAFFIC_FILE_ENV] = os.pathsep.join(str(share_file("sumo_bridge", "config/" + f))
-                                                       for f in TRAFFIC_FILES)
-        known = [m for m in load_traffic_models() if m != "slow"]
+        traffic = select_traffic(a.traffic)
     except ConfigError as exc:
         print(f"sense_traffic: {exc}", file=sys.stderr)
-        return 2
-    traffic = [t.strip() for t in a.traffic.split(",")] if a.traffic else known
-    bad = sorted(set(traffic) - set(known))
-    if bad:
-        print(f"sense_traffic: unknown traffic model(s) {', '.join(bad)}", file=sys.stderr)
         return 2
     result = {"provenance": made, "episodes": a.episodes, "seed": a.seed, "ticks": ticks,
               "traffic": sense(traffic, a.episodes, a.seed, ticks)}
