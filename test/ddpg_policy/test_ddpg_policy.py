@@ -193,7 +193,7 @@ def short_config(algorithm: str) -> TrainConfig:
                        batch_size=32, seed=1)
 
 
-@pytest.fixture(scope="module", params=["ddpg", "sac"])
+@pytest.fixture(scope="module", params=["ddpg", pytest.param("sac", marks=pytest.mark.slow)])
 def trained(request, tmp_path_factory):
     """A few hundred steps of SB3 training, exported; plus real observations from the env."""
     from merge_offline.training import build_model, make_env

@@ -8,7 +8,11 @@ from merge_launch import fault_scenarios as faults
 pytestmark = pytest.mark.graph
 
 
-@pytest.mark.parametrize("name", list(faults.SCENARIOS))
+FULL_ONLY = ("supervisor_lost", "rl_plan_drop", "world_delay")   # the quick suite: a lost node of each kind
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in FULL_ONLY else n
+                                  for n in faults.SCENARIOS])
 def test_fault_scenario(name, tmp_path):
     run, failures = faults.run_scenario(name, tmp_path)
     assert not failures, f"{name}: {failures}\n{run['log']}"

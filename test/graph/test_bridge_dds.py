@@ -123,7 +123,7 @@ def test_unknown_traffic_model_parameter_is_named(ros):
     assert "rush_hour" in log
 
 
-@pytest.mark.parametrize("executor", ["single", "events"])
+@pytest.mark.parametrize("executor", [pytest.param("single", marks=pytest.mark.slow), "events"])
 def test_both_executors_run_an_episode_and_exit(ros, monkeypatch, executor):
     """MERGE_ROS_EXECUTOR picks the executor: each one closes the loop and ends the process when the episodes are
     done (exit code 0); an unknown name stops start-up naming it."""

@@ -44,7 +44,7 @@ def run_graph(agent: str, traffic: str, episodes: int, seed: int, model_dir, out
     return json.loads(out.read_text())
 
 
-@pytest.mark.parametrize("agent", ["combined", "st"])
+@pytest.mark.parametrize("agent", ["combined", pytest.param("st", marks=pytest.mark.slow)])
 def test_graph_matches_in_process(agent, artefact, tmp_path):
     traffic, episodes, seed = "medium", 2, 40
     graph = run_graph(agent, traffic, episodes, seed, artefact, tmp_path / "graph.json")

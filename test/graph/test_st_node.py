@@ -86,9 +86,10 @@ def test_parameters_are_declared_read_only_with_descriptions_and_the_given_value
         assert stop(proc) == 0
 
 
-@pytest.mark.parametrize("override, named", [("rollout_tick:=3", "unknown parameter(s) rollout_tick"),
-                                             ("rollout_ticks:=0", "rollout_ticks"),
-                                             ("model_dir:=package://no_such_package/models/x", "no_such_package")])
+@pytest.mark.parametrize("override, named", [
+    ("rollout_tick:=3", "unknown parameter(s) rollout_tick"),
+    pytest.param("rollout_ticks:=0", "rollout_ticks", marks=pytest.mark.slow),
+    pytest.param("model_dir:=package://no_such_package/models/x", "no_such_package", marks=pytest.mark.slow)])
 def test_a_bad_or_unknown_parameter_stops_start_up_naming_it(override, named):
     import subprocess
 

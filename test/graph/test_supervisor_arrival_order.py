@@ -17,6 +17,7 @@ pytestmark = pytest.mark.graph
 QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
+@pytest.mark.slow
 def test_terminal_request_waits_for_a_late_service(ros):
     sim = MergeSimulation()
     snap = sim.reset("heavy", 3)

@@ -166,12 +166,14 @@ def test_metrics_recomputed_from_the_world_states_equal_the_recorded(recording):
     assert "merged/merged" in out.stdout
 
 
+@pytest.mark.slow   # test_replay_check.py holds check mode in the quick suite
 def test_check_mode_identical_with_the_recorded_parameters(recording):
     out = run_script("replay.py", recording["path"], "--check", "--limit", "60", timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "identical: 60 ticks" in out.stdout
 
 
+@pytest.mark.slow
 def test_check_mode_reports_a_changed_parameter(recording):
     out = run_script("replay.py", recording["path"], "--check", "--param", "st_planner:w5:=20.0", "--stop-at-first",
                      timeout=60)

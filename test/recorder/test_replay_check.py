@@ -1,7 +1,7 @@
 """Check mode over the whole chain: fresh planner, policy and supervisor fed a run_graph recording's world states
 answer every topic identically from tick 0 on; a changed parameter of each node is found at the right tick and
 topic; a topic that cannot be compared fails the check and is named. The start-up is where check mode was racy, so
-the unchanged chain is checked ten times (each case ten times under --full)."""
+each case runs ten times under --full (once in the quick suite)."""
 from __future__ import annotations
 
 import json
@@ -47,7 +47,7 @@ def repeats(quick: int):
         [pytest.param(i, marks=pytest.mark.slow) for i in range(quick, 10)]
 
 
-@pytest.mark.parametrize("attempt", repeats(3))
+@pytest.mark.parametrize("attempt", repeats(1))
 def test_the_unchanged_chain_is_identical_from_tick_0_every_time(chain_recording, attempt):
     """Three checks in the quick suite, ten under --full: each starts the chain afresh (discovery, JIT warm-up)."""
     out = check(chain_recording["path"], "--nodes", *CHAIN, "--limit", "6", *GENEROUS)
@@ -56,7 +56,7 @@ def test_the_unchanged_chain_is_identical_from_tick_0_every_time(chain_recording
     assert "identical: 6 ticks from episode 1 tick 0, every answer on" in out.stdout, out.stdout
 
 
-@pytest.mark.parametrize("attempt", repeats(2))
+@pytest.mark.parametrize("attempt", repeats(1))
 @pytest.mark.parametrize("nodes, param, topic", [
     (CHAIN, "st_planner:w5:=20.0", "/merge/st_plan"),
     (["ddpg_policy"], "ddpg_policy:rollout_ticks:=3", "/merge/rl_plan"),
@@ -81,7 +81,7 @@ def test_a_changed_parameter_of_each_node_is_found_at_its_tick_and_topic(chain_r
                                                                         for k in ("recorded", "new")}
 
 
-@pytest.mark.parametrize("attempt", repeats(2))
+@pytest.mark.parametrize("attempt", repeats(1))
 def test_a_topic_no_started_node_publishes_fails_the_check_by_name(chain_recording, attempt):
     out = check(chain_recording["path"], "--nodes", "st_planner", "--compare", "/merge/st_plan", "/merge/rl_plan",
                 "--limit", "3", "--start-timeout", "8")
@@ -90,7 +90,7 @@ def test_a_topic_no_started_node_publishes_fails_the_check_by_name(chain_recordi
     assert "identical" not in out.stdout
 
 
-@pytest.mark.parametrize("attempt", repeats(2))
+@pytest.mark.parametrize("attempt", repeats(1))
 def test_a_node_that_never_answers_fails_the_check_by_topic(chain_recording, attempt):
     """The policy publishes /merge/rl_plan but listens elsewhere: every tick is unanswered on that topic."""
     out = check(chain_recording["path"], "--nodes", "st_planner", "ddpg_policy", "--param",

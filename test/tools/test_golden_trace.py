@@ -20,11 +20,12 @@ def expected():
     return json.loads(TRACE.read_text())
 
 
-@pytest.fixture(scope="module")
-def actual(expected):
-    eps = expected["episodes"]
-    return golden.record(sorted({e["agent"] for e in eps}, key=golden.AGENTS.index),
-                         list(dict.fromkeys(e["traffic"] for e in eps)), list(dict.fromkeys(e["seed"] for e in eps)))
+def recorded_now(expected: dict, seeds: list[int]) -> tuple[dict, dict]:
+    """The recorded episodes of ``seeds`` and the same episodes computed now."""
+    eps = [e for e in expected["episodes"] if e["seed"] in seeds]
+    actual = golden.record(sorted({e["agent"] for e in eps}, key=golden.AGENTS.index),
+                           list(dict.fromkeys(e["traffic"] for e in eps)), seeds)
+    return {**expected, "episodes": eps}, actual
 
 
 def test_the_trace_covers_every_agent_and_traffic_model(expected):
@@ -35,8 +36,14 @@ def test_the_trace_covers_every_agent_and_traffic_model(expected):
     assert all(e["result"]["outcome"] == "merged" for e in eps)
 
 
-def test_every_tick_is_bit_identical_to_the_recorded_trace(expected, actual):
-    assert golden.differences(expected, actual) == []
+@pytest.mark.parametrize("which", ["first seed", pytest.param("second seed", marks=pytest.mark.slow)])
+def test_every_tick_is_bit_identical_to_the_recorded_trace(expected, which):
+    """Every agent and traffic model on one seed in the quick suite (20 episodes), on the other under --full."""
+    seeds = list(dict.fromkeys(e["seed"] for e in expected["episodes"]))
+    assert len(seeds) == 2
+    want, got = recorded_now(expected, seeds[:1] if which == "first seed" else seeds[1:])
+    assert len(want["episodes"]) == 20
+    assert golden.differences(want, got) == []
 
 
 def test_a_difference_is_named_with_its_episode_and_tick(expected):

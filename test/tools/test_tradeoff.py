@@ -32,7 +32,14 @@ def test_the_table_has_a_row_per_agent_and_a_paired_row_per_comparison():
                        "paired": {f"{a} - {b}": paired for a, b in PAIRS}}}
     text = markdown({"cells": cells})
     assert text.count("| 25.0 |") >= len(names) and "### heavy" in text
-    assert all(f"| {a} - {b} | -0.10 [-0.20, -0.05] (better, n=10)" in text for a, b in PAIRS), text
+    # the crash-rate column is "-" where a cell has no paired crash rates (the switch's cells have them)
+    assert all(f"| {a} - {b} | - | -0.10 [-0.20, -0.05] (better, n=10)" in text for a, b in PAIRS), text
+    crash = {"mean": -0.03, "ci95": [-0.045, -0.015], "n": 500, "verdict": "better"}
+    cells["heavy"]["paired"] = {f"{a} - {b}": {**paired, "crashed": crash} for a, b in PAIRS}
+    cells["heavy"]["policies"] = {"rl (switch)": {"heavy": 0.99, "none": 0.01}}
+    text = markdown({"cells": cells})
+    assert f"| {PAIRS[0][0]} - {PAIRS[0][1]} | -3.0 [-4.5, -1.5] (better) | -0.10" in text, text
+    assert "rl (switch) drove with: heavy 99.0% of ticks, none 1.0% of ticks" in text
     nan = {**summary, "time_to_merge": math.nan}
     assert "| - |" in markdown({"cells": {"low": {"summary": {"st (paper)": nan}, "paired": {}}}})
 
