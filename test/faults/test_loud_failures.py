@@ -130,3 +130,17 @@ def test_a_node_whose_shutdown_hangs_exits_after_its_grace_with_its_stacks_in_th
             proc.kill()
     assert proc.returncode == 1, (proc.returncode, err[-2000:])
     assert "shutdown_that_hangs" in err and "Timeout" in err, err[-2000:]
+
+
+def test_another_handled_signal_neither_stops_a_node_nor_arms_its_deadline():
+    """An integrator's own handler (here for SIGHUP) runs; the node goes on (the deadline is for SIGINT/SIGTERM)."""
+    code = ("import os, signal, time\n"
+            "from merge_world.ros_io import stop_on_signals\n"
+            "flag = stop_on_signals(grace_s=1.0)\n"
+            "got = []\n"
+            "signal.signal(signal.SIGHUP, lambda s, f: got.append(s))\n"
+            "os.kill(os.getpid(), signal.SIGHUP)\n"
+            "time.sleep(2.0)\n"
+            "print('stop' if flag['stop'] else 'running', len(got), flush=True)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0 and proc.stdout.split() == ["running", "1"], proc.stdout + proc.stderr

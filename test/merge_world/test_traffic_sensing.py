@@ -42,7 +42,7 @@ def test_the_estimate_is_the_median_speed_and_headway_of_what_was_seen():
 
 def test_a_queue_gives_speeds_but_no_headways():
     est = estimate_of(platoon_state(0.5, 10.0))
-    assert len(est.speeds) == 12 and est.headways == []
+    assert len(est.speeds) == 12 and len(est.headways) == 0
 
 
 @pytest.mark.parametrize("speed, headway, chosen", [
@@ -84,6 +84,39 @@ def test_the_switch_counts_each_tick_once_and_starts_over_with_a_new_episode():
     assert len(switch.estimate.headways) == n
     assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=2)) == "heavy"   # a new episode: a new estimate
     assert len(switch.estimate.headways) == n
+
+
+def test_a_writer_beside_the_bridge_moves_only_its_own_streams_choice():
+    switch = PolicySwitch(SHIPPED)
+    for t in range(3):
+        assert switch.observe(platoon_state(7.0, 1.6, tick=t, episode=1)) == "heavy"
+    # another writer: a jump to tick 1000 of the same episode, then its continuation, with fast traffic
+    assert switch.observe(platoon_state(15.0, 1.6, tick=1000, episode=1)) == "fast"
+    assert switch.observe(platoon_state(15.0, 1.6, tick=1001, episode=1)) == "fast"
+    # and a new episode id at every tick of its own (which would reset one shared estimate each time)
+    for k in range(3):
+        switch.observe(platoon_state(3.0, 2.5, tick=0, episode=100 + k))
+    # the bridge's stream goes on with its own estimate, a lost tick (4) included
+    assert switch.observe(platoon_state(7.0, 1.6, tick=3, episode=1)) == "heavy"
+    assert switch.observe(platoon_state(7.0, 1.6, tick=5, episode=1)) == "heavy"
+    assert len(switch.estimate.headways) == 5 * 11
+
+
+def test_bad_samples_are_skipped_and_unsorted_cars_are_sorted():
+    snap = platoon_state(7.0, 1.6)
+    cars = list(reversed(snap.others))                                  # not sorted by s
+    nan_car = dataclasses.replace(cars[0], id="nan", speed=float("nan"))
+    twin = dataclasses.replace(cars[1], id="twin")                      # at the same s as another car
+    est = estimate_of(dataclasses.replace(snap, others=tuple(cars + [nan_car, twin])))
+    assert len(est.speeds) == 13 and len(est.headways) == 11 and est.headway == pytest.approx(1.6)
+
+
+def test_an_estimate_keeps_the_latest_samples_only(monkeypatch):
+    from merge_world import traffic_sensing
+    monkeypatch.setattr(traffic_sensing, "MAX_SAMPLES", 30)
+    est = estimate_of(*[platoon_state(7.0, 1.6)] * 5, *[platoon_state(11.0, 2.8)] * 5)
+    assert len(est.speeds) == 30 and len(est.headways) == 30
+    assert est.speed == pytest.approx(11.0) and est.headway == pytest.approx(2.8)
 
 
 @pytest.mark.parametrize("bad, named", [
@@ -141,6 +174,16 @@ def sim():
         extra=share_file("sumo_bridge", "config/traffic_models_unseen.yaml")))
     yield s
     s.close()
+
+
+def test_in_traffic_no_policy_fits_the_switched_rl_agent_brakes_as_the_graphs_does(sim):
+    """The graph's rl agent has no ST planner beside the policy: where no policy fits, its supervisor brakes."""
+    from merge_offline.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    trace = []
+    switched = run_episode(sim, make_agent("rl", switch=True), "crawl", 10_700_000, trace=trace)
+    assert set(switched["policies"]) == {"none"}
+    assert all(j <= 0.0 for _, j in trace[:10]) and min(j for _, j in trace) < 0.0
 
 
 def test_in_traffic_no_policy_fits_the_switched_combined_agent_is_st_alone(sim):

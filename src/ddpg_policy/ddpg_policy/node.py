@@ -20,7 +20,7 @@ from merge_world.guard import Drops
 from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
     speed_profile_msg, subscribe_when_connected, answer_qos, input_qos
 from merge_world.rollout import policy_rollout
-from merge_world.traffic_sensing import SwitchParams
+from merge_world.traffic_sensing import NO_POLICY_REASON, SwitchParams
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
@@ -39,10 +39,10 @@ class PolicyNodeParams:
                                 "is then unused); none fits -> a plan marked infeasible (rl_unavailable)")
     switch_models: list[str] = param(None, "the artefact folders the switch chooses among (each names its training "
                                            "traffic in metadata.json)", default_factory=list)
-    switch_speed_tolerance: float = param(SwitchParams.speed_tolerance, "relative: a policy fits sensed speeds "
-                                          "within this share of its training speed", range=(0.0, 1.0))
-    switch_headway_tolerance: float = param(SwitchParams.headway_tolerance, "s: a policy fits sensed headways this "
-                                            "far beyond its training range")
+    switch_speed_tolerance: float = param(SwitchParams.speed_tolerance, "relative, in (0, 1]: a policy fits sensed "
+                                          "speeds within this share of its training speed", range=(0.0, 1.0))
+    switch_headway_tolerance: float = param(SwitchParams.headway_tolerance, "s, > 0: a policy fits sensed headways "
+                                            "this far beyond its training range", range=(0.0, 10.0))
     switch_min_headways: int = param(SwitchParams.min_headways, "headway samples before any policy is chosen",
                                      range=(1, 100000))
     rollout_ticks: int = param(5, "n of Algorithm 1: the planned trajectory's length in ticks", range=(1, 1000))
@@ -56,6 +56,12 @@ class PolicyNodeParams:
     def __post_init__(self) -> None:
         check(1 <= self.rollout_ticks <= 1000, "rollout_ticks must be in [1, 1000]")
         check(not self.switch or len(self.switch_models) > 0, "switch needs switch_models (artefact folders)")
+        check(not (self.switch and self.publish_command), "switch with publish_command: the RL agent alone has no "
+              "command where no policy fits; run the switch under the supervisor")
+        check(0 < self.switch_speed_tolerance <= 1, f"switch_speed_tolerance must be in (0, 1], got "
+                                                    f"{self.switch_speed_tolerance}")
+        check(self.switch_headway_tolerance > 0, f"switch_headway_tolerance must be > 0, got "
+                                                 f"{self.switch_headway_tolerance}")
 
     def switch_params(self) -> SwitchParams:
         return SwitchParams(self.switch_speed_tolerance, self.switch_headway_tolerance, self.switch_min_headways)
@@ -81,7 +87,8 @@ class PolicyNode(Node):
         except ArtefactError as exc:
             raise ConfigError(f"{where}: {exc}") from exc
         self.vehicle = load_vehicle_model(self.p.vehicle_model_file)
-        policy_rollout(warmup_snapshot(), self.policy, self.p.rollout_ticks, self.vehicle)  # JIT caches, first
+        for policy in (self.switch.policies.values() if self.switch is not None else [self.policy]):
+            policy_rollout(warmup_snapshot(), policy, self.p.rollout_ticks, self.vehicle)  # JIT caches, first calls
         self.route = RouteInput(self, self.p.route_topic)
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, answer_qos())
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos()) \
@@ -111,8 +118,8 @@ class PolicyNode(Node):
         if policy is None:   # no policy fits the traffic sensed: a plan that says so, for the supervisor to run ST
             est = self.switch.switch.estimate
             traj.feasible = False
-            traj.reason = (f"rl_unavailable: no policy fits the traffic sensed (speed {est.speed:.1f} m/s, headway "
-                           f"{est.headway:.2f} s, {len(est.headways)} headways)")
+            traj.reason = (f"{NO_POLICY_REASON}: no policy fits the traffic sensed (speed {est.speed:.1f} m/s, "
+                           f"headway {est.headway:.2f} s, {len(est.headways)} headways)")
         planner = "rl" if name is None else f"rl:{name}"
         self.plan_pub.publish(speed_profile_msg(msg.header, msg.episode_id, msg.tick, planner, traj))
         if policy is None:

@@ -115,10 +115,10 @@ def parse_args(argv=None) -> argparse.Namespace:
 def check_traffic(args) -> None:
     """The traffic model must exist (in the shipped file or --traffic-file) before the graph starts; the nodes
     inherit --traffic-file through the environment (the bridge reads it)."""
-    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models, traffic_model
-    if args.traffic_file:
-        os.environ[TRAFFIC_FILE_ENV] = str(args.traffic_file.absolute())
+    from sumo_bridge.scenario import export_traffic_file, load_traffic_models, traffic_model
     try:
+        if args.traffic_file:
+            export_traffic_file(args.traffic_file)   # the nodes inherit it
         traffic_model(args.traffic, load_traffic_models())
     except ConfigError as exc:
         raise ValueError(str(exc)) from None

@@ -38,15 +38,17 @@ class STAgent:
 
 class RLAgent:
     """The DDPG policy alone (the paper's 'RL' column): jerk = pi(observation). With a ``switch``
-    (ddpg_policy.switching.SwitchingPolicy), the policy of the traffic sensed, and the ST planner's command on ticks
-    where none fits."""
+    (ddpg_policy.switching.SwitchingPolicy), the policy of the traffic sensed; on ticks where none fits, the graph's
+    rl agent (no ST planner beside the policy) brakes within the limits towards the supervisor's fallback_decel, and
+    so does this agent."""
     name = "rl"
 
-    def __init__(self, model_dir=None, switch=None, st_config=None):
+    def __init__(self, model_dir=None, switch=None):
         from ddpg_policy.artefact import load_policy
         self.switch = switch
         self.policy = load_policy(model_dir) if switch is None else None
-        self.planner = _st_planner(st_config) if switch is not None else None
+        self.vehicle = load_vehicle_model()
+        self.fallback_decel = float(_installed_params("merge_supervisor")["fallback_decel"])
         self.policies_used: dict[str, int] = {}
 
     def reset(self) -> None:
@@ -58,7 +60,10 @@ class RLAgent:
         if self.switch is None:
             return self.policy(snapshot)
         policy = _switched(self, snapshot)
-        return policy(snapshot) if policy is not None else self.planner.plan(snapshot).jerk_command
+        if policy is not None:
+            return policy(snapshot)
+        from merge_world.kinematics import braking_jerk
+        return braking_jerk(snapshot.ego.accel, self.fallback_decel, snapshot.dt, self.vehicle.limits)
 
 
 class CombinedAgent:
@@ -106,14 +111,22 @@ def _switched(agent, snapshot: WorldSnapshot):
     return policy
 
 
+def _switch_params():
+    from ddpg_policy.node import PolicyNodeParams
+    return PolicyNodeParams(**{k: v for k, v in _installed_params("ddpg_policy").items() if k.startswith("switch_")})
+
+
+def default_switch_dirs() -> list:
+    """The artefact folders of the installed ddpg_policy parameter file's switch_models."""
+    from merge_world.config import resolve_path
+    return [resolve_path(d, "ddpg_policy.switch_models") for d in _switch_params().switch_models]
+
+
 def default_switch():
     """The traffic switch as the graph runs it: the ddpg_policy node's installed parameter file's switch_models and
     tolerances."""
-    from ddpg_policy.node import PolicyNodeParams
     from ddpg_policy.switching import SwitchingPolicy
-    from merge_world.config import resolve_path
-    p = PolicyNodeParams(**{k: v for k, v in _installed_params("ddpg_policy").items() if k.startswith("switch_")})
-    return SwitchingPolicy([resolve_path(d, "ddpg_policy.switch_models") for d in p.switch_models], p.switch_params())
+    return SwitchingPolicy(default_switch_dirs(), _switch_params().switch_params())
 
 
 def default_model_dir(trained_on: str):
@@ -179,6 +192,6 @@ def make_agent(name: str, **options):
         else:
             switch, model_dir = None, options.get("model_dir") or default_model_dir(options.get("trained_on") or "heavy")
         if name == "rl":
-            return RLAgent(model_dir, switch, options.get("st_config"))
+            return RLAgent(model_dir, switch)
         return CombinedAgent(model_dir, options.get("st_config"), options.get("supervisor_config"), switch)
     raise ValueError(f"unknown agent {name!r}; known: {', '.join(AGENTS)}")

@@ -55,10 +55,10 @@ def main(argv=None) -> int:
         ap.error("--switch chooses among the shipped policies: not with --model or --trained-on")
     guard_test_range("evaluate", a.seed, a.episodes, decides=False)
     from merge_world.config import ConfigError
-    from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models, traffic_model
+    from sumo_bridge.scenario import export_traffic_file, load_traffic_models, traffic_model
     try:   # here, before any worker: a bad model's error is this command's, with the file and field named
         if a.traffic_file:
-            os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it
+            export_traffic_file(a.traffic_file)   # the workers inherit it
         traffic_model(a.traffic, load_traffic_models())
         if a.sensor:
             from sumo_bridge.sensor import SENSOR_ENV, sensor_model

@@ -102,20 +102,28 @@ def _digest(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
+def artefact_hash(folder) -> str:
+    """sha256 of a policy artefact's actor and metadata (its traffic signature decides the switch's choice)."""
+    h = hashlib.sha256()
+    for name in ("actor.pt", "metadata.json"):
+        h.update((Path(folder) / name).read_bytes())
+    return h.hexdigest()[:12]
+
+
 def cell_key(cell: Cell, code: str, episodes: int, seed: int) -> str:
-    """What decides a cell's result: its agent's configuration and policies (sha256 of the actors), the code of the
-    agents' packages, the episodes and the seed. A changed default, a re-trained model or changed code is evaluated
+    """What decides a cell's result: its agent's configuration and policies (sha256 of each artefact's actor and
+    metadata, the switch's as the installed parameter file lists them), the code of the agents' packages, the
+    episodes and the seed. A changed default, a re-trained model or changed code is evaluated
     afresh, never served from an old cell."""
-    from merge_offline.agents import default_st_config
-    from merge_offline.paper_tables import model_hash
+    from merge_offline.agents import default_model_dir, default_st_config, default_switch_dirs
     name, options = agent_of(cell.agent, policy_for(cell.traffic))
     config = {k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v for k, v in options.items()}
     if name != "rl" and "st_config" not in config:
         config["st_config"] = dataclasses.asdict(dataclasses.replace(default_st_config(), warmup=False))
     if options.get("switch"):
-        config["switch_models"] = {m: model_hash(m) for m in PAPER_TRAFFIC}
+        config["switch_models"] = [artefact_hash(d) for d in default_switch_dirs()]
     elif name != "st":
-        config["weights"] = model_hash(options["trained_on"])
+        config["weights"] = artefact_hash(default_model_dir(options["trained_on"]))
     return _digest({"cell": dataclasses.asdict(cell), "agent": name, "config": config, "code": code,
                     "episodes": episodes, "seed": seed})
 

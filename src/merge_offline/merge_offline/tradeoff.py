@@ -9,7 +9,7 @@ it buys in time to merge, jerk and the braking a merge imposes on the highway ca
 - liveness: ST, the paper's Algorithm 1 and Algorithm 1 with its liveness rule (the installed merge_supervisor
   file with ``liveness`` on; docs/liveness.md);
 - switch: the RL agent and the paper's Algorithm 1 with one policy and with the traffic switch over the shipped
-  policies (docs/traffic_switch.md), and ST; by default on Table III's out-of-distribution cells, where the one
+  policies (docs/traffic_switch.md; where none fits, the RL agent brakes and Algorithm 1 runs ST), and ST; by default on Table III's out-of-distribution cells, where the one
   policy is the cell's mismatched one (RL trained on medium on heavy and low, on moderate on slow and fast). The
   paired rows add the crash-rate difference.
 
@@ -186,7 +186,7 @@ def main(argv=None, extension: str | None = None) -> int:
     guard_test_range(tool, a.seed, a.episodes, decides=True)   # the extension's settings are chosen here
     import os
     from merge_world.config import ConfigError
-    from sumo_bridge.scenario import TRAFFIC_FILE_ENV
+    from sumo_bridge.scenario import export_traffic_file
     from merge_world.progress import progress
     from merge_world.provenance import provenance
     from sumo_bridge.scenario import load_traffic_models
@@ -194,7 +194,7 @@ def main(argv=None, extension: str | None = None) -> int:
     traffic = [t.strip() for t in (a.traffic or ",".join(DEFAULT_TRAFFIC[extension])).split(",") if t.strip()]
     try:
         if a.traffic_file:
-            os.environ[TRAFFIC_FILE_ENV] = str(a.traffic_file.absolute())   # the workers inherit it
+            export_traffic_file(a.traffic_file)   # the workers inherit it
         known = load_traffic_models()
     except ConfigError as exc:
         print(f"{tool}: {exc}", file=sys.stderr)

@@ -12,12 +12,13 @@ EXTRA_FILES = ("traffic_models_idm.yaml", "traffic_models_unseen.yaml")   # besi
 
 def select_traffic(selection: str | None) -> list[str]:
     """The comma-separated ``selection`` of the project's traffic models (None: every one; "slow", the heavy model's
-    other name, only when asked for). Points MERGE_TRAFFIC_FILE at the extra files, so that this process's
-    simulations and the evaluation workers it starts know them. ConfigError names an unknown model."""
+    other name, only when asked for). Adds the extra files to MERGE_TRAFFIC_FILE (a user's files there stay), so
+    that this process's simulations and the evaluation workers it starts know them. ConfigError names an unknown model."""
     from merge_world.config import share_file
     from sumo_bridge.scenario import TRAFFIC_FILE_ENV, load_traffic_models
-    os.environ[TRAFFIC_FILE_ENV] = os.pathsep.join(str(share_file("sumo_bridge", "config/" + f))
-                                                   for f in EXTRA_FILES)
+    ours = [str(share_file("sumo_bridge", "config/" + f)) for f in EXTRA_FILES]
+    users = [f for f in os.environ.get(TRAFFIC_FILE_ENV, "").split(os.pathsep) if f and f not in ours]
+    os.environ[TRAFFIC_FILE_ENV] = os.pathsep.join(ours + users)   # a user's own files stay
     models = load_traffic_models()
     if selection is None:
         return [m for m in models if m != "slow"]

@@ -566,7 +566,7 @@ def param_value(v):
             9: lambda: list(v.string_array_value)}.get(v.type, lambda: None)()
 
 
-CLOSE_GRACE_S = 30.0   # after SIGINT/SIGTERM: draining the queue and closing a long recording's file
+CLOSE_GRACE_S = 8.0   # after SIGINT/SIGTERM: draining and closing the file; below the launcher's 10 s for a recorder
 
 
 def main(args=None) -> int:

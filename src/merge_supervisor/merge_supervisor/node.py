@@ -12,8 +12,8 @@ Only plans that answer a pending (episode, tick) are used; a plan that overtakes
 (a writer beside the bridge cannot displace the bridge's tick); a newer tick of the same stream supersedes an
 undecided older one. Fallbacks, each counted and reported in the decision's
 rule: an RL plan marked infeasible (the policy node's traffic switch has no policy for the traffic sensed) -> the
-ST plan ("rl_unavailable"; in mode rl too, where an ST planner runs); no RL plan by ``input_deadline`` -> the ST
-plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
+ST plan ("rl_unavailable"; in mode rl, where no ST planner runs, the jerk-limited brake at once); no RL plan by
+``input_deadline`` -> the ST plan ("rl_missing"); no ST plan -> a jerk-limited brake towards
 -fallback_decel ("st_missing"); the terminal-state service unanswered by the deadline -> treated as unsafe -> ST
 ("rl_terminal_unanswered"); an infeasible ST plan is still the ST plan (it is the planner's safe braking profile).
 mode "st" / "rl" passes one planner's command through the same checks of tick and freshness (the agents alone).
@@ -265,8 +265,11 @@ class MergeSupervisor(Node):
             if c.st is not None:
                 self.publish(c, c.st.jerk_command, "st", "st_only")
             return
-        if c.rl is not None and not c.rl.feasible:   # the policy node has no policy for this traffic: ST alone
-            if c.st is not None:
+        if c.rl is not None and not c.rl.feasible:   # the policy node has no policy for this traffic
+            if self.p.mode == "rl":   # no ST planner runs beside the policy alone: brake within the limits, now
+                self.publish(c, braking_jerk(c.snapshot.ego.accel, self.p.fallback_decel, c.snapshot.dt,
+                                             self.vehicle.limits), "fallback", RL_UNAVAILABLE)
+            elif c.st is not None:    # ST alone
                 self.publish(c, c.st.jerk_command, "st", RL_UNAVAILABLE)
             return
         if self.p.mode == "rl":

@@ -339,23 +339,30 @@ def make_executor():
     raise ConfigError(f"{EXECUTOR_ENV} must be 'single' or 'events', got {kind!r}")
 
 
-SHUTDOWN_GRACE_S = 5.0   # a node that has not ended this long after SIGINT/SIGTERM is stuck, not shutting down
+SHUTDOWN_GRACE_S = 4.0   # below the launcher's 5 s before SIGKILL (merge_launch.processes), so the stacks get written
+_STOP_FLAG: dict | None = None   # one installation per process
 
 
 def stop_on_signals(grace_s: float = SHUTDOWN_GRACE_S) -> dict:
     """SIGINT/SIGTERM set the returned dict's "stop" instead of raising KeyboardInterrupt inside whatever callback
     runs (the EventsExecutor logs that as FATAL): the spin loop ends between callbacks and the node shuts down
-    cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO).
+    cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO). Installed once per process.
 
-    The shutdown is bounded: ``grace_s`` after the first signal, a process that has not ended writes every thread's
-    stack to stderr (its log) and exits with status 1. A node whose launcher died by kill -9 gets SIGTERM from the
-    kernel and nothing else, so nobody would kill it later. The deadline is armed from a thread woken by the signal's
-    C-level handler (signal.set_wakeup_fd), so it holds even while the main thread is inside C code and never runs
-    the Python-level handler, and faulthandler's watchdog that enforces it needs no interpreter lock."""
+    The shutdown is bounded: ``grace_s`` after the first SIGINT/SIGTERM, a process that has not ended writes every
+    thread's stack to stderr (its log) and exits with status 1. A node whose launcher died by kill -9 gets SIGTERM
+    from the kernel and nothing else, so nobody would kill it later. The deadline is armed from a thread woken by the
+    signal's C-level handler (signal.set_wakeup_fd), so it holds while the main thread waits in C code that has
+    released the interpreter lock (an executor's wait, a blocked lock) and never gets back to run the Python-level
+    handler; faulthandler's watchdog that enforces it needs no lock at all. Where a wakeup fd is set already (an
+    embedding application's event loop), it is left alone and the Python-level handler arms the deadline."""
+    global _STOP_FLAG
+    if _STOP_FLAG is not None:
+        return _STOP_FLAG
     import faulthandler
     import threading
     flag = {"stop": False}
     armed = threading.Event()
+    stopping = {int(signal.SIGINT), int(signal.SIGTERM)}
 
     def stop() -> None:
         flag["stop"] = True
@@ -369,15 +376,21 @@ def stop_on_signals(grace_s: float = SHUTDOWN_GRACE_S) -> dict:
     def watch(fd: int) -> None:
         import select
         while not armed.is_set():
-            if select.select([fd], [], [])[0] and os.read(fd, 64):
+            if select.select([fd], [], [])[0] and stopping & set(os.read(fd, 64)):
                 stop()
 
-    read_fd, write_fd = os.pipe()
-    os.set_blocking(write_fd, False)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
-    threading.Thread(target=watch, args=(read_fd,), name="shutdown-deadline", daemon=True).start()
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    previous = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    if previous != -1:
+        signal.set_wakeup_fd(previous)
+        os.close(read_fd)
+        os.close(write_fd)
+    else:
+        threading.Thread(target=watch, args=(read_fd,), name="shutdown-deadline", daemon=True).start()
+    _STOP_FLAG = flag
     return flag
 
 

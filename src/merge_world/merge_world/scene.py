@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from .traffic_sensing import NO_POLICY_REASON
+
 CAR_WIDTH, CAR_HEIGHT = 1.8, 1.5   # m: a WorldState gives the cars' lengths only
 MAX_LINE_POINTS = 2000             # a longer route or plan is drawn with every k-th point (and its last)
 MAX_BOXES = 500                    # cars beyond these (message order) are not drawn
@@ -96,11 +98,13 @@ def scene_of(world, plans: dict, path, merge_s: float | None = None, decision=No
             scene.dropped += 1
     scene.dropped += max(0, len(world.vehicles) - MAX_BOXES)
     for topic, plan in sorted(plans.items()):
-        if plan_is_current(plan, world, max_plan_age_ticks):
+        if plan_is_current(plan, world, max_plan_age_ticks) \
+                and not str(getattr(plan, "reason", "")).startswith(NO_POLICY_REASON):
             samples = _thin([float(s) for s in plan.s])
             finite = [s for s in samples if math.isfinite(s)]
             scene.dropped += len(samples) - len(finite)
-            scene.lines.append(Polyline(plan.planner, topic, [path.xy(s) for s in finite]))
+            # the planner's kind ("rl" of "rl:heavy", the switch's policy) picks the colour
+            scene.lines.append(Polyline(str(plan.planner).split(":")[0], topic, [path.xy(s) for s in finite]))
     if merge_s is not None:
         scene.merge = path.xy(float(merge_s))
     scene.label = f"ep {world.episode_id} tick {world.tick}  v {e.speed:.1f} m/s"

@@ -16,8 +16,11 @@ settles within a few ticks and then stays. The tolerances were set on validation
 """
 from __future__ import annotations
 
+import collections
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+
+import numpy as np
 
 from .config import check
 from .world import WorldSnapshot
@@ -60,27 +63,36 @@ class SwitchParams:
     min_headways: int = 10           # headway samples before any policy is trusted (until then: ST alone)
 
     def __post_init__(self) -> None:
-        check(0 < self.speed_tolerance < 1, f"speed_tolerance must be in (0, 1), got {self.speed_tolerance}")
+        check(0 < self.speed_tolerance <= 1, f"speed_tolerance must be in (0, 1], got {self.speed_tolerance}")
         check(self.headway_tolerance > 0, f"headway_tolerance must be > 0, got {self.headway_tolerance}")
         check(self.min_headways >= 1, f"min_headways must be >= 1, got {self.min_headways}")
 
 
-@dataclass
+MAX_SAMPLES = 20_000   # per estimate and kind: the latest ones (an episode of the project's models sees < 7,000)
+
+
 class TrafficEstimate:
-    """The samples of one episode; ``observe`` once per tick, ``reset`` per episode."""
-    speeds: list[float] = field(default_factory=list)
-    headways: list[float] = field(default_factory=list)
+    """The samples of one tick stream; ``observe`` once per tick. Only the latest MAX_SAMPLES of each kind are kept,
+    so a stack that never starts a new episode has a bounded estimate that follows its traffic."""
+
+    def __init__(self) -> None:
+        self.speeds: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
+        self.headways: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
 
     def reset(self) -> None:
         self.speeds.clear()
         self.headways.clear()
 
     def observe(self, snap: WorldSnapshot) -> None:
-        others = snap.others          # sorted by s (WorldSnapshot's contract)
-        for i, car in enumerate(others):
-            self.speeds.append(car.speed)
-            if i + 1 < len(others) and car.speed >= MIN_SPEED_FOR_HEADWAY:
-                self.headways.append((others[i + 1].s - car.s) / car.speed)
+        """The speeds of the cars seen and the headways of consecutive ones. A car with a non-finite position or
+        speed is skipped (the nodes' input guard drops such states; an in-process caller may not), and only
+        positive headways count (two cars at one s are no measure of a gap)."""
+        cars = sorted(((c.s, c.speed) for c in snap.others if math.isfinite(c.s) and math.isfinite(c.speed)
+                       and c.speed >= 0.0), key=lambda c: c[0])
+        for i, (s, v) in enumerate(cars):
+            self.speeds.append(v)
+            if i + 1 < len(cars) and v >= MIN_SPEED_FOR_HEADWAY and cars[i + 1][0] > s:
+                self.headways.append((cars[i + 1][0] - s) / v)
 
     @property
     def speed(self) -> float:
@@ -93,12 +105,8 @@ class TrafficEstimate:
         return _median(self.headways)
 
 
-def _median(xs: list[float]) -> float:
-    if not xs:
-        return math.nan
-    ys = sorted(xs)
-    n = len(ys)
-    return ys[n // 2] if n % 2 else 0.5 * (ys[n // 2 - 1] + ys[n // 2])
+def _median(xs) -> float:
+    return float(np.median(np.fromiter(xs, dtype=np.float64, count=len(xs)))) if len(xs) else math.nan
 
 
 def fit_distance(speed: float, headway: float, sig: TrafficSignature, params: SwitchParams) -> float:
@@ -128,26 +136,44 @@ def choose_policy(estimate: TrafficEstimate, catalog: dict[str, TrafficSignature
     return best
 
 
-class PolicySwitch:
-    """The switch of one agent: the catalog of policies' training traffic, and the estimate of the episode running.
-    ``observe`` takes each world state the agent acts on and returns the chosen name (or None); a state of an
-    episode or tick already observed is not counted again (a node can see a tick twice), a new episode id starts a
-    new estimate."""
+MAX_STREAMS = 8   # tick streams followed at once (the nodes' TickSequence follows as many)
+NO_POLICY_REASON = "rl_unavailable"   # the reason of a policy node's plan when no policy fits (not a real plan)
 
-    def __init__(self, catalog: dict[str, TrafficSignature], params: SwitchParams = SwitchParams()):
+
+class PolicySwitch:
+    """The switch of one agent: the catalog of policies' training traffic, and an estimate per tick stream.
+
+    ``observe`` takes each world state the agent acts on and returns the chosen name (or None). A state continues
+    the stream whose last tick of the same episode is the latest before it (up to ``max_gap`` ticks back: a lost
+    world state does not restart the estimate); the same tick again is not counted twice; anything else starts a
+    new stream (a new episode, a node started mid-episode, another writer). Each stream has its own estimate, so a
+    writer beside the bridge cannot poison, freeze or reset the bridge's: it moves only its own stream's choice,
+    and at most MAX_STREAMS are kept (the least recently continued go first)."""
+
+    def __init__(self, catalog: dict[str, TrafficSignature], params: SwitchParams = SwitchParams(),
+                 max_gap: int = 5):
         check(len(catalog) > 0, "the traffic switch needs at least one policy")
-        self.catalog, self.params = dict(catalog), params
-        self.estimate = TrafficEstimate()
-        self._last: tuple[int, int] | None = None
+        self.catalog, self.params, self.max_gap = dict(catalog), params, max_gap
+        self.streams: collections.OrderedDict = collections.OrderedDict()   # (episode, last tick) -> estimate
 
     def reset(self) -> None:
-        self.estimate.reset()
-        self._last = None
+        self.streams.clear()
+
+    @property
+    def estimate(self) -> TrafficEstimate:
+        """The most recently continued stream's estimate (an empty one before any)."""
+        return next(reversed(self.streams.values())) if self.streams else TrafficEstimate()
 
     def observe(self, snap: WorldSnapshot) -> str | None:
-        if self._last is None or snap.episode_id != self._last[0]:
-            self.reset()
-        if self._last is None or snap.tick > self._last[1]:
-            self.estimate.observe(snap)
-            self._last = (snap.episode_id, snap.tick)
-        return choose_policy(self.estimate, self.catalog, self.params)
+        key = (snap.episode_id, snap.tick)
+        if key in self.streams:                      # the same tick again: counted once
+            est = self.streams[key]
+            self.streams.move_to_end(key)
+        else:
+            before = [k for k in self.streams if k[0] == snap.episode_id and 0 < snap.tick - k[1] <= self.max_gap]
+            est = self.streams.pop(max(before, key=lambda k: k[1])) if before else TrafficEstimate()
+            est.observe(snap)
+            self.streams[key] = est
+            while len(self.streams) > MAX_STREAMS:
+                self.streams.popitem(last=False)
+        return choose_policy(est, self.catalog, self.params)

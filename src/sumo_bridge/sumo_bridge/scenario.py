@@ -136,16 +136,25 @@ def _read_traffic_models(path: Path) -> dict[str, TrafficModel]:
     return models
 
 
+def export_traffic_file(path) -> None:
+    """A tool's --traffic-file, for this process and the workers it starts (MERGE_TRAFFIC_FILE). ConfigError when
+    the path holds os.pathsep, which separates the variable's files."""
+    path = str(Path(path).absolute())
+    if os.pathsep in path:
+        raise ConfigError(f"--traffic-file {path}: a path with {os.pathsep!r} in it cannot be passed on "
+                          f"({TRAFFIC_FILE_ENV} separates files with it); move or link the file elsewhere")
+    os.environ[TRAFFIC_FILE_ENV] = path
+
+
 def load_traffic_models(path: str | Path | None = None, extra: str | Path | None = None) -> dict[str, TrafficModel]:
     """The shipped traffic models (config/traffic_models.yaml, or ``path``) and a user's, from ``extra`` (default:
     $MERGE_TRAFFIC_FILE; several files separated by os.pathsep): models added without editing the checkout,
     validated alike. An added model may not reuse a name already loaded: the paper's models mean one thing in every
     table."""
     models = _read_traffic_models(resolve_path(path, "traffic file") if path else config_file("traffic_models.yaml"))
-    extra = extra or os.environ.get(TRAFFIC_FILE_ENV) or None
-    for one in (str(extra).split(os.pathsep) if extra else []):
-        if not one:
-            continue
+    # a path given is one file; the environment variable may hold several, separated by os.pathsep
+    files = [str(extra)] if extra else [f for f in os.environ.get(TRAFFIC_FILE_ENV, "").split(os.pathsep) if f]
+    for one in files:
         extra_path = resolve_path(one, "traffic file")
         mine = _read_traffic_models(extra_path)
         clash = sorted(set(mine) & set(models))
