@@ -64,6 +64,7 @@ def test_graph_matches_in_process(agent, artefact, tmp_path):
             assert g["rules"] == l["rules"]
 
 
+@pytest.mark.slow   # the quick suite holds the sensor in process (test/sumo_bridge/test_sensor.py)
 def test_under_a_noisy_sensor_the_graph_sees_and_decides_what_the_in_process_agent_does(artefact, tmp_path):
     """The bridge's sensor model draws from the episode's seed: the graph's nodes are shown the same noisy world
     states as the in-process agent, decide the same, and the truth's metrics agree."""

@@ -148,7 +148,7 @@ def test_a_taken_port_is_a_usage_error_before_the_graph_starts():
     assert f"--live-view 127.0.0.1:{port}: cannot listen there" in proc.stderr and "graph:" not in proc.stdout
 
 
-@pytest.mark.slow   # the quick suite's fault cases hold a lost node that the run outlives (recorder_lost)
+@pytest.mark.slow   # the quick suite's fault cases hold a lost node that the run outlives (policy_lost)
 def test_the_live_view_dying_does_not_stop_the_run(tmp_path):
     port = free_port()
     with open(tmp_path / "run.txt", "w") as out:

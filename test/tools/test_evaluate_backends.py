@@ -5,18 +5,26 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from merge_offline.evaluation import evaluate
 
 
-def test_same_results_for_1_and_2_workers_and_on_ray():
-    args = ("st", "low", 4, 123)
-    one = evaluate(*args, workers=1)
-    two = evaluate(*args, workers=2)
-    on_ray = evaluate(*args, workers=2, backend="ray")
+ARGS = ("st", "low", 4, 123)
+
+
+def test_same_results_for_1_and_2_workers():
+    one = evaluate(*ARGS, workers=1)
+    two = evaluate(*ARGS, workers=2)
     assert [r["seed"] for r in one] == [123, 124, 125, 126]
-    assert one == two == on_ray
+    assert one == two
     assert len({r["initial_speed"] for r in one}) == 4  # four different episodes, not one repeated
-    assert evaluate(*args, workers=1, in_process=False) == one   # one worker process
+    assert evaluate(*ARGS, workers=1, in_process=False) == one   # one worker process
+
+
+@pytest.mark.slow   # starting a local Ray instance is most of it
+def test_same_results_on_ray():
+    assert evaluate(*ARGS, workers=2, backend="ray") == evaluate(*ARGS, workers=1)
 
 
 def test_a_worker_reuses_its_agent_with_the_same_results():
