@@ -19,6 +19,7 @@ def fake_run(runs: Path, seed: int, crash: float, ttm: float) -> None:
     shutil.copytree(ROOT / "models" / "heavy", run / "artefact")
     meta = json.loads((run / "artefact" / "metadata.json").read_text())
     meta["seed"] = seed   # not covered by the weights hash
+    del meta["traffic_signature"]   # as a run trained before artefacts recorded it
     (run / "artefact" / "metadata.json").write_text(json.dumps(meta))
     final = {"episodes": 200, "merge_rate": 1 - crash, "crash_rate": crash, "timeout_rate": 0.0,
              "time_to_merge": ttm, "mean_abs_jerk": 0.5}
@@ -43,7 +44,10 @@ def test_shipped_model_competes_with_new_runs(tmp_path):
     select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy"])
     name, _ = chosen(models)
     assert name == "heavy-ddpg-s8"
-    assert json.loads((models / "heavy" / "metadata.json").read_text())["seed"] == 8
+    shipped_meta = json.loads((models / "heavy" / "metadata.json").read_text())
+    assert shipped_meta["seed"] == 8
+    # shipped with the training traffic the switch needs, from the traffic model it names
+    assert shipped_meta["traffic_signature"] == {"speed": 7.0, "headway_min": 1.2, "headway_max": 2.0}
     shutil.rmtree(runs / "heavy-ddpg-s8")
     select_models.main(["--runs", str(runs), "--models", str(models), "--traffic", "heavy"])
     name, avail = chosen(models)

@@ -221,6 +221,11 @@ def ship(best: dict, ranked: list[dict], dest: Path, eval_episodes: int = 0, com
     artefact = run / "artefact" if (run / "artefact").is_dir() else run   # a run folder, or the shipped folder
     for name in (ACTOR_FILE, META_FILE):
         shutil.copy2(artefact / name, tmp / name)
+    meta = json.loads((tmp / META_FILE).read_text())
+    if "traffic_signature" not in meta:   # a run trained before artefacts recorded it: the traffic switch needs it
+        from sumo_bridge.scenario import traffic_model
+        meta["traffic_signature"] = traffic_model(meta["traffic_model"]).signature()
+        (tmp / META_FILE).write_text(json.dumps(meta, indent=2) + "\n")
     extra = tuple(CACHE_NAMES[agent].format(n) for agent, n in (("rl", eval_episodes), ("combined", combined_episodes))
                   if n)
     for name in RUN_FILES + extra:
@@ -258,7 +263,8 @@ README_HEAD = """\
 # Shipped DDPG merge policies
 
 One folder per traffic model (src/sumo_bridge/config/traffic_models.yaml). Each holds the deployable artefact
-(`actor.pt` + `metadata.json`, loaded by `ddpg_policy.artefact.load_policy(folder)` with torch alone) and the
+(`actor.pt` + `metadata.json`, loaded by `ddpg_policy.artefact.load_policy(folder)` with torch alone; the metadata's
+`traffic_signature` is the training traffic the traffic switch matches) and the
 training record of the seed that was selected: `config.yaml` (the resolved `TrainConfig`), `train_episodes.csv`,
 `eval.csv` (periodic deterministic evaluation), `final_eval.json` + `final_eval_episodes.csv` (evaluation of the
 shipped actor), `learning_curve.png`, `run_summary.json` and `selection.json` (every seed's score).
