@@ -118,3 +118,22 @@ def test_the_policy_nodes_traffic_switch_decides_as_the_in_process_one(tmp_path)
     assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0
     assert (g["outcome"], g["ticks"], g["rules"]) == (local["outcome"], local["ticks"], local["rules"])
     assert g["mean_abs_jerk"] == pytest.approx(local["mean_abs_jerk"], abs=1e-9)
+
+
+@pytest.mark.slow
+def test_the_product_agent_in_the_graph_decides_as_in_process(tmp_path):
+    """The graph's product agent (the shipped policies behind the switch, Algorithm 1 with liveness) and
+    make_agent("product"), on two traffic models (the switch's first ticks there can have no policy yet)."""
+    for traffic, seed in (("medium", 43), ("fast", 44)):
+        cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "product", "--traffic", traffic,
+               "--episodes", "1", "--seed", str(seed), "--json", str(tmp_path / f"{traffic}.json"), "--timeout", "240",
+               "--no-record", "--deadline", "5.0", "--param", "supervisor_liveness:input_deadline:=3.0"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        g = json.loads((tmp_path / f"{traffic}.json").read_text())["episodes"][0]
+        sim = MergeSimulation()
+        local = run_episode(sim, make_agent("product"), traffic, seed)
+        sim.close()
+        assert g["fallback_commands"] == 0 and g["rejected_commands"] == 0
+        assert (g["outcome"], g["ticks"], g["rules"]) == (local["outcome"], local["ticks"], local["rules"])
+        assert g["mean_abs_jerk"] == pytest.approx(local["mean_abs_jerk"], abs=1e-9)

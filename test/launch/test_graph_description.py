@@ -39,6 +39,10 @@ def test_the_shipped_description_loads_and_every_agent_names_its_nodes():
     assert g.default_agent == "combined" and set(g.agents) >= {"combined", "st", "rl", "combined_gap"}
     assert g.agents["combined"] == ("st_planner", "ddpg_policy", "supervisor")
     assert g.nodes["supervisor_st"].parameters[1] == {"mode": "st"}
+    # the product agent: the combined agent with the traffic switch and the liveness rule
+    assert g.agents["product"] == ("st_planner", "ddpg_policy_switch", "supervisor_liveness")
+    assert g.nodes["ddpg_policy_switch"].parameters[1] == {"switch": True}
+    assert g.nodes["supervisor_liveness"].parameters[1] == {"liveness": True}
 
 
 def test_a_node_becomes_its_ros_command_line(tmp_path):

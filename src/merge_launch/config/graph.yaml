@@ -34,6 +34,17 @@ nodes:
     executable: merge_supervisor_node
     parameters: [package://merge_supervisor/config/merge_supervisor.param.yaml, {mode: st}]
     node_class: "merge_supervisor.node:MergeSupervisor"
+  # beyond the paper: the policy of the traffic sensed (docs/traffic_switch.md), and Algorithm 1 with its liveness
+  # rule (docs/liveness.md)
+  ddpg_policy_switch:
+    package: ddpg_policy
+    executable: ddpg_policy_node
+    parameters: [package://ddpg_policy/config/ddpg_policy.param.yaml, {switch: true}]
+  supervisor_liveness:
+    package: merge_supervisor
+    executable: merge_supervisor_node
+    parameters: [package://merge_supervisor/config/merge_supervisor.param.yaml, {liveness: true}]
+    node_class: "merge_supervisor.node:MergeSupervisor"
   supervisor_rl:
     package: merge_supervisor
     executable: merge_supervisor_node
@@ -53,6 +64,7 @@ agents:
   rl: [ddpg_policy, supervisor_rl]
   gap_seeking: [gap_seeking]
   combined_gap: [gap_planner, ddpg_policy, supervisor_via_service]   # Algorithm 1 with gap_planner in place of st_planner
+  product: [st_planner, ddpg_policy_switch, supervisor_liveness]      # the combined agent with the switch and liveness
 default_agent: combined
 bridge: sumo_bridge   # the node that steps the world and publishes each episode's result
 # the nodes a recorded run adds (each one subscribes the world state; the bridge waits for them too); scene_markers

@@ -7,7 +7,7 @@ from gap_planner.gap_seeking import GapSeekingParams, gap_seeking_jerk
 from merge_world.vehicle import load_vehicle_model
 from merge_world.world import WorldSnapshot
 
-AGENTS = ("st", "rl", "combined", "gap_seeking")
+AGENTS = ("st", "rl", "combined", "gap_seeking", "product")
 
 
 @dataclass
@@ -150,6 +150,13 @@ def default_supervisor_config():
     return config_from_params(_installed_params("merge_supervisor"))
 
 
+def product_supervisor_config():
+    """The product agent's Algorithm 1: the installed merge_supervisor file with the liveness rule on (graph.yaml's
+    supervisor_liveness)."""
+    import dataclasses
+    return dataclasses.replace(default_supervisor_config(), liveness=True)
+
+
 def courteous_st_config():
     """The installed ST planner with its courtesy on (docs/courtesy.md)."""
     import dataclasses
@@ -186,6 +193,11 @@ def make_agent(name: str, **options):
         return STAgent(options.get("st_config"))
     if name == "gap_seeking":
         return GapSeekingAgent()
+    if name == "product":   # the graph's product agent: the combined agent with the traffic switch and liveness
+        agent = CombinedAgent(None, options.get("st_config"), options.get("supervisor_config")
+                              or product_supervisor_config(), default_switch())
+        agent.name = "product"
+        return agent
     if name in ("rl", "combined"):
         if options.get("switch"):
             switch, model_dir = default_switch(), None

@@ -49,12 +49,6 @@ EPISODE_FIELDS = ("seed", "outcome", "mean_abs_jerk", "time_to_merge", "imposed_
 PRODUCT = "combined (product)"
 
 
-def product_supervisor_config():
-    """The product's Algorithm 1: the installed merge_supervisor file with the liveness rule on."""
-    from merge_offline.agents import default_supervisor_config
-    return dataclasses.replace(default_supervisor_config(), liveness=True)
-
-
 def agent_of(variant: str, policy: str) -> tuple[str, dict]:
     """(agent name, make_agent options) of a report agent; ``policy``: the one policy of the rl and paper cells."""
     from merge_offline.agents import paper_st_config, paper_supervisor_config
@@ -66,7 +60,7 @@ def agent_of(variant: str, policy: str) -> tuple[str, dict]:
         return "combined", {"trained_on": policy, "st_config": paper_st_config(),
                             "supervisor_config": paper_supervisor_config()}
     if variant == PRODUCT:
-        return "combined", {"switch": True, "supervisor_config": product_supervisor_config()}
+        return "product", {}
     raise ValueError(f"unknown agent {variant!r}")
 
 
@@ -113,14 +107,17 @@ def artefact_hash(folder) -> str:
 def cell_key(cell: Cell, code: str, episodes: int, seed: int) -> str:
     """What decides a cell's result: its agent's configuration and policies (sha256 of each artefact's actor and
     metadata, the switch's as the installed parameter file lists them), the code of the agents' packages, the
-    episodes and the seed. A changed default, a re-trained model or changed code is evaluated
-    afresh, never served from an old cell."""
-    from merge_offline.agents import default_model_dir, default_st_config, default_switch_dirs
+    episodes and the seed (the installed parameter files, the switch's tolerances among them, are in the code's
+    hash). A changed default, a re-trained model or changed code is evaluated afresh, never served from an old
+    cell."""
+    from merge_offline.agents import default_model_dir, default_st_config, default_switch_dirs, \
+        product_supervisor_config
     name, options = agent_of(cell.agent, policy_for(cell.traffic))
     config = {k: dataclasses.asdict(v) if dataclasses.is_dataclass(v) else v for k, v in options.items()}
     if name != "rl" and "st_config" not in config:
         config["st_config"] = dataclasses.asdict(dataclasses.replace(default_st_config(), warmup=False))
-    if options.get("switch"):
+    if name == "product":
+        config["supervisor_config"] = dataclasses.asdict(product_supervisor_config())
         config["switch_models"] = [artefact_hash(d) for d in default_switch_dirs()]
     elif name != "st":
         config["weights"] = artefact_hash(default_model_dir(options["trained_on"]))
