@@ -59,6 +59,7 @@ def test_hops_are_taken_per_tick_from_the_arrival_times():
     assert bench_speed._fallbacks("fallback / rejected commands: 3 / 0") == 3
 
 
+@pytest.mark.slow   # a benchmark run (its stage sums and kernels); the quick suite keeps the tool's other checks
 def test_a_short_run_splits_the_combined_tick_into_stages_that_add_up(tmp_path):
     out = tmp_path / "speed.json"
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), "--episodes", "1",
