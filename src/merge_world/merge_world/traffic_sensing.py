@@ -72,16 +72,12 @@ MAX_SAMPLES = 20_000   # per estimate and kind: the latest ones (an episode of t
 
 
 class TrafficEstimate:
-    """The samples of one tick stream; ``observe`` once per tick. Only the latest MAX_SAMPLES of each kind are kept,
+    """The samples of one tick stream (a new stream gets a new estimate); ``observe`` once per tick. Only the latest MAX_SAMPLES of each kind are kept,
     so a stack that never starts a new episode has a bounded estimate that follows its traffic."""
 
     def __init__(self) -> None:
         self.speeds: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
         self.headways: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
-
-    def reset(self) -> None:
-        self.speeds.clear()
-        self.headways.clear()
 
     def observe(self, snap: WorldSnapshot) -> None:
         """The speeds of the cars seen and the headways of consecutive ones. A car with a non-finite position or
