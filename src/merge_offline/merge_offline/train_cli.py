@@ -161,7 +161,7 @@ def main(argv=None) -> int:
         "observation_spec": env.unwrapped.obs_spec, "final_eval": final})
     plot_learning_curve(run_dir, run_dir / "learning_curve.png",
                         title=f"{cfg.algorithm.upper()} {cfg.traffic} seed {cfg.seed}: {model.num_timesteps} steps")
-    summary = {"run": cfg.run_name(), "steps": model.num_timesteps, "steps_this_session": steps_done,
+    summary = {"run": cfg.run_name(), "steps": model.num_timesteps, "steps_this_run": steps_done,
                "train_wall_s": round(train_wall, 1),
                "train_steps_per_s": round(steps_done / train_wall, 1) if train_wall > 0 else None,
                "final_eval": final, "artefact": repo_relative(run_dir / "artefact")}
