@@ -22,3 +22,28 @@ def ros(request):
     yield node
     node.destroy_node()
     rclpy.try_shutdown()
+
+
+@pytest.fixture(scope="session")
+def chain_recording(tmp_path_factory):
+    """One combined-agent episode (heavy, seed 0) recorded by run_graph.py, as scripts/run.sh records
+    (inside the supervisor's process); check mode's, the recorder's and the run report's tests read it (recorded once
+    per test run)."""
+    import json
+    import subprocess
+
+    from graph_helpers import ROOT
+    from merge_recorder.mcap_io import Decoders, load_recording
+    folder = tmp_path_factory.mktemp("chain")
+    out, summary = folder / "combined.mcap", folder / "combined.json"
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
+                           "--traffic", "heavy", "--episodes", "1", "--seed", "0", "--record", str(out),
+                           "--json", str(summary),
+                           "--markers", "none", "--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0",
+                           "--timeout", "200"],
+                          capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    rec = load_recording(out)
+    d = Decoders(rec)
+    rules = [d.decode(m).rule for m in rec.on("/merge/decision")]
+    return {"path": out, "rules": rules, "stdout": proc.stdout, "run": json.loads(summary.read_text())}

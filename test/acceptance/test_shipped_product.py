@@ -18,7 +18,7 @@ from sumo_bridge.episodes import run_episode
 from sumo_bridge.simulation import MergeSimulation
 
 MODELS = ("heavy", "medium", "low", "moderate", "fast")   # every shipped policy, each on the traffic it was trained on
-EPISODES_QUICK, EPISODES_FULL = 20, 300
+EPISODES_QUICK, EPISODES_FULL = 10, 300
 RL_FAILURE_TARGET = 0.01
 
 

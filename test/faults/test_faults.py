@@ -8,9 +8,9 @@ from merge_launch import fault_scenarios as faults
 pytestmark = pytest.mark.graph
 
 
-# the quick suite: a lost node that the run outlives (the policy: ST takes over) and one that restarts and rejoins
-# (the ST planner); the others under --full (a recorder killed -9: test_recorder_graph.py's kill9 case is quick)
-FULL_ONLY = ("recorder_lost", "supervisor_lost", "rl_plan_drop", "world_delay")
+# the quick suite: a node lost, the run outliving it, and restarted to rejoin (the ST planner); the others under --full
+# (a recorder killed -9: test_recorder_graph.py's kill9 case is quick)
+FULL_ONLY = ("policy_lost", "recorder_lost", "supervisor_lost", "rl_plan_drop", "world_delay")
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in FULL_ONLY else n

@@ -21,7 +21,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recorder"))   # th
 
 from graph_helpers import ROOT  # noqa: E402
 from recorder_helpers import run_script  # noqa: E402
-from test_replay_check import chain_recording  # noqa: E402,F401  (fixture: one recorded combined-agent episode)
 
 pytestmark = pytest.mark.graph
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -94,7 +93,7 @@ UNRECORDED_TICK = 100_000
 
 
 @pytest.fixture(scope="module")
-def recording_report(chain_recording, tmp_path_factory):  # noqa: F811
+def recording_report(chain_recording, tmp_path_factory):
     """The report of the recording, with the PNGs beside it (--png-dir without a folder)."""
     from merge_report.cli import main
     out = tmp_path_factory.mktemp("report") / "run.html"
@@ -117,7 +116,7 @@ def test_the_recording_report_renders_with_its_sections_and_figures(recording_re
     assert_not_blank(screenshot(chromium, recording_report, tmp_path))
 
 
-def test_the_report_holds_the_recordings_numbers(recording_report, chain_recording):  # noqa: F811
+def test_the_report_holds_the_recordings_numbers(recording_report, chain_recording):
     html = recording_report.read_text()
     rules = Counter(chain_recording["rules"])   # the recorded decisions, one a tick
     ticks = len(chain_recording["rules"])
@@ -130,7 +129,7 @@ def test_the_report_holds_the_recordings_numbers(recording_report, chain_recordi
     assert load_recording(chain_recording["path"]).complete   # the report did not touch the recording
 
 
-def test_the_ticks_drawn_and_the_ticks_an_episode_did_not_record(recording_report, chain_recording):  # noqa: F811
+def test_the_ticks_drawn_and_the_ticks_an_episode_did_not_record(recording_report, chain_recording):
     from merge_report.recording import EpisodeTrace
     from merge_report.report import chosen_ticks
     ticks = len(chain_recording["rules"])

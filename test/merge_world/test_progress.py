@@ -148,6 +148,7 @@ class CountingBar:
         self.updates.append(n)
 
 
+@pytest.mark.slow   # the pool's results: test_evaluate_backends.py; the bar on a terminal: the next test
 def test_a_pooled_evaluation_advances_the_bar_per_finished_job_with_the_same_results():
     from merge_offline.evaluation import evaluate
     bar = CountingBar()

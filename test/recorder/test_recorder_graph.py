@@ -386,19 +386,13 @@ def test_messages_the_recorder_could_not_keep_are_counted_as_lost(ros, tmp_path)
     assert recorded + lost == 101
 
 
-def test_the_recorder_inside_the_supervisor_process_records_every_tick(tmp_path):
-    """run_graph.py --record-in supervisor: no recorder process; the supervisor's process (recording_container)
-    records every topic of the graph at every tick, with the run's metadata, and closes the file."""
-    from graph_helpers import ROOT
-    rec, out = tmp_path / "embedded.mcap", tmp_path / "embedded.json"
-    cmd = [sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--traffic", "low", "--episodes", "1", "--seed", "3",
-           "--json", str(out), "--timeout", "150", "--record", str(rec), "--record-in", "supervisor",
-           "--markers", "none"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=200)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    assert "the recorder in supervisor's process" in proc.stdout
-    ticks = json.loads(out.read_text())["episodes"][0]["ticks"]
-    r = load_recording(rec)
+def test_the_recorder_inside_the_supervisor_process_records_every_tick(chain_recording):
+    """run_graph.py --record (the combined agent's default: --record-in supervisor): no recorder process; the
+    supervisor's process (recording_container) records every topic of the graph at every tick, with the run's
+    metadata, and closes the file."""
+    assert "the recorder in supervisor's process" in chain_recording["stdout"]
+    ticks = chain_recording["run"]["episodes"][0]["ticks"]
+    r = load_recording(chain_recording["path"])
     assert r.complete
     counts = r.counts()
     for topic in ("/merge/world_state", "/merge/st_plan", "/merge/rl_plan", "/merge/decision", "/merge/jerk_command"):
@@ -406,7 +400,7 @@ def test_the_recorder_inside_the_supervisor_process_records_every_tick(tmp_path)
     assert counts["/merge/episode_result"] == 1 and counts["/clock"] >= ticks
     md = r.metadata
     assert json.loads(md["recorder"]["lost_messages"]) == {}
-    assert md["run"]["seed"] == "3" and json.loads(md["bridge_parameters"]["seed"]) == 3
+    assert md["run"]["seed"] == "0" and json.loads(md["bridge_parameters"]["seed"]) == 0
 
 
 def test_record_in_names_a_node_that_cannot_host_the_recorder():

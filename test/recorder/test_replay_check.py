@@ -6,13 +6,9 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 
 import pytest
 
-from graph_helpers import ROOT
-from merge_recorder.mcap_io import Decoders, load_recording
 from recorder_helpers import run_script
 
 pytestmark = pytest.mark.graph
@@ -20,21 +16,6 @@ CHAIN = ["st_planner", "ddpg_policy", "supervisor"]
 ALL_ANSWERS = "comparing /merge/st_plan, /merge/rl_plan, /merge/jerk_command, /merge/decision"
 # the check's own supervisor: a generous deadline, so a slow tick on a loaded machine is not a different decision
 GENEROUS = ["--param", "supervisor:input_deadline:=3.0"]
-
-
-@pytest.fixture(scope="module")
-def chain_recording(tmp_path_factory):
-    """One combined-agent episode (heavy, seed 0) recorded by run_graph.py, as scripts/run.sh records."""
-    out = tmp_path_factory.mktemp("chain") / "combined.mcap"
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
-                           "--traffic", "heavy", "--episodes", "1", "--seed", "0", "--record", str(out),
-                           "--markers", "none", "--deadline", "5.0", *GENEROUS, "--timeout", "200"],
-                          capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
-    rec = load_recording(out)
-    d = Decoders(rec)
-    rules = [d.decode(m).rule for m in rec.on("/merge/decision")]
-    return {"path": out, "rules": rules}
 
 
 def check(path, *args, timeout=180):
@@ -59,8 +40,9 @@ def test_the_unchanged_chain_is_identical_from_tick_0_every_time(chain_recording
 @pytest.mark.parametrize("attempt", repeats(1))
 @pytest.mark.parametrize("nodes, param, topic", [
     (CHAIN, "st_planner:w5:=20.0", "/merge/st_plan"),
-    (["ddpg_policy"], "ddpg_policy:rollout_ticks:=3", "/merge/rl_plan"),
-    (CHAIN, "supervisor:strictly_better:=false", "/merge/decision"),
+    # the quick suite checks one node; --full each of them
+    pytest.param(["ddpg_policy"], "ddpg_policy:rollout_ticks:=3", "/merge/rl_plan", marks=pytest.mark.slow),
+    pytest.param(CHAIN, "supervisor:strictly_better:=false", "/merge/decision", marks=pytest.mark.slow),
 ])
 def test_a_changed_parameter_of_each_node_is_found_at_its_tick_and_topic(chain_recording, tmp_path, attempt, nodes,
                                                                        param, topic):
