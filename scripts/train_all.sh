@@ -6,7 +6,7 @@
 #   nohup scripts/train_all.sh > runs/train/train_all.log 2>&1 &
 #   STEPS=75000 SEEDS="0 1 2" TRAFFICS="heavy medium moderate low fast" scripts/train_all.sh
 #
-# The recipe of the shipped weights (5x the paper's time penalty, 150k steps; README "RL training recipe"):
+# The recipe of the shipped weights (5x the paper's time penalty, 150k steps; docs/training.md, "The shipped weights"):
 #   RUNS=runs/train/w2_0.1-150k STEPS=150000 TRAIN_ARGS="--reward_per_step 0.1" SELECT_ARGS=--new-recipe \
 #     nohup scripts/train_all.sh > runs/train/train_all.log 2>&1 &
 #

@@ -22,6 +22,7 @@ import argparse
 import collections
 import json
 import os
+import shlex
 import subprocess
 import sys
 import time
@@ -222,7 +223,7 @@ def bench_side_by_side(baseline: Path, here: Path, episodes: int, rounds: int, m
             res = episodes_per_s_in(tree, agents, episodes, model_dir)
             for a in agents:
                 runs[which][a].append(res[a]["episodes_per_s"])
-    out = {"baseline": str(baseline), "baseline_revision": _revision(baseline), "rounds": rounds,
+    out = {"baseline_revision": _revision(baseline), "rounds": rounds,
            "episodes": episodes, "runs": runs}
     for a in agents:
         old, new = float(np.median(runs["baseline"][a])), float(np.median(runs["this"][a]))
@@ -450,6 +451,9 @@ def main(argv=None) -> int:
               f" p99 {t['p99_ms']:.2f} ms; {gh['graph_summary']}")
     from merge_world.provenance import provenance
     res = {**provenance(), **res}
+    if a.baseline is not None:   # the baseline by its revision: a path of this machine means nothing elsewhere
+        res["command"] = res["command"].replace(shlex.quote(str(a.baseline)),
+                                                f"CHECKOUT@{res['side_by_side']['baseline_revision']}")
     for path, text in ((a.json, json.dumps(res, indent=2) + "\n"), (a.markdown, markdown(res) + "\n")):
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -291,7 +291,7 @@ the paper's w1 = 10 and w3 = 0.02.
 
 Differences from the authors' run, all deliberate or forced:
 - **Time penalty w2 = 0.1 per tick, 5x the paper's 0.02.** With the paper's w2 and this budget the policies were
-  smooth and safe but merged about 3 s later than our ST planner (README, "DDPG policy": the reward experiments).
+  smooth and safe but merged about 3 s later than our ST planner (docs/training.md: the reward experiments).
 - **Far fewer steps.** The authors trained 1e6 steps and then 1e6 more at lr 2e-5; here a run has 150k steps
   (about 30 min on a free core of the shared 2-core machine). Expect higher crash rates than the paper's 0.2-3 %.
 - **Exploration noise.** std 0.5 m/s^3 as specified for this project (0.1 in SB3's [-1, 1] action space).
