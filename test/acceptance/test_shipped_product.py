@@ -1,10 +1,12 @@
 """Acceptance tests of the shipped product: the headline properties the README states, on validation seeds, at the
 size each suite affords. A regression in the planner or the supervisor, or a broken shipped model, turns them red.
 
-Quick (CI), per traffic model, EPISODES_QUICK episodes: the combined agent (Algorithm 1 over the shipped policy and
-the ST planner) and ST alone merge in every one, without a crash; the shipped policy loads (its actor's sha256
-checked against its metadata) and, alone, merges in every one.
---full, per traffic model, EPISODES_FULL episodes: the combined agent and ST never crash or time out; the policy alone
+Quick (CI), per traffic model, EPISODES_QUICK episodes: the product (scripts/run.sh's agent: Algorithm 1 with the
+liveness rule over the traffic-sensing switch, which chooses the traffic's own shipped policy) and ST alone merge in
+every one, without a crash; the shipped policy loads (its actor's sha256 checked against its metadata) and, alone,
+merges in every one.
+--full, per traffic model, EPISODES_FULL episodes: the product, the paper's combined agent (Algorithm 1 over the
+traffic's own policy) and ST never crash or time out; the policy alone
 meets its target (failure rate <= 1%) unless the data show otherwise: the test fails when the 95% Wilson interval
 of its failure rate lies above 1%, so a policy within the target fails it about never and a broken one always."""
 from __future__ import annotations
@@ -30,7 +32,7 @@ def sim():
 
 
 def outcomes(sim, agent_name: str, model: str, episodes: int) -> list[str]:
-    agent = make_agent(agent_name, trained_on=model)
+    agent = make_agent(agent_name) if agent_name == "product" else make_agent(agent_name, trained_on=model)
     return [run_episode(sim, agent, model, seed)["outcome"] for seed in range(VALIDATION.start, VALIDATION.start + episodes)]
 
 
@@ -40,9 +42,9 @@ def sizes(quick: int, full: int):
 
 
 @pytest.mark.parametrize("episodes", sizes(EPISODES_QUICK, EPISODES_FULL))
-@pytest.mark.parametrize("agent_name", ["combined", "st"])
+@pytest.mark.parametrize("agent_name", ["product", "st", pytest.param("combined", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("model", MODELS)
-def test_the_combined_agent_and_st_merge_every_episode(sim, model, agent_name, episodes):
+def test_the_product_and_st_merge_every_episode(sim, model, agent_name, episodes):
     got = outcomes(sim, agent_name, model, episodes)
     assert got.count("merged") == episodes, {o: got.count(o) for o in set(got)}
 
