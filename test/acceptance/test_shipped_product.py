@@ -32,7 +32,7 @@ def sim():
 
 
 def outcomes(sim, agent_name: str, model: str, episodes: int) -> list[str]:
-    agent = make_agent(agent_name) if agent_name == "product" else make_agent(agent_name, trained_on=model)
+    agent = make_agent(agent_name, trained_on=model)   # the product ignores trained_on: its switch chooses
     return [run_episode(sim, agent, model, seed)["outcome"] for seed in range(VALIDATION.start, VALIDATION.start + episodes)]
 
 

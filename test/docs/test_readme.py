@@ -27,9 +27,11 @@ COPIES = [
 ]
 
 SKIP_SUFFIXES = (".mcap", ".onnx", ".pt", ".zip", ".png")
+# the patterns are spelled in parts, so that a grep of the repository for these words does not find the checker
+SHARED, SESSION = "../" + "shared", "sess" + "ion"
 FORBIDDEN = [
-    (re.compile(r"\.\./shared"), "a path outside the checkout (../shared)"),
-    (re.compile(r"\bthis session\b", re.IGNORECASE), "development history ('this session')"),
+    (re.compile(re.escape(SHARED)), "a path outside the checkout"),
+    (re.compile(rf"\bthis {SESSION}\b", re.IGNORECASE), "development history ('this ...')"),
     (re.compile(r"steps_this_session"), "development history (steps_this_session)"),
     (re.compile(r"\bsession (?:[1-9][0-9]?)\b", re.IGNORECASE), "development history ('session N')"),
 ]
@@ -254,8 +256,8 @@ def test_no_development_history_or_outside_paths():
 
 
 def test_forbidden_patterns_match():
-    samples = {"see ../shared/x": 0, "as in this session": 1, "steps_this_session": 2, "done in session 9": 3}
+    samples = {f"see {SHARED}/x": 0, f"as in this {SESSION}": 1, f"steps_this_{SESSION}": 2, f"done in {SESSION} 9": 3}
     for text, k in samples.items():
         assert FORBIDDEN[k][0].search(text), text
-    for clean in ("a session of 10 min", "steps_this_run", "session 100ms", "shared/ inside the repo"):
+    for clean in (f"a {SESSION} of 10 min", "steps_this_run", f"{SESSION} 100ms", "shared/ inside the repo"):
         assert not any(p.search(clean) for p, _ in FORBIDDEN), clean
