@@ -76,7 +76,8 @@ def parse_args(argv=None, add_node_arguments=None) -> argparse.Namespace:
                     help="check mode: absolute tolerance of one field (path without indices: s, jerk_command, "
                          "/merge/st_plan:j), for a planner whose floating point is expected to differ (repeatable)")
     ap.add_argument("--expect-subscribers", type=int, default=None,
-                    help="check mode: world-state subscribers to wait for before tick 0 (default: one per node)")
+                    help="check mode: world-state readers of the started nodes to wait for before tick 0 "
+                         "(default: one per node)")
     ap.add_argument("--per-tick", action="store_true", help="check mode: print every differing tick")
     ap.add_argument("--report", type=Path, help="check mode: write the comparison (per tick, per field) as JSON")
     ap.add_argument("--tick-timeout", type=float, default=10.0, help="check mode: s to wait for each answer")
@@ -333,6 +334,9 @@ def check(a, rec, nodes: NodeLauncher) -> int:
     node = rclpy.create_node("merge_replay_check")
     spin_for(node, 0.5)   # the nodes already on this domain (a test's, a tool's) are not the started ones
     others = set(node.get_node_names_and_namespaces())
+    # ... nor are their world-state readers: the started nodes' readers are told by endpoint, so a reader that was
+    # here (or one leaving) cannot stand in for a started node that does not listen yet
+    readers_before = {bytes(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(WORLD)}
     procs = nodes.start(log_dir)
     got: dict[tuple, bytes] = {}
 
@@ -371,6 +375,11 @@ def check(a, rec, nodes: NodeLauncher) -> int:
 
         me = node.get_name()
 
+        def started_readers() -> int:
+            """World-state readers that came up since the start, other than this checker's."""
+            return sum(bytes(i.endpoint_gid) not in readers_before and i.node_name != me
+                       for i in node.get_subscriptions_info_by_topic(WORLD))
+
         def listeners() -> list[tuple[str, str]]:
             """The started nodes that subscribe to the world state (not this checker, not nodes that were here)."""
             return sorted({(i.node_name, i.node_namespace) for i in node.get_subscriptions_info_by_topic(WORLD)}
@@ -390,16 +399,16 @@ def check(a, rec, nodes: NodeLauncher) -> int:
             return out
 
         def ready():
-            if world_pub.get_subscription_count() < expected or silent():
+            if started_readers() < expected or silent():
                 return False
             if not all(node.count_publishers(t) > 0 for t in (a.compare or [])):
                 return False
             act = [t for t in subs if node.count_publishers(t) > 0]
             return all(subs[t].get_publisher_count() >= node.count_publishers(t) for t in act)
         up = spin_until(node, lambda: ready() or dead(), a.start_timeout)
-        if dead() or world_pub.get_subscription_count() < expected:
+        if dead() or started_readers() < expected:
             return fail_start(f"node(s) exited: {', '.join(dead())}" if dead() else
-                              f"{world_pub.get_subscription_count()} of the {expected} expected subscribers of "
+                              f"{started_readers()} of the {expected} expected subscribers of "
                               f"{WORLD} came up within {a.start_timeout} s")
         if up:
             spin_for(node, 0.5)  # the rest of the nodes' endpoints
