@@ -23,16 +23,14 @@ def start_recorder(node, out: Path, log_name: str = "recorder", **params) -> sub
     Gated (wait_for_graph > 0): it subscribes the world state only once the graph is up, and the bridge (with
     min_subscribers counting it) waits for that.
 
-    The recorder's subscription is told by its endpoint, new since the start, not by a count: a count misses it when
-    an earlier test's subscriber leaves at the same moment. A recorder that does not come up is stopped (a leftover
+    The recorder's subscription is told by its endpoint, new since the start (merge_world.ros_io.new_readers). A
+    recorder that does not come up is stopped (a leftover
     subscriber of the world state would let later tests' graphs start before their own nodes listen)."""
-    before = {bytes(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(WORLD)}
+    from merge_world.ros_io import new_readers, reader_endpoints
+    before = reader_endpoints(node, WORLD)
     proc = start_node("merge_recorder", "recorder_node", {"output": str(out), **params}, log_name=log_name)
     if not params.get("wait_for_graph"):
-        def subscribed() -> bool:
-            return any(bytes(i.endpoint_gid) not in before and i.node_name != node.get_name()
-                       for i in node.get_subscriptions_info_by_topic(WORLD))
-        ok = spin_until(node, lambda: subscribed() or proc.poll() is not None, 20.0)
+        ok = spin_until(node, lambda: new_readers(node, WORLD, before) > 0 or proc.poll() is not None, 20.0)
         if not ok or proc.poll() is not None:
             stop(proc)
             raise AssertionError(f"recorder did not come up (see log/test/{log_name}.log)")

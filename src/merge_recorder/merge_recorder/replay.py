@@ -293,6 +293,7 @@ def check(a, rec, nodes: NodeLauncher) -> int:
 
     import rclpy
     from merge_recorder.mcap_io import Decoders, message_fields
+    from merge_world.ros_io import new_readers, reader_endpoints
     from rclpy.serialization import deserialize_message
     from rosgraph_msgs.msg import Clock
     dec = Decoders(rec)
@@ -336,7 +337,7 @@ def check(a, rec, nodes: NodeLauncher) -> int:
     others = set(node.get_node_names_and_namespaces())
     # ... nor are their world-state readers: the started nodes' readers are told by endpoint, so a reader that was
     # here (or one leaving) cannot stand in for a started node that does not listen yet
-    readers_before = {bytes(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(WORLD)}
+    readers_before = reader_endpoints(node, WORLD)
     procs = nodes.start(log_dir)
     got: dict[tuple, bytes] = {}
 
@@ -376,9 +377,7 @@ def check(a, rec, nodes: NodeLauncher) -> int:
         me = node.get_name()
 
         def started_readers() -> int:
-            """World-state readers that came up since the start, other than this checker's."""
-            return sum(bytes(i.endpoint_gid) not in readers_before and i.node_name != me
-                       for i in node.get_subscriptions_info_by_topic(WORLD))
+            return new_readers(node, WORLD, readers_before)
 
         def listeners() -> list[tuple[str, str]]:
             """The started nodes that subscribe to the world state (not this checker, not nodes that were here)."""

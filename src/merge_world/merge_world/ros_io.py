@@ -322,6 +322,18 @@ def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos
                              **kwargs)
 
 
+def reader_endpoints(node: Node, topic: str) -> set[bytes]:
+    """The endpoints (DDS GIDs) of every reader of ``topic`` that ``node`` has discovered."""
+    return {bytes(i.endpoint_gid) for i in node.get_subscriptions_info_by_topic(topic)}
+
+
+def new_readers(node: Node, topic: str, before: set[bytes]) -> int:
+    """Readers of ``topic`` that came up since ``before`` (reader_endpoints), other than ``node``'s own. Told by
+    endpoint, not by a count: a count misses a new reader while another one leaves, and counts one that was there."""
+    return sum(bytes(i.endpoint_gid) not in before and i.node_name != node.get_name()
+               for i in node.get_subscriptions_info_by_topic(topic))
+
+
 EXECUTOR_ENV = "MERGE_ROS_EXECUTOR"
 
 
