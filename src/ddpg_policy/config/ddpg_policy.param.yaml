@@ -17,3 +17,4 @@ ddpg_policy:
     switch_speed_tolerance: 0.2     # relative: fits sensed speeds within +-20% of the training speed
     switch_headway_tolerance: 0.3   # s: fits sensed headways within 0.3 s of the training range
     switch_min_headways: 10         # headway samples before any policy is chosen
+    switch_max_track_residual: 0.1  # m: no policy fits when the median track residual exceeds this (noisy sensing)

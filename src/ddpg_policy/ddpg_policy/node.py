@@ -45,6 +45,9 @@ class PolicyNodeParams:
                                             "this far beyond its training range", range=(0.0, 10.0))
     switch_min_headways: int = param(SwitchParams.min_headways, "headway samples before any policy is chosen",
                                      range=(1, 100000))
+    switch_max_track_residual: float = param(SwitchParams.max_track_residual, "m, > 0: no policy fits when the "
+                                             "median track residual (a car's position against its previous "
+                                             "state's prediction) exceeds this", range=(0.0, 100.0))
     rollout_ticks: int = param(5, "n of Algorithm 1: the planned trajectory's length in ticks", range=(1, 1000))
     publish_command: bool = param(False, "also command the ego with the policy's jerk (the RL agent alone)")
     vehicle_model_file: str = vehicle_model_file_param()
@@ -62,9 +65,12 @@ class PolicyNodeParams:
                                                     f"{self.switch_speed_tolerance}")
         check(self.switch_headway_tolerance > 0, f"switch_headway_tolerance must be > 0, got "
                                                  f"{self.switch_headway_tolerance}")
+        check(self.switch_max_track_residual > 0, f"switch_max_track_residual must be > 0, got "
+                                                  f"{self.switch_max_track_residual}")
 
     def switch_params(self) -> SwitchParams:
-        return SwitchParams(self.switch_speed_tolerance, self.switch_headway_tolerance, self.switch_min_headways)
+        return SwitchParams(self.switch_speed_tolerance, self.switch_headway_tolerance, self.switch_min_headways,
+                            self.switch_max_track_residual)
 
 
 class PolicyNode(Node):

@@ -13,6 +13,13 @@ headway within ``headway_tolerance`` of its range; of the policies that fit, the
 axis scaled by its tolerance, is chosen. None fits, or too few headways seen yet (``min_headways``): no policy, and
 the supervisor runs the ST planner alone. A choice is re-made each tick from the growing sample: the estimate
 settles within a few ticks and then stays. The tolerances were set on validation seeds (docs/traffic_switch.md).
+
+The policies were trained on exact observations, so the observations' quality is part of their domain too. Each car
+seen on two consecutive ticks gives a track residual: its position now against the one its previous state predicts
+(s + v dt + a dt^2 / 2, stopping at v = 0). Exact world states give residuals near 0 (SUMO moves a car by its own
+speed and acceleration: medians <= 0.002 m); a noisy or jittery perception gives residuals of the order of its
+position noise (0.5 m sd: medians about 0.5 m). When the median residual exceeds ``max_track_residual``, no policy
+fits, whatever the traffic.
 """
 from __future__ import annotations
 
@@ -61,11 +68,13 @@ class SwitchParams:
     speed_tolerance: float = 0.2     # relative: a policy fits sensed speeds within +-20% of its training speed
     headway_tolerance: float = 0.3   # s: ... and sensed headways within 0.3 s of its training range
     min_headways: int = 10           # headway samples before any policy is trusted (until then: ST alone)
+    max_track_residual: float = 0.1  # m: median track residual beyond which the observations are not exact enough
 
     def __post_init__(self) -> None:
         check(0 < self.speed_tolerance <= 1, f"speed_tolerance must be in (0, 1], got {self.speed_tolerance}")
         check(self.headway_tolerance > 0, f"headway_tolerance must be > 0, got {self.headway_tolerance}")
         check(self.min_headways >= 1, f"min_headways must be >= 1, got {self.min_headways}")
+        check(self.max_track_residual > 0, f"max_track_residual must be > 0, got {self.max_track_residual}")
 
 
 MAX_SAMPLES = 20_000   # per estimate and kind: the latest ones (an episode of the project's models sees < 7,000)
@@ -78,17 +87,28 @@ class TrafficEstimate:
     def __init__(self) -> None:
         self.speeds: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
         self.headways: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
+        self.residuals: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
+        self._last: tuple[float, dict] = (math.nan, {})   # the previous state's time and cars by id
 
     def observe(self, snap: WorldSnapshot) -> None:
-        """The speeds of the cars seen and the headways of consecutive ones. A car with a non-finite position or
-        speed is skipped (the nodes' input guard drops such states; an in-process caller may not), and only
+        """The speeds of the cars seen, the headways of consecutive ones and the track residual of each car seen on
+        the previous state too (at most MAX_TRACK_DT before). A car with a non-finite position, speed or
+        acceleration is skipped (the nodes' input guard drops such states; an in-process caller may not), and only
         positive headways count (two cars at one s are no measure of a gap)."""
-        cars = sorted(((c.s, c.speed) for c in snap.others if math.isfinite(c.s) and math.isfinite(c.speed)
-                       and c.speed >= 0.0), key=lambda c: c[0])
+        seen = [c for c in snap.others if math.isfinite(c.s) and math.isfinite(c.speed) and math.isfinite(c.accel)
+                and c.speed >= 0.0]
+        cars = sorted(((c.s, c.speed) for c in seen), key=lambda c: c[0])
         for i, (s, v) in enumerate(cars):
             self.speeds.append(v)
             if i + 1 < len(cars) and v >= MIN_SPEED_FOR_HEADWAY and cars[i + 1][0] > s:
                 self.headways.append((cars[i + 1][0] - s) / v)
+        t_last, last = self._last
+        dt = snap.time - t_last
+        if 0.0 < dt <= MAX_TRACK_DT:
+            for c in seen:
+                if c.id in last:
+                    self.residuals.append(abs(c.s - predicted_s(*last[c.id], dt)))
+        self._last = (snap.time, {c.id: (c.s, c.speed, c.accel) for c in seen})
 
     @property
     def speed(self) -> float:
@@ -99,6 +119,21 @@ class TrafficEstimate:
     def headway(self) -> float:
         """s, the median front-to-front time headway seen (nan before any pair of cars)."""
         return _median(self.headways)
+
+    @property
+    def track_residual(self) -> float:
+        """m, the median track residual (nan before any car was seen twice)."""
+        return _median(self.residuals)
+
+
+MAX_TRACK_DT = 1.0   # s: a car's state older than this predicts nothing worth comparing
+
+
+def predicted_s(s: float, v: float, a: float, dt: float) -> float:
+    """Where a car at s with speed v and acceleration a is after dt, if it keeps a (and stops at v = 0)."""
+    if a < 0.0 and v + a * dt < 0.0:
+        return s - v * v / (2.0 * a)
+    return s + v * dt + 0.5 * a * dt * dt
 
 
 def _median(xs) -> float:
@@ -119,9 +154,11 @@ def fit_distance(speed: float, headway: float, sig: TrafficSignature, params: Sw
 
 def choose_policy(estimate: TrafficEstimate, catalog: dict[str, TrafficSignature],
                   params: SwitchParams = SwitchParams()) -> str | None:
-    """The name of the catalog's policy whose training traffic fits the estimate best, or None (no policy fits, or
-    too few headways seen). Ties go to the first name in sorted order, so the choice never depends on dict order."""
+    """The name of the catalog's policy whose training traffic fits the estimate best, or None (no policy fits, too
+    few headways seen, or tracks too inconsistent for observations as exact as the policies were trained on). Ties go to the first name in sorted order, so the choice never depends on dict order."""
     if len(estimate.headways) < params.min_headways:
+        return None
+    if estimate.track_residual > params.max_track_residual:   # nan (no track yet) compares False
         return None
     speed, headway = estimate.speed, estimate.headway
     best, best_d = None, math.inf
