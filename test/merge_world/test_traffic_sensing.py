@@ -12,7 +12,7 @@ import pytest
 from merge_world.config import ConfigError
 from merge_world.scenes import make_snapshot
 from merge_world.traffic_sensing import (PolicySwitch, SwitchParams, TrafficEstimate, TrafficSignature,
-                                         choose_policy, fit_distance)
+                                         choose_policy, fit_distance, predicted_s)
 
 SHIPPED = {"heavy": TrafficSignature(7.0, 1.2, 2.0), "medium": TrafficSignature(7.0, 1.8, 2.6),
            "low": TrafficSignature(7.0, 2.4, 3.2), "moderate": TrafficSignature(11.0, 1.2, 2.0),
@@ -69,6 +69,43 @@ def test_no_choice_before_enough_headways():
     few = estimate_of(platoon_state(7.0, 1.6, n=5))      # 4 headways
     assert choose_policy(few, SHIPPED, SwitchParams(min_headways=10)) is None
     assert choose_policy(few, SHIPPED, SwitchParams(min_headways=4)) == "heavy"
+
+
+def moving_platoon(ticks: int, jitter_sd: float = 0.0, dt: float = 0.2, seed: int = 0):
+    """A heavy-traffic platoon (7 m/s, 1.6 s) driving on for ``ticks`` ticks, seen exactly or with its positions
+    jittered (normal, ``jitter_sd`` m)."""
+    import numpy as np
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(ticks):
+        snap = platoon_state(7.0, 1.6, tick=k)
+        others = tuple(dataclasses.replace(c, s=c.s + 7.0 * k * dt + rng.normal(0.0, jitter_sd) * (jitter_sd > 0))
+                       for c in snap.others)
+        out.append(dataclasses.replace(snap, time=k * dt, others=others))
+    return out
+
+
+def test_exact_tracks_keep_the_policy_and_jittery_ones_leave_st_alone():
+    exact = estimate_of(*moving_platoon(6))
+    assert len(exact.residuals) == 5 * 12 and exact.track_residual == pytest.approx(0.0, abs=1e-9)
+    assert choose_policy(exact, SHIPPED) == "heavy"
+    noisy = estimate_of(*moving_platoon(6, jitter_sd=0.5))     # the moderate sensor's position noise
+    assert noisy.track_residual > 0.2
+    assert noisy.speed == pytest.approx(7.0) and choose_policy(noisy, SHIPPED) is None   # the traffic still fits
+    assert choose_policy(noisy, SHIPPED, SwitchParams(max_track_residual=5.0)) == "heavy"
+
+
+def test_a_first_state_or_a_stale_one_gives_no_residual():
+    first, later = moving_platoon(2)
+    assert len(estimate_of(first).residuals) == 0 and math.isnan(estimate_of(first).track_residual)
+    assert choose_policy(estimate_of(first), SHIPPED) == "heavy"   # no track yet: the traffic alone decides
+    stale = dataclasses.replace(later, time=5.0)                     # seen again 5 s later: predicts nothing
+    assert len(estimate_of(first, stale).residuals) == 0
+
+
+def test_a_braking_car_is_predicted_to_stop_not_to_reverse():
+    assert predicted_s(10.0, 2.0, -4.0, 1.0) == pytest.approx(10.5)   # stops after 0.5 s, 0.5 m on
+    assert predicted_s(10.0, 2.0, 1.0, 0.2) == pytest.approx(10.42)
 
 
 def test_ties_go_to_the_first_name_whatever_the_catalog_order():
@@ -132,7 +169,7 @@ def test_a_bad_signature_is_refused_with_the_field_named(bad, named):
 
 def test_switch_params_are_validated():
     for bad in ({"speed_tolerance": 0.0}, {"speed_tolerance": 1.5}, {"headway_tolerance": -1.0},
-                {"min_headways": 0}):
+                {"min_headways": 0}, {"max_track_residual": 0.0}):
         with pytest.raises(ConfigError):
             SwitchParams(**bad)
 
