@@ -3,8 +3,10 @@ ticks ahead, behind and repeated, NaN, 10,000 vehicles, a flood of repeats, and 
 world states (ticks k + 1000 and k + 1001 after every real k, which confirms itself); empty, mismatched and too short
 plans; a plan with a huge jerk_command. Every node survives, and the episodes' outcomes, ticks and jerks equal the
 same seeds' run without the injector (the in-process agent, which the graph equals). The nodes follow the fake stream
-beside the real one and the supervisor decides both; the bridge rejects the fake ticks' commands. Quick: generous
-deadlines and a 200 msg/s flood; --full: the default deadlines and 1000 msg/s. Only authenticated writers (DDS
+beside the real one and the supervisor decides both, each with its own per-stream state (the switch's estimate, the
+liveness lag: merge_world.streams); the bridge rejects the fake ticks' commands. Quick: the product's agent,
+generous deadlines and a 200 msg/s flood; --full: the paper's combined agent too, and the default deadlines and
+1000 msg/s. Only authenticated writers (DDS
 security, which the wheels lack) rule such a writer out (docs/hardening.md)."""
 from __future__ import annotations
 
@@ -85,25 +87,29 @@ class Injector:
             self.sent += 1
 
 
-def in_process_results():
+SUPERVISOR = {"combined": "supervisor", "product": "supervisor_liveness"}   # the agent's supervisor in graph.yaml
+
+
+def in_process_results(agent_name: str):
     from merge_offline.agents import make_agent
     from sumo_bridge.episodes import run_episode
     from sumo_bridge.simulation import MergeSimulation
-    sim, agent = MergeSimulation(), make_agent("combined", trained_on=TRAFFIC)
+    sim, agent = MergeSimulation(), make_agent(agent_name, trained_on=TRAFFIC)
     try:
         return [run_episode(sim, agent, TRAFFIC, s) for s in range(SEED, SEED + EPISODES)]
     finally:
         sim.close()
 
 
-@pytest.mark.parametrize("rate, crowd_every, deadlines", [
-    # the 0.7 MB crowd state every 5th tick
-    pytest.param(200, 5, ["--deadline", "5.0", "--param", "supervisor:input_deadline:=3.0"]),
-    pytest.param(1000, 1, [], marks=pytest.mark.slow),
+@pytest.mark.parametrize("agent", ["product", pytest.param("combined", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("rate, crowd_every, generous", [
+    pytest.param(200, 5, True),                              # the 0.7 MB crowd state every 5th tick
+    pytest.param(1000, 1, False, marks=pytest.mark.slow),    # the default deadlines
 ])
-def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, crowd_every, deadlines):
+def test_no_injected_message_changes_an_episode(ros, tmp_path, agent, rate, crowd_every, generous):
     out = tmp_path / "run.json"
-    run = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", "combined",
+    deadlines = ["--deadline", "5.0", "--param", f"{SUPERVISOR[agent]}:input_deadline:=3.0"] if generous else []
+    run = subprocess.Popen([sys.executable, str(ROOT / "scripts" / "run_graph.py"), "--agent", agent,
                             "--traffic", TRAFFIC, "--episodes", str(EPISODES), "--seed", str(SEED), "--no-record",
                             "--json", str(out), "--timeout", "120", *deadlines,
                             # the injector reads the world state too: the bridge waits for it and the three nodes,
@@ -128,9 +134,11 @@ def test_no_injected_message_changes_an_episode(ros, tmp_path, rate, crowd_every
     assert run.returncode == 0, log[-4000:]
     assert inj.sent > 500, f"the injector sent only {inj.sent} messages"
     graph = json.loads(out.read_text())
-    reference = in_process_results()
+    reference = in_process_results(agent)
     for g, l in zip(graph["episodes"], reference, strict=True):
-        assert (g["seed"], g["outcome"], g["ticks"]) == (l["seed"], l["outcome"], l["ticks"]), (g, l)
+        why = {k: g.get(k) for k in ("fallback_commands", "rejected_commands", "rules")}   # what moved it, if it moved
+        assert (g["seed"], g["outcome"], g["ticks"]) == (l["seed"], l["outcome"], l["ticks"]), \
+            f"{why}\nin process: {l.get('rules')}\ndropped: {graph['summary'].get('dropped_inputs')}\n{log[-6000:]}"
         assert g["mean_abs_jerk"] == pytest.approx(l["mean_abs_jerk"], abs=1e-9)
         assert g["fallback_commands"] == 0 and g["rejected_commands"] > 0, g   # the fake ticks' commands
     dropped = graph["summary"]["dropped_inputs"]

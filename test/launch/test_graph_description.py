@@ -91,3 +91,25 @@ def test_merge_run_with_a_bad_description_is_a_usage_error(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "merge_launch.run", "--graph", str(bad), "--no-record"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and "agents.mine: 'ghost' is not one of nodes" in proc.stderr
+
+
+def test_the_swap_example_of_the_interface_docs_loads_into_the_shipped_description(tmp_path):
+    """docs/interface.md's "Swapping a node by configuration" block, added to config/graph.yaml as it says, is a
+    valid description whose new agent starts the gap planner with its installed parameter file."""
+    import re
+
+    import yaml
+    from merge_launch.description import DEFAULT_GRAPH
+    from merge_world.config import resolve_path
+    from graph_helpers import ROOT
+    text = (ROOT / "docs" / "interface.md").read_text()
+    section = text.split("## Swapping a node by configuration", 1)[1]
+    block = yaml.safe_load(re.search(r"```yaml\n(.*?)```", section, re.S).group(1))
+    graph = yaml.safe_load(resolve_path(DEFAULT_GRAPH, "graph description").read_text())
+    for key in ("nodes", "agents"):
+        graph[key].update(block[key])
+    g = load_graph(write(tmp_path, yaml.safe_dump(graph)))
+    agent = next(iter(block["agents"]))
+    assert "gap_planner" in g.agents[agent]
+    cmd = node_command(g, "gap_planner")
+    assert any(str(a).endswith("gap_planner.param.yaml") for a in cmd), cmd

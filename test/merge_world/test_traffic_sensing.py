@@ -19,9 +19,15 @@ SHIPPED = {"heavy": TrafficSignature(7.0, 1.2, 2.0), "medium": TrafficSignature(
            "fast": TrafficSignature(15.0, 1.2, 2.0)}
 
 
+DT = 0.2   # s, the bridge's tick
+
+
 def platoon_state(speed: float, headway: float, n: int = 12, tick: int = 0, episode: int = 0):
-    """n highway cars at ``speed``, front to front ``headway`` seconds apart."""
-    snap = make_snapshot(ego_s=100.0, cars=[(120.0 - k * speed * headway, speed) for k in range(n)], tick=tick)
+    """n highway cars at ``speed``, front to front ``headway`` seconds apart, at ``tick`` of a platoon that drives on
+    exactly (so consecutive ticks give track residuals of 0)."""
+    t = tick * DT
+    snap = make_snapshot(ego_s=100.0, cars=[(120.0 - k * speed * headway + speed * t, speed) for k in range(n)],
+                         tick=tick, time=t)
     return dataclasses.replace(snap, episode_id=episode)
 
 
@@ -30,6 +36,11 @@ def estimate_of(*states) -> TrafficEstimate:
     for s in states:
         est.observe(s)
     return est
+
+
+def tracked(speed: float, headway: float, n: int = 12) -> TrafficEstimate:
+    """The estimate after two exact ticks of a platoon: every car seen twice."""
+    return estimate_of(platoon_state(speed, headway, n, tick=0), platoon_state(speed, headway, n, tick=1))
 
 
 def test_the_estimate_is_the_median_speed_and_headway_of_what_was_seen():
@@ -53,7 +64,7 @@ def test_a_queue_gives_speeds_but_no_headways():
     (7.0, 4.0, None),           # sparser than the low model by more than the tolerance
 ])
 def test_the_nearest_fitting_policy_or_none(speed, headway, chosen):
-    assert choose_policy(estimate_of(platoon_state(speed, headway)), SHIPPED) == chosen
+    assert choose_policy(tracked(speed, headway), SHIPPED) == chosen
 
 
 def test_a_policy_fits_only_within_both_tolerances():
@@ -66,12 +77,13 @@ def test_a_policy_fits_only_within_both_tolerances():
 
 
 def test_no_choice_before_enough_headways():
-    few = estimate_of(platoon_state(7.0, 1.6, n=5))      # 4 headways
+    few = tracked(7.0, 1.6, n=3)      # 2 headways a tick
+    assert len(few.headways) == 4
     assert choose_policy(few, SHIPPED, SwitchParams(min_headways=10)) is None
     assert choose_policy(few, SHIPPED, SwitchParams(min_headways=4)) == "heavy"
 
 
-def moving_platoon(ticks: int, jitter_sd: float = 0.0, dt: float = 0.2, seed: int = 0):
+def moving_platoon(ticks: int, jitter_sd: float = 0.0, seed: int = 0):
     """A heavy-traffic platoon (7 m/s, 1.6 s) driving on for ``ticks`` ticks, seen exactly or with its positions
     jittered (normal, ``jitter_sd`` m)."""
     import numpy as np
@@ -79,9 +91,9 @@ def moving_platoon(ticks: int, jitter_sd: float = 0.0, dt: float = 0.2, seed: in
     out = []
     for k in range(ticks):
         snap = platoon_state(7.0, 1.6, tick=k)
-        others = tuple(dataclasses.replace(c, s=c.s + 7.0 * k * dt + rng.normal(0.0, jitter_sd) * (jitter_sd > 0))
+        others = tuple(dataclasses.replace(c, s=c.s + rng.normal(0.0, jitter_sd) * (jitter_sd > 0))
                        for c in snap.others)
-        out.append(dataclasses.replace(snap, time=k * dt, others=others))
+        out.append(dataclasses.replace(snap, others=others))
     return out
 
 
@@ -98,9 +110,13 @@ def test_exact_tracks_keep_the_policy_and_jittery_ones_leave_st_alone():
 def test_a_first_state_or_a_stale_one_gives_no_residual():
     first, later = moving_platoon(2)
     assert len(estimate_of(first).residuals) == 0 and math.isnan(estimate_of(first).track_residual)
-    assert choose_policy(estimate_of(first), SHIPPED) == "heavy"   # no track yet: the traffic alone decides
     stale = dataclasses.replace(later, time=5.0)                     # seen again 5 s later: predicts nothing
     assert len(estimate_of(first, stale).residuals) == 0
+    # the traffic fits heavy on either, but nothing yet says the observations are exact: no policy
+    assert len(estimate_of(first).headways) >= SwitchParams().min_headways
+    assert choose_policy(estimate_of(first), SHIPPED) is None
+    assert choose_policy(estimate_of(first, stale), SHIPPED) is None
+    assert choose_policy(estimate_of(first, later), SHIPPED) == "heavy"
 
 
 def test_a_braking_car_is_predicted_to_stop_not_to_reverse():
@@ -110,25 +126,28 @@ def test_a_braking_car_is_predicted_to_stop_not_to_reverse():
 
 def test_ties_go_to_the_first_name_whatever_the_catalog_order():
     twins = {"b": TrafficSignature(7.0, 1.2, 2.0), "a": TrafficSignature(7.0, 1.2, 2.0)}
-    assert choose_policy(estimate_of(platoon_state(7.0, 1.6)), twins) == "a"
+    assert choose_policy(tracked(7.0, 1.6), twins) == "a"
 
 
 def test_the_switch_counts_each_tick_once_and_starts_over_with_a_new_episode():
     switch = PolicySwitch(SHIPPED)
-    assert switch.observe(platoon_state(7.0, 2.8, tick=0, episode=1)) == "low"
+    assert switch.observe(platoon_state(7.0, 2.8, tick=0, episode=1)) is None   # no car seen twice yet
+    assert switch.observe(platoon_state(7.0, 2.8, tick=1, episode=1)) == "low"
     n = len(switch.estimate.headways)
-    switch.observe(platoon_state(7.0, 1.6, tick=0, episode=1))   # the same tick again (another stream): not counted
+    switch.observe(platoon_state(7.0, 1.6, tick=1, episode=1))   # the same tick again (another stream): not counted
     assert len(switch.estimate.headways) == n
-    assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=2)) == "heavy"   # a new episode: a new estimate
+    assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=2)) is None     # a new episode: a new estimate
+    assert switch.observe(platoon_state(7.0, 1.6, tick=1, episode=2)) == "heavy"
     assert len(switch.estimate.headways) == n
 
 
 def test_a_writer_beside_the_bridge_moves_only_its_own_streams_choice():
     switch = PolicySwitch(SHIPPED)
-    for t in range(3):
+    assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=1)) is None
+    for t in (1, 2):
         assert switch.observe(platoon_state(7.0, 1.6, tick=t, episode=1)) == "heavy"
     # another writer: a jump to tick 1000 of the same episode, then its continuation, with fast traffic
-    assert switch.observe(platoon_state(15.0, 1.6, tick=1000, episode=1)) == "fast"
+    assert switch.observe(platoon_state(15.0, 1.6, tick=1000, episode=1)) is None
     assert switch.observe(platoon_state(15.0, 1.6, tick=1001, episode=1)) == "fast"
     # and a new episode id at every tick of its own (which would reset one shared estimate each time)
     for k in range(3):
@@ -240,7 +259,29 @@ def test_in_a_training_traffic_the_switched_agent_drives_its_policy(sim, agent):
     from sumo_bridge.episodes import run_episode
     seed = 10_700_001
     switched = run_episode(sim, make_agent(agent, switch=True), "low", seed)
-    single = run_episode(sim, make_agent(agent, trained_on="low"), "low", seed)
-    assert set(switched["policies"]) == {"low"}
-    for k in ("outcome", "ticks", "mean_abs_jerk", "time_to_merge"):
-        assert switched[k] == single[k], k
+    # tick 0: no car seen twice, no policy; from tick 1 the exact tracks and the traffic choose low's
+    assert switched["policies"] == {"low": switched["ticks"] - 1, "none": 1}
+    assert switched["outcome"] == "merged"
+    if agent == "combined":
+        assert switched["rules"]["rl_unavailable"] == 1
+
+
+@pytest.mark.parametrize("sensor", ["moderate", "strong"])
+def test_under_a_noisy_sensor_the_product_drives_exactly_as_st_alone(sensor):
+    """A policy is trusted only on observations as exact as its training's: from an episode's first world state
+    (no car seen twice yet) and under either noisy sensor (track residuals about 0.5 m and more), no policy fits,
+    so the product's episode is ST's, tick for tick."""
+    from merge_offline.agents import make_agent
+    from sumo_bridge.episodes import run_episode
+    from sumo_bridge.simulation import MergeSimulation
+    noisy = MergeSimulation(sensor=sensor)
+    try:
+        seed = 10_700_002
+        st_trace, product_trace = [], []
+        st = run_episode(noisy, make_agent("st"), "heavy", seed, trace=st_trace)
+        product = run_episode(noisy, make_agent("product"), "heavy", seed, trace=product_trace)
+    finally:
+        noisy.close()
+    assert product["policies"] == {"none": product["ticks"]}
+    assert product_trace == st_trace
+    assert (product["outcome"], product["ticks"]) == (st["outcome"], st["ticks"])

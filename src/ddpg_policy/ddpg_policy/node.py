@@ -125,7 +125,8 @@ class PolicyNode(Node):
             est = self.switch.switch.estimate
             traj.feasible = False
             traj.reason = (f"{NO_POLICY_REASON}: no policy fits the traffic sensed (speed {est.speed:.1f} m/s, "
-                           f"headway {est.headway:.2f} s, {len(est.headways)} headways)")
+                           f"headway {est.headway:.2f} s, {len(est.headways)} headways, track residual "
+                           f"{est.track_residual:.3f} m)")
         planner = "rl" if name is None else f"rl:{name}"
         self.plan_pub.publish(speed_profile_msg(msg.header, msg.episode_id, msg.tick, planner, traj))
         if policy is None:

@@ -50,7 +50,10 @@ ANSWER_TOPICS = ["/merge/st_plan", "/merge/rl_plan", "/merge/jerk_command", "/me
 
 def parse_args(argv=None, add_node_arguments=None) -> argparse.Namespace:
     """``add_node_arguments(parser)``: the launcher's options that choose check mode's nodes (--nodes, --param)."""
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="merge_replay replays only; --check and its options work through merge_check (merge_launch) or "
+               "scripts/replay.py, which start the nodes to check." if add_node_arguments is None else None)
     ap.add_argument("recording", type=Path)
     pace = ap.add_mutually_exclusive_group()
     pace.add_argument("--rate", type=float, default=1.0, help="playback speed factor on the recorded log times")
@@ -405,9 +408,10 @@ def check(a, rec, nodes: NodeLauncher) -> int:
             act = [t for t in subs if node.count_publishers(t) > 0]
             return all(subs[t].get_publisher_count() >= node.count_publishers(t) for t in act)
         up = spin_until(node, lambda: ready() or dead(), a.start_timeout)
-        if dead() or started_readers() < expected:
+        came_up = started_readers()
+        if dead() or came_up < expected:
             return fail_start(f"node(s) exited: {', '.join(dead())}" if dead() else
-                              f"{started_readers()} of the {expected} expected subscribers of "
+                              f"{came_up} of the {expected} expected subscribers of "
                               f"{WORLD} came up within {a.start_timeout} s")
         if up:
             spin_for(node, 0.5)  # the rest of the nodes' endpoints

@@ -30,6 +30,7 @@ from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, World
 from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, profile_problem
+from merge_world.streams import PerStream
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected, answer_input, answer_qos, durability_param, input_qos, \
@@ -167,7 +168,7 @@ class MergeSupervisor(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, answer_qos())
         self.drops = Drops()              # dropped inputs per reason
-        self.lag_episode, self.lag = None, ProgressLag()   # the liveness rule's state, per episode
+        self.lags: PerStream[ProgressLag] = PerStream(ProgressLag)   # the liveness rule's state, per tick stream
         DropReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
@@ -280,17 +281,16 @@ class MergeSupervisor(Node):
             self.check_rollout(c)
         t0 = time.perf_counter()
         st = Profile.from_msg(c.st) if c.st is not None and c.rollout is not None else None
-        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg, self.lag_of(c.world.episode_id))
+        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg, self.lag_of(c.world.episode_id, c.world.tick))
         if rule is None:
             return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
         controller = controller_of(rule)
         self.publish(c, c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
 
-    def lag_of(self, episode_id: int) -> ProgressLag:
-        """The liveness rule's progress lag of this episode (a new episode starts from 0)."""
-        if self.lag_episode != episode_id:
-            self.lag_episode, self.lag = episode_id, ProgressLag()
-        return self.lag
+    def lag_of(self, episode_id: int, tick: int) -> ProgressLag:
+        """The liveness rule's progress lag of this tick's stream (a new episode, or another writer's stream, starts
+        from 0): a stream beside the bridge's cannot move the lag the bridge's ticks are decided with."""
+        return self.lags.of(episode_id, tick)[0]
 
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""

@@ -19,7 +19,9 @@ seen on two consecutive ticks gives a track residual: its position now against t
 (s + v dt + a dt^2 / 2, stopping at v = 0). Exact world states give residuals near 0 (SUMO moves a car by its own
 speed and acceleration: medians <= 0.002 m); a noisy or jittery perception gives residuals of the order of its
 position noise (0.5 m sd: medians about 0.5 m). When the median residual exceeds ``max_track_residual``, no policy
-fits, whatever the traffic.
+fits, whatever the traffic; and none fits before a car has been seen twice (an episode's first state), because
+until then nothing says the observations are exact: a policy's command on a noisy first state is what crashed the
+fast model's episodes under the strong sensor on validation seeds, where ST alone merged.
 """
 from __future__ import annotations
 
@@ -30,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import check
+from .streams import PerStream
 from .world import WorldSnapshot
 
 MIN_SPEED_FOR_HEADWAY = 1.0   # m/s: below it a time headway is not defined (a queue), only its speed sample counts
@@ -155,10 +158,11 @@ def fit_distance(speed: float, headway: float, sig: TrafficSignature, params: Sw
 def choose_policy(estimate: TrafficEstimate, catalog: dict[str, TrafficSignature],
                   params: SwitchParams = SwitchParams()) -> str | None:
     """The name of the catalog's policy whose training traffic fits the estimate best, or None (no policy fits, too
-    few headways seen, or tracks too inconsistent for observations as exact as the policies were trained on). Ties go to the first name in sorted order, so the choice never depends on dict order."""
+    few headways seen, no track yet, or tracks too inconsistent for observations as exact as the policies were
+    trained on). Ties go to the first name in sorted order, so the choice never depends on dict order."""
     if len(estimate.headways) < params.min_headways:
         return None
-    if estimate.track_residual > params.max_track_residual:   # nan (no track yet) compares False
+    if not estimate.residuals or estimate.track_residual > params.max_track_residual:
         return None
     speed, headway = estimate.speed, estimate.headway
     best, best_d = None, math.inf
@@ -169,7 +173,6 @@ def choose_policy(estimate: TrafficEstimate, catalog: dict[str, TrafficSignature
     return best
 
 
-MAX_STREAMS = 8   # tick streams followed at once (the nodes' TickSequence follows as many)
 NO_POLICY_REASON = "rl_unavailable"   # the reason of a policy node's plan when no policy fits (not a real plan)
 
 
@@ -181,13 +184,13 @@ class PolicySwitch:
     world state does not restart the estimate); the same tick again is not counted twice; anything else starts a
     new stream (a new episode, a node started mid-episode, another writer). Each stream has its own estimate, so a
     writer beside the bridge cannot poison, freeze or reset the bridge's: it moves only its own stream's choice,
-    and at most MAX_STREAMS are kept (the least recently continued go first)."""
+    and at most MAX_STREAMS are kept (the least recently continued go first; merge_world.streams)."""
 
     def __init__(self, catalog: dict[str, TrafficSignature], params: SwitchParams = SwitchParams(),
                  max_gap: int = 5):
         check(len(catalog) > 0, "the traffic switch needs at least one policy")
-        self.catalog, self.params, self.max_gap = dict(catalog), params, max_gap
-        self.streams: collections.OrderedDict = collections.OrderedDict()   # (episode, last tick) -> estimate
+        self.catalog, self.params = dict(catalog), params
+        self.streams: PerStream[TrafficEstimate] = PerStream(TrafficEstimate, max_gap)
 
     def reset(self) -> None:
         self.streams.clear()
@@ -195,18 +198,10 @@ class PolicySwitch:
     @property
     def estimate(self) -> TrafficEstimate:
         """The most recently continued stream's estimate (an empty one before any)."""
-        return next(reversed(self.streams.values())) if self.streams else TrafficEstimate()
+        return self.streams.latest() or TrafficEstimate()
 
     def observe(self, snap: WorldSnapshot) -> str | None:
-        key = (snap.episode_id, snap.tick)
-        if key in self.streams:                      # the same tick again: counted once
-            est = self.streams[key]
-            self.streams.move_to_end(key)
-        else:
-            before = [k for k in self.streams if k[0] == snap.episode_id and 0 < snap.tick - k[1] <= self.max_gap]
-            est = self.streams.pop(max(before, key=lambda k: k[1])) if before else TrafficEstimate()
+        est, seen = self.streams.of(snap.episode_id, snap.tick)
+        if not seen:                                 # the same tick again: counted once
             est.observe(snap)
-            self.streams[key] = est
-            while len(self.streams) > MAX_STREAMS:
-                self.streams.popitem(last=False)
         return choose_policy(est, self.catalog, self.params)
