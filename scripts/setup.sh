@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Idempotent set-up: python3.11 venv with the pinned wheels, the three ROS-wheel environment fixes, colcon build.
+# Idempotent set-up: python3.11 venv with the pinned wheels, the three ROS-wheel environment fixes, colcon build,
+# the numba kernels compiled into their cache.
 # A second run only compares stamps and takes a few seconds. Source scripts/env.sh afterwards (run.sh/test.sh do).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -49,5 +50,18 @@ if [ "$(cat "$ROOT/build/.src.sha" 2>/dev/null)" != "$src_hash" ] || [ ! -f "$RO
       || { tail -n 60 "$ROOT/log/colcon-build.txt" >&2; log "colcon build failed (full log: log/colcon-build.txt)"; exit 1; }
   )
   mkdir -p "$ROOT/build" && echo "$src_hash" > "$ROOT/build/.src.sha"
+fi
+
+# 4. the numba kernels compiled into their on-disk cache (once per source change): a fresh checkout's nodes would
+#    otherwise compile them at start-up, about 30 s, while the bridge waits for the graph
+if [ "$(cat "$ROOT/build/.kernels.sha" 2>/dev/null)" != "$src_hash" ]; then
+  log "compiling the planner's and the supervisor's kernels (about 30 s, once per source change)"
+  (
+    set +u
+    # shellcheck disable=SC1091
+    MERGE_VENV="$VENV" source "$ROOT/scripts/env.sh"
+    python -m merge_offline.kernels
+  ) || { log "compiling the kernels failed"; exit 1; }
+  echo "$src_hash" > "$ROOT/build/.kernels.sha"
 fi
 log "ready"

@@ -123,6 +123,22 @@ def test_unknown_traffic_model_parameter_is_named(ros):
     assert "rush_hour" in log
 
 
+def test_a_bridge_whose_graph_never_connects_runs_no_episode_and_exits_with_an_error(ros):
+    """No controller within start_timeout: an episode would be all fallback commands, so the bridge runs none and
+    ends with exit code 1, naming what it waited for."""
+    proc = start_node("sumo_bridge", "sumo_bridge_node", {"traffic_model": "heavy", "seed": 2, "episodes": 1,
+                                                          "min_subscribers": 2, "start_timeout": 2.0},
+                      log_name="bridge_no_graph")
+    try:
+        assert proc.wait(timeout=60) == 1
+    finally:
+        stop(proc)
+    log = (ROOT / "log" / "test" / "bridge_no_graph.log").read_text()
+    assert "the graph was not connected within start_timeout (2.0 s): 0 writer(s) of" in log
+    assert "of 2 readers of" in log and "no episode run" in log
+    assert "episode 0 seed 2" not in log
+
+
 @pytest.mark.parametrize("executor", [pytest.param("single", marks=pytest.mark.slow), "events"])
 def test_both_executors_run_an_episode_and_exit(ros, monkeypatch, executor):
     """MERGE_ROS_EXECUTOR picks the executor: each one closes the loop and ends the process when the episodes are

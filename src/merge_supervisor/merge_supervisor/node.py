@@ -123,6 +123,7 @@ class TickInputs:
     rollout: Rollout | None = None    # rollout_check's answer, once the RL plan came
     terminal_ok: bool | None = None   # terminal_check of the ST plan from x_n (None: not known yet)
     compute_s: float = 0.0            # wall time spent in Algorithm 1 for this tick (not waiting for inputs)
+    lag: ProgressLag | None = None    # the liveness rule's progress lag of this tick's stream
 
 
 def load_terminal_planner(p: SupervisorNodeParams, vehicle):
@@ -224,7 +225,9 @@ class MergeSupervisor(Node):
             return
         key = (msg.episode_id, msg.tick)
         self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick: superseded
-        c = self.pending[key] = TickInputs(msg, time.monotonic(), snap)
+        # every accepted tick continues its stream's lag, also one decided without the rule (no policy fits, a
+        # fallback): the in-process agent keeps one lag per episode, whatever the ticks between comparisons
+        c = self.pending[key] = TickInputs(msg, time.monotonic(), snap, lag=self.lag_of(*key))
         while len(self.pending) > TICKS_PENDING:
             self.pending.pop(next(iter(self.pending)))
         early = self.early.pop(key, {})
@@ -281,7 +284,7 @@ class MergeSupervisor(Node):
             self.check_rollout(c)
         t0 = time.perf_counter()
         st = Profile.from_msg(c.st) if c.st is not None and c.rollout is not None else None
-        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg, self.lag_of(c.world.episode_id, c.world.tick))
+        rule = rule_of(c.rollout, c.terminal_ok, st, self.cfg, c.lag)
         if rule is None:
             return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
         controller = controller_of(rule)

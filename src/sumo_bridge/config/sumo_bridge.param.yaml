@@ -9,7 +9,7 @@ sumo_bridge:
     real_time_factor: 1.0    # free_running only
     fallback: brake          # brake (towards -fallback_decel within the jerk limits) | hold (zero jerk)
     fallback_decel: 2.0      # m/s^2
-    start_timeout: 20.0      # s wall to wait for a command publisher before the first episode
+    start_timeout: 120.0     # s wall to wait for the graph before the first episode; then the bridge exits with an error
     min_subscribers: 1       # world-state subscribers to wait for before the first episode (run.sh sets the graph's)
     min_result_subscribers: 0  # episode-result subscribers to wait for too (run.sh: 1, its own)
     start_delay: 0.5         # s wall after they appear, for the rest of the graph's discovery

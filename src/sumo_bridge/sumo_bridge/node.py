@@ -50,7 +50,8 @@ class BridgeParams:
     fallback: str = param("brake", "the bridge's own command when none came: brake (towards -fallback_decel within "
                                    "the jerk limits) or hold (zero jerk)")
     fallback_decel: float = param(2.0, "m/s^2, the deceleration the brake fallback moves towards")
-    start_timeout: float = param(20.0, "s wall to wait for the graph before the first episode")
+    start_timeout: float = param(120.0, "s wall to wait for the graph before the first episode; then the bridge exits "
+                                                 "with an error")
     min_subscribers: int = param(1, "world-state subscribers to wait for before the first episode")
     min_result_subscribers: int = param(0, "episode-result subscribers to wait for too (merge_run: itself, so "
                                            "that a short first episode's result cannot go out before it is "
@@ -237,10 +238,18 @@ class SumoBridge(Node):
                          and self.result_pub.get_subscription_count() >= self.p.min_result_subscribers)
                 if ready and self.ready_since is None:
                     self.ready_since = now
-                if (ready and now - self.ready_since >= self.p.start_delay) or now - self.started_at > self.p.start_timeout:
-                    if not ready:
-                        self.get_logger().warning("the graph was not connected before start_timeout; starting anyway")
+                if ready and now - self.ready_since >= self.p.start_delay:
                     self.start_episode(self.traffic, self.p.seed)
+                elif not ready and now - self.started_at > self.p.start_timeout:
+                    # an episode without its graph is all fallback commands: a result of nothing, so none is run
+                    self.get_logger().error(
+                        f"the graph was not connected within start_timeout ({self.p.start_timeout} s): "
+                        f"{self.count_publishers(self.p.command_topic)} writer(s) of {self.p.command_topic} (1 needed), "
+                        f"{self.world_pub.get_subscription_count()} of {self.p.min_subscribers} readers of "
+                        f"{self.p.world_topic}, {self.result_pub.get_subscription_count()} of "
+                        f"{self.p.min_result_subscribers} readers of {self.p.result_topic}; no episode run")
+                    self.exit_code, self.finished = 1, True
+                    self.timer.cancel()
             return
         if time.monotonic() - self.waiting_since > self.p.command_deadline:
             self.get_logger().warning(f"no valid command for tick {self.sim.snapshot.tick} within "

@@ -1,0 +1,33 @@
+"""Compile the numba kernels (the ST planner's DP and QP, f-hat's prediction, Algorithm 1's rollout and terminal
+checks) into their on-disk cache: scripts/setup.sh runs this once per source change, so that the nodes of a fresh
+checkout load the kernels at start-up instead of compiling them while the bridge waits for the graph (about 30 s on
+2 cores). The nodes' own warm-up plans the same scene; this only moves the compiling to set-up time.
+
+    python -m merge_offline.kernels
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+
+def compile_kernels() -> float:
+    """Plan and decide the nodes' warm-up scene once; the seconds it took (compiling, or loading the cache)."""
+    from merge_supervisor.algorithm1 import decide
+
+    from merge_offline.agents import default_supervisor_config, make_agent
+    from merge_world.vehicle import load_vehicle_model
+    from merge_world.scenes import warmup_snapshot
+    t0 = time.perf_counter()
+    planner = make_agent("st").planner
+    decide(warmup_snapshot(), lambda snap: 0.0, planner.plan, default_supervisor_config(), load_vehicle_model())
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    print(f"kernels ready ({compile_kernels():.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
