@@ -52,16 +52,13 @@ if [ "$(cat "$ROOT/build/.src.sha" 2>/dev/null)" != "$src_hash" ] || [ ! -f "$RO
   mkdir -p "$ROOT/build" && echo "$src_hash" > "$ROOT/build/.src.sha"
 fi
 
-# 4. the numba kernels compiled into their on-disk cache (once per source change): a fresh checkout's nodes would
-#    otherwise compile them at start-up, about 30 s, while the bridge waits for the graph
-if [ "$(cat "$ROOT/build/.kernels.sha" 2>/dev/null)" != "$src_hash" ]; then
-  log "compiling the planner's and the supervisor's kernels (about 30 s, once per source change)"
-  (
-    set +u
-    # shellcheck disable=SC1091
-    MERGE_VENV="$VENV" source "$ROOT/scripts/env.sh"
-    python -m merge_offline.kernels
-  ) || { log "compiling the kernels failed"; exit 1; }
-  echo "$src_hash" > "$ROOT/build/.kernels.sha"
-fi
+# 4. the numba kernels compiled into their on-disk cache: a fresh checkout's nodes would otherwise compile them at
+#    start-up, about 40 s, while the bridge waits for the graph. Run every time (2 s when cached): numba's own cache
+#    check (source time stamps, its version) is the one that knows whether they are current.
+(
+  set +u
+  # shellcheck disable=SC1091
+  MERGE_VENV="$VENV" source "$ROOT/scripts/env.sh"
+  python -m merge_offline.kernels >&2
+) || { log "compiling the kernels failed (python -m merge_offline.kernels)"; exit 1; }
 log "ready"

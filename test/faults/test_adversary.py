@@ -4,10 +4,10 @@ world states (ticks k + 1000 and k + 1001 after every real k, which confirms its
 plans; a plan with a huge jerk_command. Every node survives, and the episodes' outcomes, ticks and jerks equal the
 same seeds' run without the injector (the in-process agent, which the graph equals). The nodes follow the fake stream
 beside the real one and the supervisor decides both, each with its own per-stream state (the switch's estimate, the
-liveness lag: merge_world.streams); the bridge rejects the fake ticks' commands. Quick: the product's agent,
-generous deadlines and a 200 msg/s flood; --full: the paper's combined agent too, and the default deadlines and
-1000 msg/s. Only authenticated writers (DDS
-security, which the wheels lack) rule such a writer out (docs/hardening.md)."""
+liveness lag, kept with the stream by merge_world.guard.TickSequence); the bridge rejects the fake ticks' commands.
+Quick: the product's agent, generous deadlines and a 200 msg/s flood; --full: the paper's combined agent too, and the
+default deadlines and 1000 msg/s. Only authenticated writers (DDS security, which the wheels lack) rule such a writer
+out (docs/hardening.md)."""
 from __future__ import annotations
 
 import copy

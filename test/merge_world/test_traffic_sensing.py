@@ -129,33 +129,25 @@ def test_ties_go_to_the_first_name_whatever_the_catalog_order():
     assert choose_policy(tracked(7.0, 1.6), twins) == "a"
 
 
-def test_the_switch_counts_each_tick_once_and_starts_over_with_a_new_episode():
+def test_in_one_process_the_estimate_is_the_episodes():
     switch = PolicySwitch(SHIPPED)
     assert switch.observe(platoon_state(7.0, 2.8, tick=0, episode=1)) is None   # no car seen twice yet
     assert switch.observe(platoon_state(7.0, 2.8, tick=1, episode=1)) == "low"
     n = len(switch.estimate.headways)
-    switch.observe(platoon_state(7.0, 1.6, tick=1, episode=1))   # the same tick again (another stream): not counted
-    assert len(switch.estimate.headways) == n
     assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=2)) is None     # a new episode: a new estimate
     assert switch.observe(platoon_state(7.0, 1.6, tick=1, episode=2)) == "heavy"
     assert len(switch.estimate.headways) == n
 
 
-def test_a_writer_beside_the_bridge_moves_only_its_own_streams_choice():
-    switch = PolicySwitch(SHIPPED)
-    assert switch.observe(platoon_state(7.0, 1.6, tick=0, episode=1)) is None
-    for t in (1, 2):
-        assert switch.observe(platoon_state(7.0, 1.6, tick=t, episode=1)) == "heavy"
-    # another writer: a jump to tick 1000 of the same episode, then its continuation, with fast traffic
-    assert switch.observe(platoon_state(15.0, 1.6, tick=1000, episode=1)) is None
-    assert switch.observe(platoon_state(15.0, 1.6, tick=1001, episode=1)) == "fast"
-    # and a new episode id at every tick of its own (which would reset one shared estimate each time)
-    for k in range(3):
-        switch.observe(platoon_state(3.0, 2.5, tick=0, episode=100 + k))
-    # the bridge's stream goes on with its own estimate, a lost tick (4) included
-    assert switch.observe(platoon_state(7.0, 1.6, tick=3, episode=1)) == "heavy"
-    assert switch.observe(platoon_state(7.0, 1.6, tick=5, episode=1)) == "heavy"
-    assert len(switch.estimate.headways) == 5 * 11
+def test_a_streams_own_estimate_moves_only_its_choice():
+    """A node passes each tick stream's estimate (merge_world.guard.TickSequence keeps it with the stream)."""
+    switch, real, fake = PolicySwitch(SHIPPED), TrafficEstimate(), TrafficEstimate()
+    for t in range(3):
+        assert switch.observe(platoon_state(7.0, 1.6, tick=t, episode=1), real) == (None if t == 0 else "heavy")
+        switch.observe(platoon_state(15.0, 1.6, tick=t + 1000, episode=1), fake)
+    assert switch.observe(platoon_state(15.0, 1.6, tick=1003, episode=1), fake) == "fast"
+    assert switch.observe(platoon_state(7.0, 1.6, tick=3, episode=1), real) == "heavy"
+    assert len(real.headways) == 4 * 11 and switch.estimate is real
 
 
 def test_bad_samples_are_skipped_and_unsorted_cars_are_sorted():

@@ -93,10 +93,12 @@ def test_the_tick_sequence():
     assert seq.check(3, 7) is None                                   # the first message: a node started mid-episode
     assert seq.check(3, 8) is None
     assert seq.check(3, 8).startswith("repeated")
-    assert seq.check(3, 2).startswith("backwards")
+    assert seq.check(3, 7).startswith("backwards")                   # a tick its stream had
+    assert seq.check(3, 2).startswith("unconfirmed_jump")            # before the first one: no stream had it
     assert seq.check(3, 500).startswith("unconfirmed_jump")          # one message far ahead ...
     assert seq.check(3, 9) is None                                   # ... changes nothing: the real ticks go on
-    assert seq.check(2, 0).startswith("backwards")                   # an older episode
+    assert seq.check(2, 0) is None                                   # an episode no stream follows starts at 0,
+    assert seq.check(3, 10) is None                                  # beside the others, whatever its id
     assert seq.check(4, 0) is None                                   # a new episode starts at tick 0
     assert seq.check(4, 3).startswith("unconfirmed_jump")            # ticks 2 and 3 lost ...
     assert seq.check(4, 4) is None                                   # ... the next one confirms the jump
@@ -105,8 +107,8 @@ def test_the_tick_sequence():
     assert seq.check(5, 15) is None                                  # ... so 15 is no jump
     seq.refuse(5, 90)                                                # a broken message far ahead ...
     assert seq.check(5, 16) is None                                  # ... changes nothing either
-    assert seq.check(5, 10).startswith("backwards")                  # ticks behind are never acted on ...
-    assert seq.check(5, 11).startswith("backwards")                  # ... even when they go on
+    assert seq.check(5, 15).startswith("backwards")                  # a tick a stream had is never acted on again
+    assert seq.check(5, 13).startswith("repeated")
     assert seq.check(5, 17) is None
 
 
@@ -151,7 +153,7 @@ def test_a_copy_that_overtakes_the_bridges_first_tick_does_not_hold_the_node():
 
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.tuples(st.integers(0, 3), st.integers(0, 20)), max_size=40))
-def test_a_message_is_acted_on_only_when_it_continues_a_stream_or_goes_beyond_its_episodes_streams(stream):
+def test_a_message_is_acted_on_only_when_it_continues_a_stream_or_no_stream_of_its_episode_had_the_tick(stream):
     """... or, before any stream has gone on (start-up), comes earlier than every message seen."""
     seq = TickSequence()
     for e, k in stream:
@@ -160,7 +162,7 @@ def test_a_message_is_acted_on_only_when_it_continues_a_stream_or_goes_beyond_it
             continues = any(s[0] == e and s[1] == k - 1 for s in before)
             starting = [s for s in before if s[0] == e] or before
             earliest = all(s[2] == 1 and (e, k) < (s[0], s[1]) for s in starting)
-            assert continues or earliest or all(s[1] < k for s in before if s[0] == e), (e, k, before)
+            assert continues or earliest or not any(s[5] <= k <= s[1] for s in before if s[0] == e), (e, k, before)
 
 
 @settings(max_examples=200, deadline=None)

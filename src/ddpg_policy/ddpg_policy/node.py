@@ -20,7 +20,7 @@ from merge_world.guard import Drops
 from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
     speed_profile_msg, subscribe_when_connected, answer_qos, input_qos
 from merge_world.rollout import policy_rollout
-from merge_world.traffic_sensing import NO_POLICY_REASON, SwitchParams
+from merge_world.traffic_sensing import NO_POLICY_REASON, SwitchParams, TrafficEstimate
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, WORLD_TOPIC
 from merge_world.vehicle import load_vehicle_model
@@ -116,7 +116,8 @@ class PolicyNode(Node):
             return
         try:
             snap = msg_to_snapshot(msg, self.route.path)
-            name, policy = self.switch.select(snap) if self.switch is not None else (None, self.policy)
+            name, policy = (self.switch.select(snap, self.world.stream_state("traffic_estimate", TrafficEstimate))
+                            if self.switch is not None else (None, self.policy))
             traj = policy_rollout(snap, policy or _no_jerk, self.p.rollout_ticks, self.vehicle)
         except ValueError as exc:
             self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")

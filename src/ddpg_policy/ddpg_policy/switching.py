@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import os
 
-from merge_world.traffic_sensing import PolicySwitch, SwitchParams, TrafficSignature
+from merge_world.traffic_sensing import PolicySwitch, SwitchParams, TrafficEstimate, TrafficSignature
 from merge_world.world import WorldSnapshot
 
 from .artefact import ArtefactError, load_policy, read_metadata
@@ -42,7 +42,8 @@ class SwitchingPolicy:
     def reset(self) -> None:
         self.switch.reset()
 
-    def select(self, snap: WorldSnapshot):
-        """(name, policy) for this tick's world state, or (None, None) when no policy fits the traffic seen."""
-        name = self.switch.observe(snap)
+    def select(self, snap: WorldSnapshot, estimate: TrafficEstimate | None = None):
+        """(name, policy) for this tick's world state, or (None, None) when no policy fits the traffic seen;
+        ``estimate``: the tick stream's own (PolicySwitch.observe)."""
+        name = self.switch.observe(snap, estimate)
         return name, (self.policies[name] if name is not None else None)

@@ -30,7 +30,6 @@ from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, World
 from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, profile_problem
-from merge_world.streams import PerStream
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected, answer_input, answer_qos, durability_param, input_qos, \
@@ -45,7 +44,7 @@ from .algorithm1 import RL_UNAVAILABLE, ProgressLag, Rollout, config_from_params
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
-TICKS_PENDING = 8      # undecided ticks held at once: one per tick stream the world input follows
+TICKS_PENDING = 16     # undecided ticks held at once: one per tick stream the world input follows
 
 
 @dataclass(frozen=True)
@@ -169,7 +168,6 @@ class MergeSupervisor(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, answer_qos())
         self.drops = Drops()              # dropped inputs per reason
-        self.lags: PerStream[ProgressLag] = PerStream(ProgressLag)   # the liveness rule's state, per tick stream
         DropReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
@@ -225,9 +223,11 @@ class MergeSupervisor(Node):
             return
         key = (msg.episode_id, msg.tick)
         self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick: superseded
-        # every accepted tick continues its stream's lag, also one decided without the rule (no policy fits, a
-        # fallback): the in-process agent keeps one lag per episode, whatever the ticks between comparisons
-        c = self.pending[key] = TickInputs(msg, time.monotonic(), snap, lag=self.lag_of(*key))
+        # the liveness rule's lag is the tick stream's (a new episode, or another writer's stream, starts from 0), and
+        # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
+        # the in-process agent keeps one lag per episode
+        c = self.pending[key] = TickInputs(msg, time.monotonic(), snap,
+                                           lag=self.world.stream_state("liveness_lag", ProgressLag))
         while len(self.pending) > TICKS_PENDING:
             self.pending.pop(next(iter(self.pending)))
         early = self.early.pop(key, {})
@@ -289,11 +289,6 @@ class MergeSupervisor(Node):
             return   # an input of the next rule has not come yet (a plan, or PlanFromState's answer)
         controller = controller_of(rule)
         self.publish(c, c.rl.jerk_command if controller == "rl" else c.st.jerk_command, controller, rule, t0)
-
-    def lag_of(self, episode_id: int, tick: int) -> ProgressLag:
-        """The liveness rule's progress lag of this tick's stream (a new episode, or another writer's stream, starts
-        from 0): a stream beside the bridge's cannot move the lag the bridge's ticks are decided with."""
-        return self.lags.of(episode_id, tick)[0]
 
     def check_rollout(self, c: TickInputs) -> None:
         """Lines 1-11: the RL rollout through f-hat and, when it is safe, the ST plan from its terminal state."""

@@ -117,26 +117,39 @@ def command_problem(msg) -> str | None:
 @dataclass
 class TickSequence:
     """Which (episode, tick) a node may act on: the streams of ticks it follows. A message is acted on when it
-    continues a stream (tick k + 1 of a stream at k, in its episode), starts a new episode (a larger episode id than
-    any followed, at tick 0), or is the first one seen (a node may start mid-episode). A tick that repeats or goes
-    behind the streams of its episode is dropped. A jump (ticks skipped, an episode entered after its start) is not
-    acted on when it comes: it is remembered, and it starts a stream of its own once the next message continues it
-    (the ticks between were lost). Jumps only go forward: above every stream of the episode.
+    continues a stream (tick k + 1 of a stream at k, in its episode), starts an episode no stream follows (tick 0),
+    or is the first one seen (a node may start mid-episode). A tick that repeats, or that a stream of its episode
+    has already had (between its first tick and its last), is dropped. A jump (ticks skipped, an episode entered
+    after its start) is not acted on when it comes: it is remembered, and it starts a stream of its own once the next
+    message continues it (the ticks between were lost). A jump may land behind another stream of the episode, in
+    ticks no stream has had: a lost world state of the bridge's, while a fake stream runs at ticks k + 1000, must
+    not make every later tick of the bridge's "backwards" and so mute the episode (the adversary test's run of
+    2026-12-22, on a loaded machine).
 
     A writer other than the bridge can so start a stream of its own, but never stop the real one: several streams
     of one episode are followed side by side, and every one that goes on is answered (an answer to a tick the bridge
     is not at is rejected there), so no injected tick, however far ahead, and no consistent fake stream, mutes the
-    real ticks. Until a stream of an episode has been continued (its start-up; before any stream, the node's), a tick
-    earlier than every one of its streams is acted on too: DDS orders no two writers' messages, so another writer's
-    copy (a tick far ahead) can reach a node before the bridge's first tick of the episode does, and would otherwise
-    make that tick "backwards". At most
-    ``max_streams`` are followed; the one continued least often is let go first, then the one continued least
-    recently, so that a burst of short streams never displaces an established one. The last ``max_candidates``
-    unconfirmed ticks are remembered. (DDS's publication sequence numbers could tell the writers apart, but rclpy's
-    EventsExecutor cannot deliver MessageInfo to a callback.)"""
-    max_streams: int = 8
+    real ticks. Episode ids are not ordered across writers: an episode's tick 0 starts a stream whatever episodes
+    were seen before, so that one message with an episode id far ahead cannot make the bridge's next episode
+    "backwards". Until a stream of an episode has been continued (its start-up; before any stream, the node's), a
+    tick earlier than every one of its streams is acted on too: DDS orders no two writers' messages, so another
+    writer's copy (a tick far ahead) can reach a node before the bridge's first tick of the episode does, and would
+    otherwise make that tick "backwards". At most ``max_streams`` are followed. The first let go are the dead ones
+    (not continued within the last 2 * ``max_streams`` ticks acted on: an ended episode, a writer that stopped), the
+    least recently continued first; then the one continued least often, so that a burst of short streams never
+    displaces an established one. (Least continued alone let a young stream go first: at the start of an episode,
+    the bridge's stream of a few ticks was let go for the previous episode's dead but longer fake streams.) The
+    last ``max_candidates`` unconfirmed ticks are remembered. (DDS's publication sequence
+    numbers could tell the writers apart, but rclpy's EventsExecutor cannot deliver MessageInfo to a callback.)
+
+    Each stream carries a state (``accept`` returns it): a dict in which a node keeps what it accumulates over the
+    stream's ticks (the traffic switch's estimate, the liveness rule's lag). It lives and goes with the stream by
+    the rules above, so a writer beside the bridge can neither feed, reset nor evict the state the bridge's ticks
+    are decided with; a jump starts a stream, and so a state, of its own."""
+    max_streams: int = 16
     max_candidates: int = 16
-    streams: dict = field(default_factory=dict)     # stream id -> [episode, last tick, messages, last use]
+    streams: dict = field(default_factory=dict)     # stream id -> [episode, last tick, messages, last use, state,
+    #                                                   first tick]
     candidates: list = field(default_factory=list)  # unconfirmed (episode, tick), oldest first
     clock: int = 0
 
@@ -147,38 +160,46 @@ class TickSequence:
         """None when (episode, tick) may be acted on; else the reason it is dropped."""
         if not self.streams or self._continued(episode, tick) is not None:
             return None
-        lasts = [s[1] for s in self.streams.values() if s[0] == episode]
-        newest = max(s[0] for s in self.streams.values())
+        mine = [s for s in self.streams.values() if s[0] == episode]
+        lasts = [s[1] for s in mine]
         if tick in lasts:
             return f"repeated: episode {episode} tick {tick}"
-        if not lasts and tick == 0 and episode > newest:
-            return None                               # a new episode starts
-        starting = [s for s in self.streams.values() if s[0] == episode] or list(self.streams.values())
+        if not mine and tick == 0:
+            return None                               # an episode starts
+        starting = mine or list(self.streams.values())
         if all(s[2] == 1 for s in starting) and (episode, tick) < min((s[0], s[1]) for s in starting):
             return None                               # start-up: the earliest tick seen starts a stream
-        if (lasts and tick < max(lasts)) or (not lasts and episode < newest):
-            # never a stream: its ticks would be those the streams ahead already had, each planned afresh from
-            # another world (the key (episode, tick) is what every answer is matched by)
-            return f"backwards: episode {episode} tick {tick} (" + (
-                f"last {max(lasts)})" if lasts else f"newest episode {newest})")
+        had = next((s for s in mine if s[5] <= tick <= s[1]), None)
+        if had is not None:
+            # never a stream: its ticks would be those a stream already had, each planned afresh from another world
+            # (the key (episode, tick) is what every answer is matched by)
+            return f"backwards: episode {episode} tick {tick} (a stream had ticks {had[5]}..{had[1]})"
         if (episode, tick - 1) in self.candidates:
             return None   # it continues a jump seen before: a stream confirms it
         return f"unconfirmed_jump: episode {episode} tick {tick}" + (
             f" after tick {max(lasts)}" if lasts else f" (episodes followed: {sorted({s[0] for s in self.streams.values()})})")
 
-    def accept(self, episode: int, tick: int) -> None:
+    def accept(self, episode: int, tick: int) -> dict:
+        """Act on (episode, tick): it continues its stream or starts one. Returns the stream's state."""
         self.clock += 1
         sid = self._continued(episode, tick)
         if sid is None:
             sid = self.clock
-            self.streams[sid] = [episode, tick, 0, 0]
+            self.streams[sid] = [episode, tick, 0, 0, {}, tick]
         s = self.streams[sid]
         s[1], s[2], s[3] = tick, s[2] + 1, self.clock
         if (episode, tick - 1) in self.candidates:
             self.candidates.remove((episode, tick - 1))
         while len(self.streams) > self.max_streams:
-            others = [k for k in self.streams if k != sid]
-            del self.streams[min(others, key=lambda k: (self.streams[k][2], self.streams[k][3]))]
+            del self.streams[min((k for k in self.streams if k != sid), key=self._keep_rank)]
+        return s[4]
+
+    def _keep_rank(self, sid) -> tuple:
+        """The lowest is let go first: a dead stream, the least recently continued first; then a live one, the least
+        continued first."""
+        messages, used = self.streams[sid][2], self.streams[sid][3]
+        live = self.clock - used <= 2 * self.max_streams
+        return (live, messages if live else 0, used)
 
     def refuse(self, episode: int, tick: int) -> None:
         """A message of this (episode, tick) is not acted on (out of sequence, or broken): a jump, or a broken tick

@@ -433,6 +433,7 @@ class WorldInput:
         from .guard import LIMITS, TickSequence
         self.node, self.drops, self.route, self.what = node, drops, route, what
         self.sequence = TickSequence()
+        self.stream: dict = {}   # the state of the stream of the world state taken last
         self.max_bytes = LIMITS.max_world_bytes
 
     def drop(self, key, why: str) -> None:
@@ -463,8 +464,16 @@ class WorldInput:
             self.sequence.refuse(*key)
             self.drop(key, problem)
             return None
-        self.sequence.accept(*key)
+        self.stream = self.sequence.accept(*key)
         return msg
+
+    def stream_state(self, name: str, new: Callable[[], T]) -> T:
+        """What the node keeps under ``name`` for the tick stream of the world state take() returned last (created by
+        ``new()`` at the stream's first tick; merge_world.guard.TickSequence): the state of one writer's stream is
+        never another's."""
+        if name not in self.stream:
+            self.stream[name] = new()
+        return self.stream[name]
 
 
 class DropReport:

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import check
-from .streams import PerStream
 from .world import WorldSnapshot
 
 MIN_SPEED_FOR_HEADWAY = 1.0   # m/s: below it a time headway is not defined (a queue), only its speed sample counts
@@ -177,31 +176,29 @@ NO_POLICY_REASON = "rl_unavailable"   # the reason of a policy node's plan when 
 
 
 class PolicySwitch:
-    """The switch of one agent: the catalog of policies' training traffic, and an estimate per tick stream.
+    """The switch of one agent: the catalog of policies' training traffic, and the estimate of the traffic seen.
 
-    ``observe`` takes each world state the agent acts on and returns the chosen name (or None). A state continues
-    the stream whose last tick of the same episode is the latest before it (up to ``max_gap`` ticks back: a lost
-    world state does not restart the estimate); the same tick again is not counted twice; anything else starts a
-    new stream (a new episode, a node started mid-episode, another writer). Each stream has its own estimate, so a
-    writer beside the bridge cannot poison, freeze or reset the bridge's: it moves only its own stream's choice,
-    and at most MAX_STREAMS are kept (the least recently continued go first; merge_world.streams)."""
+    ``observe`` takes each world state the agent acts on and returns the chosen name (or None). In one process (one
+    stream of ticks) the estimate is the episode's: a new episode id starts a new one. A node follows several
+    streams at once (the bridge's and any other writer's; merge_world.guard.TickSequence) and passes each stream's
+    own estimate (``estimate=``, kept in the stream's state: ros_io.WorldInput.stream_state), so a writer beside
+    the bridge cannot poison, freeze, reset or evict the bridge's: it moves only its own stream's choice."""
 
-    def __init__(self, catalog: dict[str, TrafficSignature], params: SwitchParams = SwitchParams(),
-                 max_gap: int = 5):
+    def __init__(self, catalog: dict[str, TrafficSignature], params: SwitchParams = SwitchParams()):
         check(len(catalog) > 0, "the traffic switch needs at least one policy")
         self.catalog, self.params = dict(catalog), params
-        self.streams: PerStream[TrafficEstimate] = PerStream(TrafficEstimate, max_gap)
+        self.reset()
 
     def reset(self) -> None:
-        self.streams.clear()
+        self.episode: int | None = None
+        self.own = TrafficEstimate()          # the episode's, when no stream's estimate is passed
+        self.estimate = TrafficEstimate()     # the one observed last (for a reason text)
 
-    @property
-    def estimate(self) -> TrafficEstimate:
-        """The most recently continued stream's estimate (an empty one before any)."""
-        return self.streams.latest() or TrafficEstimate()
-
-    def observe(self, snap: WorldSnapshot) -> str | None:
-        est, seen = self.streams.of(snap.episode_id, snap.tick)
-        if not seen:                                 # the same tick again: counted once
-            est.observe(snap)
-        return choose_policy(est, self.catalog, self.params)
+    def observe(self, snap: WorldSnapshot, estimate: TrafficEstimate | None = None) -> str | None:
+        if estimate is None:
+            if snap.episode_id != self.episode:
+                self.episode, self.own = snap.episode_id, TrafficEstimate()
+            estimate = self.own
+        estimate.observe(snap)
+        self.estimate = estimate
+        return choose_policy(estimate, self.catalog, self.params)

@@ -51,7 +51,7 @@ class BridgeParams:
                                    "the jerk limits) or hold (zero jerk)")
     fallback_decel: float = param(2.0, "m/s^2, the deceleration the brake fallback moves towards")
     start_timeout: float = param(120.0, "s wall to wait for the graph before the first episode; then the bridge exits "
-                                                 "with an error")
+                                        "with an error (a large value waits as long as it takes)", range=(0.1, 1e9))
     min_subscribers: int = param(1, "world-state subscribers to wait for before the first episode")
     min_result_subscribers: int = param(0, "episode-result subscribers to wait for too (merge_run: itself, so "
                                            "that a short first episode's result cannot go out before it is "
@@ -238,6 +238,8 @@ class SumoBridge(Node):
                          and self.result_pub.get_subscription_count() >= self.p.min_result_subscribers)
                 if ready and self.ready_since is None:
                     self.ready_since = now
+                elif not ready:
+                    self.ready_since = None   # start_delay counts from when the whole graph is there
                 if ready and now - self.ready_since >= self.p.start_delay:
                     self.start_episode(self.traffic, self.p.seed)
                 elif not ready and now - self.started_at > self.p.start_timeout:
