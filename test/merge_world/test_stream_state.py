@@ -100,3 +100,15 @@ def test_a_node_reads_the_state_of_the_stream_each_world_state_belongs_to():
     real = [c for tick, c in seen if tick < 1000]
     assert all(c is real[0] for c in real) and real[0] == [0, 1, 2, 3]
     assert world.take(world_bytes(2, 0)) is not None and world.stream_state("counter", list) == []   # a new episode
+
+
+def test_a_valid_copy_of_a_tick_that_came_broken_is_backwards_once_the_stream_went_on():
+    """Ticks 1-4 came broken (NaN: refused after the sequence had no objection), 5 continues them: the stream has
+    had ticks 1-5, so a valid tick 2 later is backwards, not a stream of its own (test/faults/test_bad_messages.py)."""
+    seq = TickSequence()
+    assert seq.check(7, 0) is None
+    for k in range(1, 5):
+        assert seq.problem(7, k) is None
+        seq.refuse(7, k)
+    assert seq.check(7, 5) is None
+    assert seq.check(7, 2).startswith("backwards")

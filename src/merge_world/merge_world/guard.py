@@ -184,8 +184,13 @@ class TickSequence:
         self.clock += 1
         sid = self._continued(episode, tick)
         if sid is None:
+            # a stream confirmed from a jump has had the ticks that came before it broken or unconfirmed too: a
+            # valid copy of one of them later is "backwards", not a stream of its own
+            first = tick
+            while (episode, first - 1) in self.candidates:
+                first -= 1
             sid = self.clock
-            self.streams[sid] = [episode, tick, 0, 0, {}, tick]
+            self.streams[sid] = [episode, tick, 0, 0, {}, first]
         s = self.streams[sid]
         s[1], s[2], s[3] = tick, s[2] + 1, self.clock
         if (episode, tick - 1) in self.candidates:
