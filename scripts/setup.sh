@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Idempotent set-up: python3.11 venv with the pinned wheels, the three ROS-wheel environment fixes, colcon build,
 # the numba kernels compiled into their cache.
-# A second run only compares stamps and takes a few seconds. Source scripts/env.sh afterwards (run.sh/test.sh do).
+# A second run only compares stamps and loads the kernel cache: about 3 s.
+# Source scripts/env.sh afterwards (run.sh/test.sh do).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${MERGE_VENV:-$ROOT/.venv}"
