@@ -1,12 +1,15 @@
 """merge_launch.bench_recording's accounting: a process tree's CPU time from /proc, and the per-arm figures."""
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import pytest
 
 from merge_launch import bench_recording
 
@@ -50,3 +53,17 @@ def test_arm_figures_compare_each_recording_arm_with_the_paused_runs_of_the_same
     assert abs(f["overhead_cpu_vs_no_recorder"] - (1.01 + 0.045 - 1.0)) < 1e-9   # the recording one's whole CPU
     assert abs(f["recorder_cpu_ms_per_tick_recording"] - 1e3 * 5 * 0.05 / 500) < 1e-9
     assert f["overhead_episode_time_median_ci95"] == [f["overhead_episode_time_median_of_pairs"]] * 2  # no spread
+
+
+
+@pytest.mark.slow
+@pytest.mark.graph
+def test_a_one_pair_run_measures_both_arms(tmp_path):
+    """The benchmark itself, at its smallest (scripts/bench.py runs it too): one seed, paused and recording."""
+    out = tmp_path / "rec.json"
+    run = subprocess.run([sys.executable, "-m", "merge_launch.bench_recording", "--pairs", "1", "--warmup", "0",
+                          "--json", str(out)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    res = json.loads(out.read_text())
+    assert res["pairs"] == 1 and res["ticks_per_arm"] > 0 and res["recorded_episodes"] == 1, res
+    assert res["recorded_episodes_missing"] == [] and not res["lost_messages"], res

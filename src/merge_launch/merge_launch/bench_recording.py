@@ -164,7 +164,7 @@ def measure(pairs: int = 60, traffic: str = "heavy", model: Path | None = None, 
     active = set(services)   # recorders not paused
     try:
         # the recorders, the planners and the supervisor subscribed (and this script)
-        if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph["agents"]["combined"]) + 1
+        if not spin_until(lambda: node.count_subscribers(WORLD_TOPIC) >= len(graph.agents["combined"]) + 1
                           + len(services) and node.count_publishers("/merge/jerk_command") > 0, 60.0):
             raise SystemExit("the graph did not come up")
         n_graph = node.count_subscribers(WORLD_TOPIC) - len(services)   # without any recorder
