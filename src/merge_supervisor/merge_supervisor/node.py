@@ -29,7 +29,7 @@ import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
-from merge_world.guard import Drops, profile_problem
+from merge_world.guard import Drops, TickSequence, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected, answer_input, answer_qos, durability_param, input_qos, \
@@ -44,7 +44,7 @@ from .algorithm1 import RL_UNAVAILABLE, ProgressLag, Rollout, config_from_params
     terminal_check
 
 EARLY_PLANS_KEPT = 8   # ticks of plans kept that arrived before their world state
-TICKS_PENDING = 16     # undecided ticks held at once: one per tick stream the world input follows
+TICKS_PENDING = TickSequence.max_streams   # undecided ticks held at once: one per tick stream the world input follows
 
 
 @dataclass(frozen=True)
