@@ -70,3 +70,28 @@ def test_the_report_is_written_from_cached_cells_and_resumes(tmp_path, capsys):
 def test_bad_arguments_are_usage_errors(tmp_path, capsys, args, named):
     assert robustness(tmp_path, *args) == 2
     assert named in capsys.readouterr().err
+
+
+def _cell(outcomes: list[str], ttm: float) -> dict:
+    """A cached cell of constructed episodes (seeds 0..): its rates and per-episode rows, what targets() reads."""
+    from merge_offline.robustness import EPISODE_FIELDS
+    rows = [{"seed": i, "outcome": o, "mean_abs_jerk": 0.5, "time_to_merge": ttm + 0.01 * i if o == "merged" else None,
+             "imposed_max_brake": 0.0, "hard_braking_cars": 0} for i, o in enumerate(outcomes)]
+    return {"crash_rate": outcomes.count("crashed") / len(outcomes),
+            "timeout_rate": outcomes.count("timed_out") / len(outcomes),
+            "per_episode": [[r[k] for k in EPISODE_FIELDS] for r in rows]}
+
+
+@pytest.mark.parametrize("section", ["traffic", "noise"])
+def test_every_cell_holds_the_crash_timeout_and_time_to_merge_targets(section):
+    from merge_offline.robustness import compare_to_st, targets
+    st = _cell(["merged"] * 20, 20.0)
+    for product, missed in ((_cell(["merged"] * 20, 20.0), set()),
+                            (_cell(["crashed"] + ["merged"] * 19, 20.0),
+                             {"0 crashes where ST has none"} | ({"no crash that ST avoids on the same seed"}
+                                                                if section == "noise" else set())),
+                            (_cell(["timed_out"] + ["merged"] * 19, 20.0), {"0 timeouts where ST has none"}),
+                            (_cell(["merged"] * 20, 25.0), {"time to merge not worse than ST's (paired 95% CI)"})):
+        got = targets(section, product, st, compare_to_st(product, st))
+        assert {what for what, met in got if not met} == missed
+        assert ("no crash that ST avoids on the same seed" in dict(got)) == (section == "noise")

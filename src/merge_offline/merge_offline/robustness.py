@@ -20,8 +20,8 @@ episodes and the seed), so the report runs in parts: --budget-min starts no furt
 least), and the next run resumes with the cells not cached. The report is written once every cell is there. Per cell: crash, merge
 and timeout rates, mean |jerk|, time to merge, the imposed-braking rate, and the paired differences against ST on
 the same seeds (crash rate, mean |jerk|, time to merge where both merged) with 95% intervals; then the targets:
-the product's combined agent with no crash and no timeout where ST has none, a time to merge not worse than ST's,
-and no crash under noise that ST avoids on the same seed.
+the product's combined agent with no crash and no timeout where ST has none and a time to merge not worse than ST's
+(in every cell), and no crash under noise that ST avoids on the same seed.
 
 The default seeds are the test range: the report is generated once, at the end, and nothing is changed because of
 it; any decision before it looks at validation seeds (--seed 10000000 and up).
@@ -195,15 +195,15 @@ def compare_to_st(s: dict, st: dict) -> dict:
 
 
 def targets(section: str, s: dict, st: dict, vs: dict) -> list[tuple[str, bool]]:
-    """The product's targets in one cell: (what, met)."""
+    """The product's targets in one cell, (what, met): in every cell 0 crashes and 0 timeouts where ST has none and
+    a time to merge not worse than ST's; under a noisy sensor also no crash that ST avoids on the same seed."""
     out = []
-    if section == "traffic":
-        if st["crash_rate"] == 0:
-            out.append(("0 crashes where ST has none", s["crash_rate"] == 0))
-        if st["timeout_rate"] == 0:
-            out.append(("0 timeouts where ST has none", s["timeout_rate"] == 0))
-        out.append(("time to merge not worse than ST's (paired 95% CI)", vs["time_to_merge"]["verdict"] != "worse"))
-    else:
+    if st["crash_rate"] == 0:
+        out.append(("0 crashes where ST has none", s["crash_rate"] == 0))
+    if st["timeout_rate"] == 0:
+        out.append(("0 timeouts where ST has none", s["timeout_rate"] == 0))
+    out.append(("time to merge not worse than ST's (paired 95% CI)", vs["time_to_merge"]["verdict"] != "worse"))
+    if section == "noise":
         out.append(("no crash that ST avoids on the same seed", vs["crashes_st_avoids"] == 0))
     return out
 
