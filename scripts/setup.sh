@@ -11,6 +11,8 @@ log() { echo "[setup] $*" >&2; }
 
 # 1. venv + pinned requirements (re-installed only when requirements.txt changes)
 if [ ! -x "$VENV/bin/python" ]; then
+  command -v "$PY" >/dev/null 2>&1 || { log "$PY not found: the ROS wheels on PyPI are built for CPython 3.11; install it (e.g. \
+'uv python install 3.11', or the deadsnakes PPA on Ubuntu) or point PYTHON at one"; exit 1; }
   log "creating venv $VENV"
   "$PY" -m venv "$VENV"
 fi

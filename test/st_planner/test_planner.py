@@ -158,6 +158,15 @@ def test_nan_and_empty_inputs(planner):
         planner.plan(replace(snap, path="not a path"))
 
 
+
+def test_a_world_state_on_another_tick_is_refused_naming_both(planner):
+    """The plan's grid is tick_dt: a source at another rate gets an error that says so, not a plan whose first jerk
+    and samples are meant for other times (Algorithm 1 compares the policy's rollout with it sample by sample)."""
+    snap = make_snapshot(ego_s=10.0, cars=[(150.0, 10.0)])
+    with pytest.raises(ValueError, match=r"'dt' \(0\.1 s\) differs from the planner's tick_dt \(0\.2 s\)"):
+        planner.plan(replace(snap, dt=0.1))
+    assert planner.plan(snap).feasible
+
 _FIELDS = ("x", "y", "s", "speed", "accel", "length")
 
 

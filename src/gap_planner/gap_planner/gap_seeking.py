@@ -6,19 +6,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from merge_world.config import check
+from merge_world.config import check, param
 from merge_world.world import WorldSnapshot
 
 
 @dataclass(frozen=True)
 class GapSeekingParams:
-    desired_speed: float = 25.0  # m/s
-    time_gap: float = 0.8        # s
-    standstill_gap: float = 3.0  # m
-    accel: float = 2.0           # m/s^2, IDM a
-    comfort_decel: float = 3.0   # m/s^2, IDM b
-    response: float = 1.0        # s, jerk = (a_desired - a) / response
-    alongside_distance: float = 3.0  # m before the merge point from which a car alongside counts as a leader
+    desired_speed: float = param(25.0, "m/s, IDM v0")
+    time_gap: float = param(0.8, "s, IDM T")
+    standstill_gap: float = param(3.0, "m, IDM s0")
+    accel: float = param(2.0, "m/s^2, IDM a")
+    comfort_decel: float = param(3.0, "m/s^2, IDM b")
+    response: float = param(1.0, "s: jerk = (a_desired - a) / response")
+    alongside_distance: float = param(3.0, "m before the merge point from which a car alongside counts as a leader")
 
     def __post_init__(self) -> None:
         check(self.desired_speed > 0 and self.accel > 0 and self.comfort_decel > 0 and self.response > 0,

@@ -1,17 +1,22 @@
 """gap_seeking node: the IDM-style controller (gap_seeking.py) as a drop-in command source.
 
 Subscribes /merge/world_state, publishes /merge/jerk_command for the same tick. It stands in for the planners in
-the smallest graph, and shows the contract a replacement planner must meet.
+the smallest graph, and shows the contract a command source must meet: every world state goes through the input
+guard (merge_world.ros_io.WorldInput: schema, tick sequence), no callback raises out of the executor, and a command
+that is not finite is not sent (the bridge's deadline fallback brakes instead). Its parameters are the controller's
+(GapSeekingParams, the in-process agent's defaults) and the two topics.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from merge_interfaces.msg import JerkCommand, WorldState
 from rclpy.node import Node
 
-from merge_world.config import from_dict
-from merge_world.ros_io import answer_qos, input_qos, load_params, msg_to_snapshot, param, run_node
+from merge_world.guard import Drops
+from merge_world.ros_io import DropReport, WorldInput, answer_qos, declare_params, guarded, input_qos, \
+    msg_to_snapshot, param, reject_unknown_params, run_node, subscribe_when_read
 from merge_world.topics import COMMAND_TOPIC, WORLD_TOPIC
 
 from .gap_seeking import GapSeekingParams, gap_seeking_jerk
@@ -21,29 +26,42 @@ from .gap_seeking import GapSeekingParams, gap_seeking_jerk
 class GapSeekingNodeParams:
     world_topic: str = param(WORLD_TOPIC, "input: the world state (WorldState)")
     command_topic: str = param(COMMAND_TOPIC, "output: the jerk command (JerkCommand)")
-    desired_speed: float = param(25.0, "m/s, IDM v0")
-    time_gap: float = param(1.2, "s, IDM T")
 
 
 class GapSeekingNode(Node):
     def __init__(self) -> None:
         super().__init__("gap_seeking")
-        self.p = load_params(self, GapSeekingNodeParams)
-        self.ctrl = from_dict(GapSeekingParams, {"desired_speed": self.p.desired_speed,
-                                                 "time_gap": self.p.time_gap}, "gap_seeking")
+        self.p = declare_params(self, GapSeekingNodeParams)
+        self.ctrl = declare_params(self, GapSeekingParams)
+        reject_unknown_params(self)
         self.pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
-        self.create_subscription(WorldState, self.p.world_topic, self.on_world, input_qos())
+        self.drops = Drops()
+        self.world = WorldInput(self, self.drops)
+        DropReport(self, self.drops)
+        subscribe_when_read(self, [self.pub], WorldState, self.p.world_topic,
+                            guarded(self, self.on_world, self.drops), input_qos(), raw=True)
 
-    def on_world(self, msg: WorldState) -> None:
-        try:
-            snap = msg_to_snapshot(msg)
-        except ValueError as exc:  # never crash the graph on bad data: the bridge's deadline fallback takes over
-            self.get_logger().error(f"ignoring world state: {exc}", throttle_duration_sec=1.0)
+    def on_world(self, data: bytes) -> None:
+        msg = self.world.take(data)
+        if msg is None:
             return
-        cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=float(gap_seeking_jerk(snap, self.ctrl)),
-                          source="gap_seeking", reason="idm")
+        jerk = command(msg, self.ctrl)
+        if jerk is None:
+            self.world.drop((msg.episode_id, msg.tick), "non_finite: the controller's jerk")
+            return
+        cmd = JerkCommand(episode_id=msg.episode_id, tick=msg.tick, jerk=jerk, source="gap_seeking", reason="idm")
         cmd.header = msg.header
         self.pub.publish(cmd)
+
+
+def command(msg: WorldState, ctrl: GapSeekingParams) -> float | None:
+    """The controller's jerk for a guarded world state, or None when it is not a finite number (an extreme but
+    valid state can overflow the IDM terms)."""
+    try:
+        jerk = float(gap_seeking_jerk(msg_to_snapshot(msg), ctrl))
+    except (OverflowError, ZeroDivisionError):
+        return None
+    return jerk if math.isfinite(jerk) else None
 
 
 def main(args=None) -> int:

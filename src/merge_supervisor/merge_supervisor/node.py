@@ -89,6 +89,7 @@ class SupervisorNodeParams:
     def __post_init__(self) -> None:
         check(self.mode in ("combined", "st", "rl"), f"mode must be combined, st or rl, got {self.mode!r}")
         check(self.input_deadline > 0, "input_deadline must be > 0")
+        check(self.fallback_decel > 0, f"fallback_decel must be > 0 (a deceleration), got {self.fallback_decel!r}")
         check(self.plan_durability in DURABILITIES, f"plan_durability must be one of {', '.join(DURABILITIES)}, "
                                                     f"got {self.plan_durability!r}")
         check(self.terminal_plan in ("service", "local"), f"terminal_plan must be service or local, got "
@@ -222,7 +223,12 @@ class MergeSupervisor(Node):
             self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
             return
         key = (msg.episode_id, msg.tick)
-        self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick: superseded
+        superseded = self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick
+        if superseded is not None:
+            # undecided when its successor came (a real-time source ticking faster than input_deadline): it gets no
+            # command, and the drop says so; in lockstep the bridge waits for the command or its own deadline
+            self.drop("tick", superseded.world, "superseded: the next world state came before its plans and "
+                                                "input_deadline")
         # the liveness rule's lag is the tick stream's (a new episode, or another writer's stream, starts from 0), and
         # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
         # the in-process agent keeps one lag per episode
@@ -363,7 +369,11 @@ class MergeSupervisor(Node):
         self.pending.pop((c.world.episode_id, c.world.tick), None)
         self.decided.append((c.world.episode_id, c.world.tick))
         w = c.world
-        cmd = JerkCommand(episode_id=w.episode_id, tick=w.tick, jerk=float(jerk), source=controller, reason=rule)
+        lim = self.vehicle.limits
+        # within the vehicle model's jerk limits, as the rollout check applied it: a consumer other than the bridge
+        # (which clips again, to the acceleration and speed limits too) never gets a planner's raw command
+        jerk = min(max(float(jerk), lim.jerk_min), lim.jerk_max)
+        cmd = JerkCommand(episode_id=w.episode_id, tick=w.tick, jerk=jerk, source=controller, reason=rule)
         cmd.header = w.header
         self.cmd_pub.publish(cmd)
         if t0 is not None:

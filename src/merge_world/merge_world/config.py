@@ -23,6 +23,16 @@ class ConfigError(ValueError):
     """A configuration file or mapping is invalid; the message names the offending key."""
 
 
+def param(default, description: str, *, range: tuple | None = None, default_factory=None) -> dataclasses.Field:
+    """A field of a parameter dataclass with what a node declares for it (merge_world.ros_io.declare_params puts
+    it into the ParameterDescriptor that ``ros2 param describe`` shows): its description and an optional (low,
+    high) range. ROS-free, so the planners' core configurations document their fields too."""
+    meta = {"description": description, "range": range}
+    if default_factory is not None:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
 def from_dict(cls: type[T], data: Any, where: str) -> T:
     """Build dataclass ``cls`` from a mapping, rejecting unknown keys and wrong types (recursively)."""
     if not dataclasses.is_dataclass(cls):

@@ -74,6 +74,7 @@ class PlannerNode(Node):
         subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
                             guarded(self, self.on_world, self.drops), input_qos(), raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
+        self.plan_request = guarded(self, self.plan_msg, self.drops)   # a planner's exception: an infeasible answer
 
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
         why = None if checked else world_state_problem(msg, sensed=False)   # a service request: a predicted state
@@ -105,10 +106,10 @@ class PlannerNode(Node):
             self.cmd_pub.publish(cmd)
 
     def on_plan_request(self, request: PlanFromState.Request, response: PlanFromState.Response):
-        out = self.plan_msg(request.state)
+        out = self.plan_request(request.state)
         if out is None:
             response.plan.feasible = False
-            response.plan.reason = "invalid world state (see the node's log)"
+            response.plan.reason = "invalid world state or planner error (see the node's log)"
             response.plan.planner = self.planner_name
         else:
             response.plan = out

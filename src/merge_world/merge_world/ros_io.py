@@ -27,7 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from .config import ConfigError, from_dict
+from .config import ConfigError, from_dict, param  # noqa: F401 - param: the nodes import it from here too
 from .world import EgoPath, VehicleState, WorldSnapshot, validate_snapshot
 
 T = TypeVar("T")
@@ -76,15 +76,6 @@ def msg_to_snapshot(msg: WorldState, path: EgoPath | None = None, episode_time: 
                          sensor_range=msg.sensor_range, path=path, conflict_s=msg.conflict_s)
     validate_snapshot(snap)
     return snap
-
-
-def param(default, description: str, *, range: tuple | None = None, default_factory=None) -> dataclasses.Field:
-    """A field of a node's parameter dataclass, with what ``declare_params`` puts into its ParameterDescriptor:
-    the description (shown by ``ros2 param describe``) and an optional (low, high) range."""
-    meta = {"description": description, "range": range}
-    if default_factory is not None:
-        return dataclasses.field(default_factory=default_factory, metadata=meta)
-    return dataclasses.field(default=default, metadata=meta)
 
 
 def vehicle_model_file_param() -> dataclasses.Field:

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
+from merge_world.config import param
 from merge_world.courtesy import FollowerModel
 from merge_world.kinematics import EgoLimits
 from merge_world.prediction import PredictionParams
@@ -28,43 +29,51 @@ from merge_world.prediction import PredictionParams
 @dataclass(frozen=True)
 class STPlannerConfig:
     # lattice
-    lattice_dt: float = 0.3       # s
-    ds: float = 0.05              # m
-    horizon: float = 5.0          # s
-    s_max: float = 150.0          # m
+    lattice_dt: float = param(0.3, "s, the S-T lattice's time step (the paper: 0.3)")
+    ds: float = param(0.05, "m, the lattice's distance step (the paper: 0.05)")
+    horizon: float = param(5.0, "s, the planning horizon (layers: ceil(horizon / lattice_dt) + 1)")
+    s_max: float = param(150.0, "m, the lattice's extent along the route from the ego")
     # cost
-    w1: float = 1e7
-    w2: float = 10.0
-    w3: float = 0.5
-    w4: float = 10.0
-    w5: float = 10.0
-    v_star: float = 30.0          # m/s
-    d_c: float = 5.0              # m
+    w1: float = param(1e7, "cost of a node closer than d_c to a car (the paper's w1)")
+    w2: float = param(10.0, "cost w2 / d of a node at bumper distance d >= d_c from the nearest car")
+    w3: float = param(0.5, "weight of (v - v_star)^2, per (m/s)^2")
+    w4: float = param(10.0, "weight of a^2, per (m/s^2)^2")
+    w5: float = param(10.0, "weight of j^2, per (m/s^3)^2")
+    v_star: float = param(30.0, "m/s, the reference speed of the w3 term")
+    d_c: float = param(5.0, "m, the bumper distance below which w1 applies")
     # courtesy (an extension; off: the paper's cost). The weights, chosen on validation seeds (docs/courtesy.md),
     # act only with courtesy on.
-    courtesy: bool = False
-    w_courtesy: float = 10.0      # per (m/s^2)^2 of imposed deceleration above courtesy_comfortable_decel
-    courtesy_comfortable_decel: float = 2.5   # m/s^2 (the imposed-braking metric counts beyond 3)
-    w_courtesy_limit: float = 30.0  # once the imposed deceleration exceeds courtesy_limit_decel
-    courtesy_limit_decel: float = 6.0         # m/s^2, the follower's limit
-    hold_before_conflict: bool = True  # the QP stays before the conflict area while the lattice path does
+    courtesy: bool = param(False, "the cars behind the ego react to it and what the plan imposes on them is a cost "
+                                  "(beyond the paper; docs/courtesy.md)")
+    w_courtesy: float = param(10.0, "per (m/s^2)^2 of imposed deceleration above courtesy_comfortable_decel")
+    courtesy_comfortable_decel: float = param(2.5, "m/s^2 the follower may be asked to brake without cost (the "
+                                                   "imposed-braking metric counts beyond 3)")
+    w_courtesy_limit: float = param(30.0, "added once the imposed deceleration exceeds courtesy_limit_decel")
+    courtesy_limit_decel: float = param(6.0, "m/s^2, the follower's braking limit")
+    hold_before_conflict: bool = param(True, "with courtesy, the QP stays before the conflict area while the "
+                                             "lattice path does")
     # output grid / QP
-    tick_dt: float = 0.2          # s
-    qp_jerk_weight: float = 1e-2  # regularisation on jerk^2 against the squared tracking error (m^2)
-    qp_limit_margin: float = 1e-3  # the QP's v/a/j bounds are tightened by this much (absorbs solver tolerance)
-    qp_corridor_margin: float = 0.15  # m, bumper gap the QP corridor keeps (> the 0.1 m that Algorithm 1's d_min leaves)
-    qp_eps_abs: float = 1e-6
-    qp_eps_rel: float = 1e-6
-    qp_max_iter: int = 4000
-    qp_polish: bool = True
-    qp_rho: float = 0.1           # ADMM step size each solve starts from (OSQP's default)
-    qp_adaptive_rho_interval: int = 25  # adapt rho every this many ADMM iterations (0: fixed rho); an iteration
-                                        # count, not OSQP's default wall-time rule, so a plan stays deterministic
+    tick_dt: float = param(0.2, "s, the plan's output grid: the world state's dt must equal it")
+    qp_jerk_weight: float = param(1e-2, "QP: weight of jerk^2 against the squared tracking error of the DP path "
+                                        "(m^2)")
+    qp_limit_margin: float = param(1e-3, "QP: its speed, acceleration and jerk bounds are tightened by this much "
+                                         "(absorbs the solver's tolerance)")
+    qp_corridor_margin: float = param(0.15, "m, QP: the bumper gap its corridor keeps (more than the 0.1 m "
+                                            "Algorithm 1's d_min leaves)")
+    qp_eps_abs: float = param(1e-6, "QP: OSQP's absolute tolerance")
+    qp_eps_rel: float = param(1e-6, "QP: OSQP's relative tolerance")
+    qp_max_iter: int = param(4000, "QP: OSQP's iteration cap (its result is then checked like any other)")
+    qp_polish: bool = param(True, "QP: OSQP's solution polishing")
+    qp_rho: float = param(0.1, "QP: the ADMM step size each solve starts from (OSQP's default)")
+    qp_adaptive_rho_interval: int = param(25, "QP: adapt rho every this many ADMM iterations (0: fixed rho); an "
+                                              "iteration count, not OSQP's wall-time rule, so a plan stays "
+                                              "deterministic")
     # search
-    exact_fallback: bool = True   # run the exact feasibility search when the fast DP finds nothing
-    exact_max_expansions: int = 50_000_000
-    validation_tol: float = 1e-6
-    warmup: bool = True           # compile and run once at construction
+    exact_fallback: bool = param(True, "run the exact feasibility search when the fast DP finds no path")
+    exact_max_expansions: int = param(50_000_000, "the exact search's budget in node expansions (then: braking "
+                                                  "fallback, feasible false)")
+    validation_tol: float = param(1e-6, "tolerance of the final check of a plan against the limits")
+    warmup: bool = param(True, "compile the kernels and plan once at construction, so the first tick is not slow")
     # the shared vehicle model's parts (merge_world.vehicle): not planner parameters
     limits: EgoLimits = field(default_factory=EgoLimits)
     prediction: PredictionParams = field(default_factory=PredictionParams)

@@ -280,6 +280,11 @@ class STPlanner:
         t0 = time.perf_counter()
         validate_snapshot(snapshot)
         cfg = self.cfg
+        if abs(snapshot.dt - cfg.tick_dt) > 1e-9:
+            # the plan's grid, its first jerk's duration and Algorithm 1's sample-by-sample comparison with the
+            # policy's rollout (on the world state's dt) all assume one tick
+            raise ValueError(f"world state: field 'dt' ({snapshot.dt!r} s) differs from the planner's tick_dt "
+                             f"({cfg.tick_dt!r} s)")
         ego = snapshot.ego
         s0, v0, a0, Le = float(ego.s), float(ego.speed), float(ego.accel), float(ego.length)
         merge = float(snapshot.merge_s)

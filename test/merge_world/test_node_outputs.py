@@ -1,0 +1,111 @@
+"""What a node sends when its core fails or a planner overshoots, with the nodes built in this process and their
+callbacks called directly (no graph): a planner that raises on a PlanFromState request answers an infeasible
+plan and the node goes on; the supervisor commands within the vehicle model's jerk limits and refuses a brake
+fallback that is no deceleration."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pytest
+
+pytestmark = pytest.mark.graph   # rclpy in this process
+
+
+@pytest.fixture
+def ros():
+    import rclpy
+    rclpy.init(args=[])
+    yield
+    rclpy.try_shutdown()
+
+
+@dataclass(frozen=True)
+class NoConfig:
+    """A planner without parameters of its own."""
+
+
+class RaisesAfterWarmup:
+    """A plugged-in planner with a bug: its first plan (the node's warm-up) works, every later one raises."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def plan(self, snapshot):
+        self.calls += 1
+        if self.calls > 1:
+            raise RuntimeError("index out of range in my planner")
+
+
+def test_a_planner_that_raises_on_a_service_request_answers_infeasible_and_the_node_goes_on(ros):
+    from merge_interfaces.srv import PlanFromState
+    from merge_world.planner_node import PlannerNode
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    node = PlannerNode("raising_planner", "raising", NoConfig, lambda config, vehicle: RaisesAfterWarmup())
+    try:
+        request = PlanFromState.Request(state=snapshot_to_msg(make_snapshot(ego_s=100.0, cars=[(170.0, 7.0)])))
+        for n in (1, 2):
+            response = node.on_plan_request(request, PlanFromState.Response())
+            assert not response.plan.feasible and "planner error" in response.plan.reason
+            assert response.plan.planner == "raising"
+            assert node.drops.counts == {"internal_error": n}
+    finally:
+        node.destroy_node()
+
+
+def _supervisor(*overrides: str):
+    from merge_supervisor.node import MergeSupervisor
+    from merge_world.config import share_file
+    import rclpy
+    rclpy.shutdown()
+    rclpy.init(args=["--ros-args", "--params-file",
+                     str(share_file("merge_supervisor", "config/merge_supervisor.param.yaml")),
+                     *[a for o in overrides for a in ("-p", o)]])
+    return MergeSupervisor()
+
+
+def test_the_supervisor_commands_within_the_vehicle_models_jerk_limits(ros):
+    from merge_supervisor.node import TickInputs
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    node = _supervisor()
+    sent = []
+
+    class Capture:
+        def publish(self, msg):
+            sent.append(msg)
+    node.cmd_pub, node.decision_pub = Capture(), Capture()
+    try:
+        lim = node.vehicle.limits
+        for tick, (jerk, expected) in enumerate([(5e6, lim.jerk_max), (-7.0, lim.jerk_min), (1.25, 1.25)]):
+            world = snapshot_to_msg(make_snapshot(ego_s=100.0, tick=tick))
+            node.publish(TickInputs(world=world, received=0.0), jerk, "rl", "rl_safe")
+            command, decision = sent[-2:]
+            assert command.jerk == decision.jerk == expected
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("value", ["0.0", "-2.0"])
+def test_a_brake_fallback_that_is_no_deceleration_stops_start_up_naming_it(ros, value):
+    from merge_world.config import ConfigError
+    with pytest.raises(ConfigError, match=rf"fallback_decel must be > 0 \(a deceleration\), got {value}"):
+        _supervisor(f"fallback_decel:={value}")
+
+
+def test_a_tick_still_undecided_when_its_successor_comes_is_counted_as_superseded(ros):
+    """A real-time source does not wait for the command: a tick whose plans have not come by the next world state
+    gets none, and the supervisor says so (a drop reason) instead of passing over it in silence. (The shipped file's
+    terminal_plan local needs no route.)"""
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    from rclpy.serialization import serialize_message
+    node = _supervisor()
+    sent = []
+    node.cmd_pub = node.decision_pub = type("Capture", (), {"publish": lambda self, msg: sent.append(msg)})()
+    try:
+        for tick in (0, 1):
+            node.on_world(serialize_message(snapshot_to_msg(make_snapshot(ego_s=100.0 + tick, tick=tick))))
+        assert node.drops.counts == {"superseded": 1} and not sent
+    finally:
+        node.destroy_node()
