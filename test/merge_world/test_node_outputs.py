@@ -1,7 +1,8 @@
 """What a node sends when its core fails or a planner overshoots, with the nodes built in this process and their
 callbacks called directly (no graph): a planner that raises on a PlanFromState request answers an infeasible
 plan and the node goes on; the supervisor commands within the vehicle model's jerk limits and refuses a brake
-fallback that is no deceleration."""
+fallback that is no deceleration, and a QoS override it would not apply; a tick superseded before its plans is
+counted."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -109,3 +110,10 @@ def test_a_tick_still_undecided_when_its_successor_comes_is_counted_as_supersede
         assert node.drops.counts == {"superseded": 1} and not sent
     finally:
         node.destroy_node()
+
+
+def test_a_qos_override_is_refused_naming_it_rather_than_ignored(ros):
+    from merge_world.config import ConfigError
+    with pytest.raises(ConfigError, match=r"QoS overrides are not taken \(qos_overrides\./merge/world_state\."
+                                          r"subscription\.reliability\)"):
+        _supervisor("qos_overrides./merge/world_state.subscription.reliability:=best_effort")

@@ -146,10 +146,16 @@ def declare_params(node: Node, cls: type[T], where: str | None = None, fixed: di
 
 
 def reject_unknown_params(node: Node) -> None:
-    """Stop start-up when the node was given a parameter it does not declare (a typo would otherwise be ignored)."""
+    """Stop start-up when the node was given a parameter it does not declare (a typo would otherwise be ignored).
+    rclpy's ``qos_overrides.*`` are refused too, with what to do instead: no publisher or subscription of these nodes
+    takes overrides, so one would be ignored in silence (their QoS is docs/interface.md's)."""
     declared = set(node._parameters)
-    unknown = sorted(k for k in set(node._parameter_overrides) - declared - ROS_BUILTIN_PARAMS
-                     if not k.startswith("qos_overrides."))   # rclpy's QoS overrides of a publisher or subscription
+    given = set(node._parameter_overrides) - declared - ROS_BUILTIN_PARAMS
+    qos = sorted(k for k in given if k.startswith("qos_overrides."))
+    if qos:
+        raise ConfigError(f"{node.get_name()}: QoS overrides are not taken ({', '.join(qos)}): the topics' QoS is "
+                          f"fixed (docs/interface.md); the plan and command durabilities are parameters")
+    unknown = sorted(given)
     if unknown:
         raise ConfigError(f"{node.get_name()}: unknown parameter(s) {', '.join(unknown)}; known: "
                           f"{', '.join(sorted(declared - ROS_BUILTIN_PARAMS))}")
