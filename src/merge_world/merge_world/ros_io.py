@@ -186,8 +186,17 @@ def path_from_route(msg: EgoRoute) -> EgoPath:
         raise ValueError(f"route: s, x, y have {len(msg.s)}, {len(msg.x)}, {len(msg.y)} points; they must agree")
     if not (math.isfinite(msg.merge_s) and math.isfinite(msg.goal_s) and msg.merge_s < msg.goal_s):
         raise ValueError(f"route: need finite merge_s < goal_s, got {msg.merge_s!r}, {msg.goal_s!r}")
-    return EgoPath(np.array(msg.s, dtype=np.float64), np.array(msg.x, dtype=np.float64),
+    path = EgoPath(np.array(msg.s, dtype=np.float64), np.array(msg.x, dtype=np.float64),
                    np.array(msg.y, dtype=np.float64))
+    # beyond its ends np.interp holds the end point: a rollout past them would see the ego stand still
+    if len(msg.s) < 2 or msg.s[0] > 0.0 or msg.s[-1] < msg.goal_s:
+        raise ValueError(f"route: the polyline must cover s from 0 to goal_s ({msg.goal_s!r} m) with 2 points at "
+                         f"least; it has {len(msg.s)} from {msg.s[0] if len(msg.s) else None!r} to "
+                         f"{msg.s[-1] if len(msg.s) else None!r}")
+    from .guard import LIMITS
+    if max(abs(v) for v in (*msg.x, *msg.y, msg.goal_s)) > LIMITS.max_coordinate:
+        raise ValueError(f"route: coordinates beyond the world states' limit ({LIMITS.max_coordinate:g} m)")
+    return path
 
 
 class RouteInput:
