@@ -296,6 +296,9 @@ def answer_input(node: Node, msg_type, topic: str, callback, durability: str, pa
                                     **kwargs)
 
 
+WAIT_WARNING_S = 30.0   # s waited for a node's inputs and readers after which the wait is logged as a warning
+
+
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
                              qos, **kwargs) -> None:
     """Create the subscription that drives ``node`` (its trigger input) once ``connected()`` holds: the node's outputs
@@ -309,8 +312,12 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
     def poll() -> None:
         if not connected():
             waited = time.monotonic() - started
-            node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
-                                   throttle_duration_sec=5.0, skip_first=True)
+            if waited < WAIT_WARNING_S:
+                node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
+                                       throttle_duration_sec=5.0, skip_first=True)
+            else:   # a graph takes seconds to connect: this long, something the node needs is not there
+                node.get_logger().warning(f"still waiting for {what} before subscribing to {topic} ({waited:.0f} s):"
+                                          f" this node answers nothing until then", throttle_duration_sec=10.0)
             return
         timer.cancel()
         node.destroy_timer(timer)
