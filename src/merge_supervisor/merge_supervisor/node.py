@@ -247,9 +247,10 @@ class MergeSupervisor(Node):
         self.on_plan(msg, "rl")
 
     def on_plan(self, msg: SpeedProfile, which: str) -> None:
-        # what Algorithm 1 reads: the RL rollout's j[1..n] and s[n], the ST plan's as far (a shorter ST plan would
-        # shrink the comparison to its length)
-        why = profile_problem(msg, self.cfg.rollout_ticks + 1)
+        # what Algorithm 1 reads: the RL rollout's j[1..n] and s[n], in combined mode the ST plan's as far (a shorter
+        # ST plan would shrink the comparison to its length); ST alone needs its first jerk
+        need = self.cfg.rollout_ticks + 1 if which == "rl" or self.p.mode == "combined" else 2
+        why = profile_problem(msg, need)
         if why is not None:
             self.drop(f"{which} plan", msg, why)
             return
