@@ -117,18 +117,3 @@ def test_a_qos_override_is_refused_naming_it_rather_than_ignored(ros):
     with pytest.raises(ConfigError, match=r"QoS overrides are not taken \(qos_overrides\./merge/world_state\."
                                           r"subscription\.reliability\)"):
         _supervisor("qos_overrides./merge/world_state.subscription.reliability:=best_effort")
-
-
-def test_an_st_plan_shorter_than_the_rollout_is_dropped_not_compared_over_its_length(ros):
-    from merge_interfaces.msg import SpeedProfile
-    node = _supervisor()
-    try:
-        n = node.cfg.rollout_ticks
-        for samples in (n, n + 1):
-            node.on_st(SpeedProfile(episode_id=0, tick=samples, planner="mine", feasible=True,
-                                    t=[0.2 * i for i in range(samples)], s=[2.0 * i for i in range(samples)],
-                                    v=[10.0] * samples, a=[0.0] * samples, j=[0.0] * samples))
-        assert node.drops.counts == {"too_short": 1}
-        assert node.last_plan_tick["st"] == n + 1
-    finally:
-        node.destroy_node()

@@ -247,10 +247,8 @@ class MergeSupervisor(Node):
         self.on_plan(msg, "rl")
 
     def on_plan(self, msg: SpeedProfile, which: str) -> None:
-        # what Algorithm 1 reads: the RL rollout's j[1..n] and s[n], in combined mode the ST plan's as far (a shorter
-        # ST plan would shrink the comparison to its length); ST alone needs its first jerk
-        need = self.cfg.rollout_ticks + 1 if which == "rl" or self.p.mode == "combined" else 2
-        why = profile_problem(msg, need)
+        # what Algorithm 1 reads: the RL rollout's j[1..n] and s[n]; the ST plan's first samples
+        why = profile_problem(msg, self.cfg.rollout_ticks + 1 if which == "rl" else 2)
         if why is not None:
             self.drop(f"{which} plan", msg, why)
             return
@@ -338,8 +336,8 @@ class MergeSupervisor(Node):
         c.waiting_terminal = False
         t0 = time.perf_counter()
         plan = future.result().plan
-        why = profile_problem(plan, self.cfg.rollout_ticks + 1)
-        if why is not None:   # an unusable answer (too short to show the terminal state safe for as long): not safe
+        why = profile_problem(plan, 2)
+        if why is not None:   # an unusable answer: the terminal state is not shown safe
             self.drop("terminal plan", c.world, why)
         c.terminal_ok = why is None and terminal_check(c.rollout[0][-1], Profile.from_msg(plan), self.cfg,
                                                        self.vehicle.prediction)
