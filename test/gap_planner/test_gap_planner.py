@@ -49,14 +49,13 @@ def test_unknown_config_key_is_named():
 
 
 def test_the_gap_seeking_node_sends_no_command_where_the_controller_overflows():
-    """A finite but extreme world state (the guard's limits are an honest sensor's; the controller's IDM terms are
-    powers of the speed) yields no command rather than an exception out of the node's callback; an ordinary one
-    yields the in-process controller's jerk."""
+    """The guard bounds a world state's speeds, not the controller's parameters: with a desired speed that passes
+    its check (> 0) but makes the IDM's free-road term (v / v0)^4 overflow, the node sends no command rather than
+    raising out of its callback; with ordinary ones it sends the in-process controller's jerk."""
     from gap_planner.gap_seeking import GapSeekingParams, gap_seeking_jerk
     from gap_planner.gap_seeking_node import command
     from merge_world.ros_io import msg_to_snapshot, snapshot_to_msg
     from merge_world.scenes import make_snapshot
-    extreme = snapshot_to_msg(make_snapshot(ego_s=100.0, ego_v=1e100, cars=[(170.0, 7.0)]))
-    assert command(extreme, GapSeekingParams()) is None
-    ordinary = snapshot_to_msg(make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(170.0, 7.0)]))
-    assert command(ordinary, GapSeekingParams()) == gap_seeking_jerk(msg_to_snapshot(ordinary), GapSeekingParams())
+    world = snapshot_to_msg(make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(170.0, 7.0)]))
+    assert command(world, GapSeekingParams(desired_speed=1e-100)) is None
+    assert command(world, GapSeekingParams()) == gap_seeking_jerk(msg_to_snapshot(world), GapSeekingParams())

@@ -166,6 +166,13 @@ def test_a_world_state_on_another_tick_is_refused_naming_both(planner):
     with pytest.raises(ValueError, match=r"'dt' \(0\.1 s\) differs from the planner's tick_dt \(0\.2 s\)"):
         planner.plan(replace(snap, dt=0.1))
     assert planner.plan(snap).feasible
+    # a planner configured for the source's tick builds (its warm-up plans on its own tick) and plans it
+    from st_planner.config import STPlannerConfig
+    fast = STPlanner(STPlannerConfig(tick_dt=0.1))
+    assert fast.plan(replace(snap, dt=0.1)).feasible
+    with pytest.raises(ValueError, match=r"'dt' \(0\.2 s\) differs from the planner's tick_dt \(0\.1 s\)"):
+        fast.plan(snap)
+
 
 _FIELDS = ("x", "y", "s", "speed", "accel", "length")
 

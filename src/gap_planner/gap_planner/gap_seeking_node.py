@@ -55,8 +55,8 @@ class GapSeekingNode(Node):
 
 
 def command(msg: WorldState, ctrl: GapSeekingParams) -> float | None:
-    """The controller's jerk for a guarded world state, or None when it is not a finite number (an extreme but
-    valid state can overflow the IDM terms)."""
+    """The controller's jerk for a guarded world state, or None when it is not a finite number (the IDM terms are
+    powers of speed ratios: parameters that pass their checks, a desired speed near 0, can overflow them)."""
     try:
         jerk = float(gap_seeking_jerk(msg_to_snapshot(msg), ctrl))
     except (OverflowError, ZeroDivisionError):

@@ -195,7 +195,8 @@ class MergeSupervisor(Node):
         self.create_timer(0.005, guarded(self, self.on_timer, self.drops))
 
     def warm_up(self) -> None:
-        snap = warmup_snapshot()
+        # on the terminal planner's tick (a planner refuses a world state of another tick length)
+        snap = warmup_snapshot(getattr(getattr(self.local_planner, "cfg", None), "tick_dt", 0.2))
         states = rollout_check(snap, None, self.cfg, jerks=[0.0] * self.cfg.rollout_ticks, model=self.vehicle).states
         plan_min_centre_clearance(states[-1], np.arange(3) * 0.2, np.array([150.0, 152.0, 154.0]),
                                   self.vehicle.prediction)
@@ -310,6 +311,10 @@ class MergeSupervisor(Node):
                 plan = self.local_planner.plan(states[-1])
             except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
                 self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
+                plan = None
+            except Exception as exc:  # noqa: BLE001 - a planner's bug: unsafe at once, as the service's answer is
+                self.drops.add("internal_error")
+                self.get_logger().error(f"terminal plan: {type(exc).__name__}: {exc}", throttle_duration_sec=1.0)
                 plan = None
             c.terminal_ok = terminal_check(states[-1], plan, self.cfg, self.vehicle.prediction)
         elif checked:

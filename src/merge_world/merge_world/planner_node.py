@@ -59,7 +59,7 @@ class PlannerNode(Node):
             self.planner = make_planner(config, self.vehicle)
             # one plan of a constructed scene before subscribing: the lazy imports and compiles of a planner's
             # first call (0.7 s for gap_planner) must not make tick 0 miss the supervisor's input deadline
-            self.planner.plan(warmup_snapshot())
+            self.planner.plan(warmup_snapshot(getattr(config, "tick_dt", 0.2)))   # on the planner's own tick
         except ConfigError:
             raise                  # already names the node and the key
         except ValueError as exc:

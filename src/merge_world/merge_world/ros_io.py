@@ -296,7 +296,7 @@ def answer_input(node: Node, msg_type, topic: str, callback, durability: str, pa
                                     **kwargs)
 
 
-WAIT_WARNING_S = 30.0   # s waited for a node's inputs and readers after which the wait is logged as a warning
+WAIT_WARNING_S = 60.0   # s waited for a node's inputs and readers after which the wait is logged as a warning
 
 
 def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
@@ -315,7 +315,8 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
             if waited < WAIT_WARNING_S:
                 node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
                                        throttle_duration_sec=5.0, skip_first=True)
-            else:   # a graph takes seconds to connect: this long, something the node needs is not there
+            else:   # a graph connects in seconds (a fresh install's first start compiles for 30-40 s): this long,
+                # something the node needs is not there
                 node.get_logger().warning(f"still waiting for {what} before subscribing to {topic} ({waited:.0f} s):"
                                           f" this node answers nothing until then", throttle_duration_sec=10.0)
             return

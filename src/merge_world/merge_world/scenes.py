@@ -11,7 +11,7 @@ GOAL_S = 211.5
 
 def make_snapshot(ego_s: float = 0.0, ego_v: float = 15.0, ego_a: float = 0.0, cars=(), merge_s: float = MERGE_S,
                   goal_s: float = GOAL_S, ego_len: float = 5.0, time: float = 0.0, tick: int = 0,
-                  conflict_s: float = 0.0) -> WorldSnapshot:
+                  conflict_s: float = 0.0, dt: float = 0.2) -> WorldSnapshot:
     """cars: iterable of (s, speed) or (s, speed, length), s in the ego's route coordinate."""
     others = []
     for n, c in enumerate(cars):
@@ -22,13 +22,13 @@ def make_snapshot(ego_s: float = 0.0, ego_v: float = 15.0, ego_a: float = 0.0, c
     ego = VehicleState(id="ego", x=min(ego_s - merge_s, 0.0), y=min(ego_s - merge_s, 0.0) * 0.1, s=float(ego_s),
                        speed=float(ego_v), accel=float(ego_a), length=ego_len)
     return WorldSnapshot(time=time, tick=tick, episode_id=0, merge_s=merge_s, goal_s=goal_s, ego=ego,
-                         others=tuple(others), conflict_s=conflict_s)
+                         others=tuple(others), conflict_s=conflict_s, dt=dt)
 
 
-def warmup_snapshot() -> WorldSnapshot:
+def warmup_snapshot(dt: float = 0.2) -> WorldSnapshot:
     """The scene the nodes plan once before they subscribe (lazy imports and JIT compiles of a first call): the ego
     10 m before the merge at 10 m/s, a car just behind the merge point and one 8.5 m past it."""
-    return make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)])
+    return make_snapshot(ego_s=150.0, ego_v=10.0, cars=[(170.0, 7.0), (158.0, 7.0)], dt=dt)
 
 
 def random_scene(rng: np.random.Generator, ego_a: float | None = None) -> WorldSnapshot:

@@ -266,9 +266,10 @@ class STPlanner:
 
     def _warmup(self) -> None:
         from merge_world.scenes import make_snapshot
-        snap = make_snapshot(ego_s=100.0, ego_v=15.0, ego_a=0.0, cars=[(150.0, 12.0), (170.0, 12.0)])
+        dt = self.cfg.tick_dt
+        snap = make_snapshot(ego_s=100.0, ego_v=15.0, ego_a=0.0, cars=[(150.0, 12.0), (170.0, 12.0)], dt=dt)
         self.plan(snap)
-        self.plan(make_snapshot(ego_s=158.0, ego_v=20.0, cars=[(163.0, 0.0), (150.0, 10.0)]))
+        self.plan(make_snapshot(ego_s=158.0, ego_v=20.0, cars=[(163.0, 0.0), (150.0, 10.0)], dt=dt))
         Slat, _, _, L = self._predict(snap)
         self.lattice.solve(15.0, 0.0, 5.0, Slat - 100.0, np.maximum(Slat - L[:, None], 161.5) - 100.0,
                            Slat > 161.5, force_exact=True)
