@@ -2,7 +2,7 @@
 callbacks called directly (no graph): a planner that raises on a PlanFromState request answers an infeasible
 plan and the node goes on; the supervisor commands within the vehicle model's jerk limits and refuses a brake
 fallback that is no deceleration, and a QoS override it would not apply; a tick superseded before its plans is
-counted."""
+counted; a local terminal planner that raises makes the rollout unsafe, and its bug is counted."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -117,3 +117,40 @@ def test_a_qos_override_is_refused_naming_it_rather_than_ignored(ros):
     with pytest.raises(ConfigError, match=r"QoS overrides are not taken \(qos_overrides\./merge/world_state\."
                                           r"subscription\.reliability\)"):
         _supervisor("qos_overrides./merge/world_state.subscription.reliability:=best_effort")
+
+
+class RaisingTerminalPlanner:
+    def __init__(self, exc):
+        self.exc = exc
+
+    def plan(self, snapshot):
+        raise self.exc
+
+
+@pytest.mark.parametrize("planner, counted", [
+    (None, {}),                                                                   # the shipped local planner
+    (RaisingTerminalPlanner(ValueError("state outside the lattice")), {}),       # a state it refuses: unsafe
+    (RaisingTerminalPlanner(RuntimeError("index out of range")), {"internal_error": 1}),   # its bug: unsafe, counted
+])
+def test_a_local_terminal_planner_that_raises_makes_the_rollout_unsafe_and_a_bug_is_counted(ros, planner, counted):
+    """Lines 8-11 with terminal_plan local: a safe RL rollout on an empty road has a feasible ST plan from x_n (the
+    shipped planner); a planner that raises instead leaves the tick with terminal_ok False at once (the ST plan
+    decides), and a raise other than ValueError is a bug the drop counts name."""
+    from merge_interfaces.msg import SpeedProfile
+    from merge_supervisor.node import TickInputs
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    node = _supervisor()
+    try:
+        if planner is not None:
+            node.local_planner = planner
+        snap = make_snapshot(ego_s=60.0, ego_v=11.0, cars=[])
+        n = node.cfg.rollout_ticks
+        c = TickInputs(world=snapshot_to_msg(snap), received=0.0, snapshot=snap,
+                       rl=SpeedProfile(jerk_command=0.0, j=[0.0] * (n + 1)))
+        node.check_rollout(c)
+        assert c.rollout.unsafe is None and c.rollout.discourteous is None and not c.waiting_terminal
+        assert c.terminal_ok is (planner is None)
+        assert node.drops.counts == counted
+    finally:
+        node.destroy_node()
