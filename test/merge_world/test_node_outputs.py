@@ -154,3 +154,37 @@ def test_a_local_terminal_planner_that_raises_makes_the_rollout_unsafe_and_a_bug
         assert node.drops.counts == counted
     finally:
         node.destroy_node()
+
+
+def test_a_burst_of_fake_streams_never_evicts_the_bridges_undecided_tick(ros):
+    """The supervisor holds one undecided tick per stream its world input follows. A burst of 16 two-message fake
+    streams (a jump and its confirmation each) while the bridge's tick 20 waits for its ST plan: the ticks that
+    leave are those of the fake streams the input lets go, counted as evicted, and tick 20 is decided when its plan
+    comes (the oldest pending tick left before: the bridge's, with no command and nothing counted)."""
+    from merge_interfaces.msg import SpeedProfile
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    from rclpy.serialization import serialize_message
+    node = _supervisor("mode:=st", "terminal_plan:=service")
+    sent = []
+    node.cmd_pub = node.decision_pub = type("Capture", (), {"publish": lambda self, msg: sent.append(msg)})()
+
+    def world(tick):
+        return serialize_message(snapshot_to_msg(make_snapshot(ego_s=100.0, tick=tick)))
+
+    def plan(tick):
+        return SpeedProfile(episode_id=0, tick=tick, t=[0.0, 0.2], s=[100.0, 103.0], v=[15.0, 15.0], a=[0.0, 0.0],
+                            j=[0.0, 0.0], feasible=True, jerk_command=0.5)
+    try:
+        for tick in range(20):
+            node.on_world(world(tick))
+            node.on_plan(plan(tick), "st")
+        node.on_world(world(20))
+        for i in range(16):
+            node.on_world(world(1000 + 10 * i))
+            node.on_world(world(1001 + 10 * i))
+        node.on_plan(plan(20), "st")
+        assert [m.tick for m in sent if hasattr(m, "rule")][-1] == 20
+        assert node.drops.counts == {"unconfirmed_jump": 16, "evicted": 1}
+    finally:
+        node.destroy_node()

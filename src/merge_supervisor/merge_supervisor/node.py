@@ -124,6 +124,7 @@ class TickInputs:
     terminal_ok: bool | None = None   # terminal_check of the ST plan from x_n (None: not known yet)
     compute_s: float = 0.0            # wall time spent in Algorithm 1 for this tick (not waiting for inputs)
     lag: ProgressLag | None = None    # the liveness rule's progress lag of this tick's stream
+    stream: dict | None = None        # the state of this tick's stream in the world input (WorldInput.stream)
 
 
 def load_terminal_planner(p: SupervisorNodeParams, vehicle):
@@ -234,9 +235,16 @@ class MergeSupervisor(Node):
         # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
         # the in-process agent keeps one lag per episode
         c = self.pending[key] = TickInputs(msg, time.monotonic(), snap,
-                                           lag=self.world.stream_state("liveness_lag", ProgressLag))
+                                           lag=self.world.stream_state("liveness_lag", ProgressLag),
+                                           stream=self.world.stream)
         while len(self.pending) > TICKS_PENDING:
-            self.pending.pop(next(iter(self.pending)))
+            # at most one undecided tick per stream followed: the tick that leaves is that of a stream the world
+            # input has let go (a burst of fake streams is let go before the bridge's), not the oldest, which a burst
+            # of 16 fake streams made the bridge's undecided tick
+            gone = next((k for k, p in self.pending.items() if not self.world.follows(p.stream)),
+                        next(iter(self.pending)))
+            self.drop("tick", self.pending.pop(gone).world, "evicted: its stream was let go for newer streams "
+                                                            "before its plans came")
         early = self.early.pop(key, {})
         c.st, c.rl = early.get("st"), early.get("rl")
         self.try_decide(c)

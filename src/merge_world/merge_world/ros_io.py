@@ -481,6 +481,11 @@ class WorldInput:
         self.stream = self.sequence.accept(*key)
         return msg
 
+    def follows(self, stream: dict) -> bool:
+        """Whether the stream whose state ``stream`` is (``self.stream`` when its tick was taken) is still followed:
+        TickSequence lets streams go, a burst of fake ones first, never the established stream before them."""
+        return any(s[4] is stream for s in self.sequence.streams.values())
+
     def stream_state(self, name: str, new: Callable[[], T]) -> T:
         """What the node keeps under ``name`` for the tick stream of the world state take() returned last (created by
         ``new()`` at the stream's first tick; merge_world.guard.TickSequence): the state of one writer's stream is
