@@ -129,13 +129,14 @@ class RaisingTerminalPlanner:
 
 @pytest.mark.parametrize("planner, counted", [
     (None, {}),                                                                   # the shipped local planner
-    (RaisingTerminalPlanner(ValueError("state outside the lattice")), {}),       # a state it refuses: unsafe
+    (RaisingTerminalPlanner(ValueError("state outside the lattice")), {"terminal_refused": 1}),   # refused: unsafe
     (RaisingTerminalPlanner(RuntimeError("index out of range")), {"internal_error": 1}),   # its bug: unsafe, counted
 ])
 def test_a_local_terminal_planner_that_raises_makes_the_rollout_unsafe_and_a_bug_is_counted(ros, planner, counted):
     """Lines 8-11 with terminal_plan local: a safe RL rollout on an empty road has a feasible ST plan from x_n (the
     shipped planner); a planner that raises instead leaves the tick with terminal_ok False at once (the ST plan
-    decides), and a raise other than ValueError is a bug the drop counts name."""
+    decides); the drop counts name a refusal (a planner configured for another tick_dt refuses every state) and a
+    raise other than ValueError, a bug."""
     from merge_interfaces.msg import SpeedProfile
     from merge_supervisor.node import TickInputs
     from merge_world.ros_io import snapshot_to_msg
@@ -186,5 +187,26 @@ def test_a_burst_of_fake_streams_never_evicts_the_bridges_undecided_tick(ros):
         node.on_plan(plan(20), "st")
         assert [m.tick for m in sent if hasattr(m, "rule")][-1] == 20
         assert node.drops.counts == {"unconfirmed_jump": 16, "evicted": 1}
+    finally:
+        node.destroy_node()
+
+
+def test_a_terminal_planner_on_another_tick_refuses_every_rollout_and_says_so(ros):
+    """A 10 Hz integration that set the ST planner node's tick_dt but not the supervisor's local copy of it: the
+    terminal plan of every safe rollout is refused, counted as terminal_refused (before: an error line alone, and
+    every tick an 'rl_terminal_unsafe' that blamed the policy)."""
+    from merge_interfaces.msg import SpeedProfile
+    from merge_supervisor.node import TickInputs
+    from merge_world.ros_io import snapshot_to_msg
+    from merge_world.scenes import make_snapshot
+    node = _supervisor("terminal_planner_overrides:=['tick_dt:=0.1']")
+    try:
+        assert node.local_planner.cfg.tick_dt == 0.1
+        snap = make_snapshot(ego_s=60.0, ego_v=11.0, cars=[])   # dt 0.2
+        n = node.cfg.rollout_ticks
+        c = TickInputs(world=snapshot_to_msg(snap), received=0.0, snapshot=snap,
+                       rl=SpeedProfile(jerk_command=0.0, j=[0.0] * (n + 1)))
+        node.check_rollout(c)
+        assert c.terminal_ok is False and node.drops.counts == {"terminal_refused": 1}
     finally:
         node.destroy_node()

@@ -317,8 +317,11 @@ class MergeSupervisor(Node):
         if checked and self.local_planner is not None:
             try:
                 plan = self.local_planner.plan(states[-1])
-            except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe
-                self.get_logger().error(f"terminal plan: {exc}", throttle_duration_sec=1.0)
+            except ValueError as exc:   # a predicted state the planner refuses: treated as unsafe, and counted
+                # (the in-process agent never meets one: a planner configured for another tick_dt refuses them all)
+                self.drops.add("terminal_refused")
+                self.get_logger().error(f"terminal plan refused: {exc} (a tick_dt of the world's other than the "
+                                        f"planner's: terminal_planner_overrides)", throttle_duration_sec=1.0)
                 plan = None
             except Exception as exc:  # noqa: BLE001 - a planner's bug: unsafe at once, as the service's answer is
                 self.drops.add("internal_error")
