@@ -1,6 +1,8 @@
 """The second planner: its profiles obey the contract a supervisor relies on, as plain Python (no graph)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -48,14 +50,33 @@ def test_unknown_config_key_is_named():
         from_dict(GapPlannerConfig, {"horizon": 3}, "gap_planner")
 
 
-def test_the_gap_seeking_node_sends_no_command_where_the_controller_overflows():
-    """The guard bounds a world state's speeds, not the controller's parameters: with a desired speed that passes
-    its check (> 0) but makes the IDM's free-road term (v / v0)^4 overflow, the node sends no command rather than
-    raising out of its callback; with ordinary ones it sends the in-process controller's jerk."""
+@pytest.mark.parametrize("field, value", [("desired_speed", 1e-100), ("time_gap", 1e300), ("accel", 1e-300),
+                                          ("response", 1e-300)])
+def test_controller_parameters_beyond_their_physical_bounds_are_refused_naming_them(field, value):
+    """Positive values that overflow the IDM terms ((v / v0)^4, v * T, 1 / sqrt(a b)) are refused when the
+    parameters are read (the gap_seeking node then sent no command on any tick; gap_planner's warm-up died with an
+    OverflowError); GapPlannerConfig's share of them goes through the same rule."""
+    from gap_planner.gap_seeking import GapSeekingParams
+    with pytest.raises(ConfigError, match=rf"{field} must be in \["):
+        GapSeekingParams(**{field: value})
+    if field in ("desired_speed", "time_gap"):
+        with pytest.raises(ConfigError, match=rf"{field} must be in \["):
+            GapPlannerConfig(**{field: value})
+
+
+def test_the_gap_seeking_node_sends_no_command_where_the_controller_overflows(monkeypatch):
+    """A controller result that is no finite number (an overflow inside it, or inf) is no command: the node sends
+    none rather than raising out of its callback or sending inf; otherwise it sends the in-process controller's jerk."""
+    import gap_planner.gap_seeking_node as node_module
     from gap_planner.gap_seeking import GapSeekingParams, gap_seeking_jerk
-    from gap_planner.gap_seeking_node import command
     from merge_world.ros_io import msg_to_snapshot, snapshot_to_msg
     from merge_world.scenes import make_snapshot
     world = snapshot_to_msg(make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(170.0, 7.0)]))
-    assert command(world, GapSeekingParams(desired_speed=1e-100)) is None
-    assert command(world, GapSeekingParams()) == gap_seeking_jerk(msg_to_snapshot(world), GapSeekingParams())
+    assert node_module.command(world, GapSeekingParams()) == \
+        gap_seeking_jerk(msg_to_snapshot(world), GapSeekingParams())
+
+    def overflows(snap, p):
+        raise OverflowError("(34, 'Numerical result out of range')")
+    for broken in (overflows, lambda snap, p: math.inf):
+        monkeypatch.setattr(node_module, "gap_seeking_jerk", broken)
+        assert node_module.command(world, GapSeekingParams()) is None

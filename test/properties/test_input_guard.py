@@ -7,11 +7,12 @@ import math
 
 import pytest
 
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 from merge_interfaces.msg import JerkCommand, SpeedProfile, VehicleState, WorldState
 
 from merge_world.guard import LIMITS, TickSequence, command_problem, profile_problem, world_state_problem
 from merge_world.ros_io import msg_to_snapshot
+from merge_world.world import validate_snapshot
 
 floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
                    st.floats(min_value=-300.0, max_value=300.0))
@@ -35,6 +36,8 @@ def world_states(draw):
 
 @settings(max_examples=400, deadline=None)
 @given(world_states())
+@example(WorldState(dt=0.2, merge_s=-10.0, goal_s=50.0, sensor_range=100.0, conflict_s=0.0,
+                    ego=VehicleState(id="ego", s=-20.0, length=5.0)))
 def test_an_accepted_world_state_satisfies_the_contract(msg):
     why = world_state_problem(msg)
     if why is not None:
@@ -42,6 +45,7 @@ def test_an_accepted_world_state_satisfies_the_contract(msg):
                                      "malformed"}
         return
     snap = msg_to_snapshot(msg)   # the conversion every node does next cannot fail on an accepted message
+    validate_snapshot(snap)       # nor the check every core runs on it (conflict_s 0 with merge_s < 0 failed it)
     assert 0 < snap.dt <= LIMITS.max_dt and snap.merge_s < snap.goal_s
     assert snap.conflict_start <= snap.merge_s
     for v in (snap.ego, *snap.others):

@@ -21,9 +21,13 @@ class GapSeekingParams:
     alongside_distance: float = param(3.0, "m before the merge point from which a car alongside counts as a leader")
 
     def __post_init__(self) -> None:
-        check(self.desired_speed > 0 and self.accel > 0 and self.comfort_decel > 0 and self.response > 0,
-              "desired_speed, accel, comfort_decel and response must be > 0")
-        check(self.time_gap >= 0 and self.standstill_gap >= 0, "time_gap and standstill_gap must be >= 0")
+        # physical bounds, not just signs: a positive 1e-100 m/s or a 1e300 s gap overflows the IDM terms (the
+        # node then sent no command at all, and gap_planner's warm-up died with an OverflowError)
+        for name, lo, hi in (("desired_speed", 1.0, 100.0), ("accel", 0.1, 20.0), ("comfort_decel", 0.1, 20.0),
+                             ("response", 0.01, 100.0), ("time_gap", 0.0, 10.0), ("standstill_gap", 0.0, 100.0),
+                             ("alongside_distance", 0.0, 100.0)):
+            value = getattr(self, name)
+            check(lo <= value <= hi, f"{name} must be in [{lo:g}, {hi:g}], got {value!r}")
 
 
 def gap_seeking_jerk(snap: WorldSnapshot, p: GapSeekingParams = GapSeekingParams()) -> float:

@@ -26,7 +26,8 @@ class GapPlannerConfig:
     def __post_init__(self) -> None:
         check(self.horizon_ticks >= 1, "horizon_ticks must be >= 1")
         check(self.d_min >= 0, "d_min must be >= 0")
-        check(self.desired_speed > 0 and self.time_gap > 0, "desired_speed and time_gap must be > 0")
+        check(self.time_gap > 0, "time_gap must be > 0")
+        GapSeekingParams(desired_speed=self.desired_speed, time_gap=self.time_gap)   # the controller's bounds
 
 
 class GapPlanner:

@@ -62,8 +62,8 @@ class PlannerNode(Node):
             self.planner.plan(warmup_snapshot(getattr(config, "tick_dt", 0.2)))   # on the planner's own tick
         except ConfigError:
             raise                  # already names the node and the key
-        except ValueError as exc:
-            raise ConfigError(f"{node_name}: {exc}") from exc
+        except (ValueError, ArithmeticError) as exc:   # the warm-up: parameters the planner cannot plan with
+            raise ConfigError(f"{node_name}: {type(exc).__name__}: {exc}") from exc
         self.planner_name = planner_name
         self.plan_pub = self.create_publisher(SpeedProfile, self.p.plan_topic, answer_qos())
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos()) \

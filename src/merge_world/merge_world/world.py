@@ -202,7 +202,7 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
         return
     for name in ("time", "merge_s", "goal_s", "dt", "sensor_range", "conflict_s"):
         _check_number(getattr(snap, name), f"world state: field {name!r}")
-    if snap.conflict_s > snap.merge_s:
+    if snap.conflict_s != 0 and snap.conflict_s > snap.merge_s:   # 0: not known (the message's convention)
         raise ValueError(f"world state: field 'conflict_s' ({snap.conflict_s!r}) is past merge_s ({snap.merge_s!r})")
     if snap.dt <= 0:
         raise ValueError(f"world state: field 'dt' must be > 0, got {snap.dt!r}")
