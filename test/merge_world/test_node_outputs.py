@@ -44,12 +44,18 @@ def test_a_planner_that_raises_on_a_service_request_answers_infeasible_and_the_n
     from merge_world.scenes import make_snapshot
     node = PlannerNode("raising_planner", "raising", NoConfig, lambda config, vehicle: RaisesAfterWarmup())
     try:
-        request = PlanFromState.Request(state=snapshot_to_msg(make_snapshot(ego_s=100.0, cars=[(170.0, 7.0)])))
+        request = PlanFromState.Request(state=snapshot_to_msg(make_snapshot(ego_s=100.0, cars=[(170.0, 7.0)],
+                                                                            tick=7)))
+        request.state.episode_id = 3
         for n in (1, 2):
             response = node.on_plan_request(request, PlanFromState.Response())
-            assert not response.plan.feasible and "planner error" in response.plan.reason
-            assert response.plan.planner == "raising"
-            assert node.drops.counts == {"internal_error": n}
+            assert not response.plan.feasible and response.plan.reason.startswith("internal_error: the planner raised")
+            assert (response.plan.planner, response.plan.episode_id, response.plan.tick) == ("raising", 3, 7)
+            assert len(response.plan.t) == 0 and node.drops.counts == {"internal_error": n}
+        request.state.ego.speed = float("nan")   # a state the guard refuses: the answer names why
+        response = node.on_plan_request(request, PlanFromState.Response())
+        assert not response.plan.feasible and response.plan.reason.startswith("non_finite")
+        assert (response.plan.episode_id, response.plan.tick) == (3, 7) and node.drops.counts["non_finite"] == 1
     finally:
         node.destroy_node()
 

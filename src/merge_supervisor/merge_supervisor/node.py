@@ -352,11 +352,12 @@ class MergeSupervisor(Node):
         c.waiting_terminal = False
         t0 = time.perf_counter()
         plan = future.result().plan
-        why = profile_problem(plan, 2)
+        # no plan from x_n (an error answer has no samples, its reason says why): not shown safe, nothing to check
+        why = profile_problem(plan, 2) if plan.feasible else None
         if why is not None:   # an unusable answer: the terminal state is not shown safe
             self.drop("terminal plan", c.world, why)
-        c.terminal_ok = why is None and terminal_check(c.rollout[0][-1], Profile.from_msg(plan), self.cfg,
-                                                       self.vehicle.prediction)
+        c.terminal_ok = plan.feasible and why is None and \
+            terminal_check(c.rollout[0][-1], Profile.from_msg(plan), self.cfg, self.vehicle.prediction)
         c.compute_s += time.perf_counter() - t0
         self.try_decide(c)
 

@@ -78,14 +78,14 @@ class PlannerNode(Node):
 
     def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
         why = None if checked else world_state_problem(msg, sensed=False)   # a service request: a predicted state
+        if why is None:
+            try:
+                plan = self.planner.plan(msg_to_snapshot(msg))
+            except ValueError as exc:
+                why = f"invalid: {exc}"
         if why is not None:
             self.world.drop((msg.episode_id, msg.tick), why)
-            return None
-        try:
-            snap = msg_to_snapshot(msg)
-            plan = self.planner.plan(snap)
-        except ValueError as exc:
-            self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
+            self.refusal = why
             return None
         out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
         out.reason = plan.reason or getattr(plan, "source", "")
@@ -106,11 +106,12 @@ class PlannerNode(Node):
             self.cmd_pub.publish(cmd)
 
     def on_plan_request(self, request: PlanFromState.Request, response: PlanFromState.Response):
+        self.refusal = "internal_error: the planner raised (see the node's log)"   # what guarded() leaves
         out = self.plan_request(request.state)
-        if out is None:
-            response.plan.feasible = False
-            response.plan.reason = "invalid world state or planner error (see the node's log)"
-            response.plan.planner = self.planner_name
+        if out is None:   # no plan from that state: infeasible, no samples, the reason, for the request's tick
+            state = request.state
+            response.plan = SpeedProfile(header=state.header, episode_id=state.episode_id, tick=state.tick,
+                                         planner=self.planner_name, feasible=False, reason=self.refusal)
         else:
             response.plan = out
         return response
