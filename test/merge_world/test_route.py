@@ -33,3 +33,33 @@ def test_the_bridges_route_is_accepted():
 def test_a_route_that_cannot_serve_the_episode_is_refused_naming_why(msg, named):
     with pytest.raises(ValueError, match=named):
         path_from_route(msg)
+
+
+class FakeNode:
+    """What RouteInput uses of a node: a subscription (not made) and a logger that keeps its lines."""
+
+    def __init__(self):
+        self.lines = []
+
+    def create_subscription(self, *args):
+        return None
+
+    def get_logger(self):
+        node = self
+        return type("Logger", (), {name: (lambda self, text, name=name: node.lines.append((name, text)))
+                                   for name in ("info", "warning", "error")})()
+
+
+def test_a_different_route_replaces_the_old_one_with_a_warning_and_the_same_one_again_is_quiet():
+    """Every later tick is planned on the newest valid route: another writer's, or a new scenario's, replaces it,
+    and the node says so (it was replaced in silence); the bridge's route sent again (transient local, a restart)
+    changes nothing and says nothing."""
+    from merge_world.ros_io import RouteInput
+    node = FakeNode()
+    inp = RouteInput(node, "/merge/route")
+    inp.on_route(route([0.0, 300.0]))
+    inp.on_route(route([0.0, 300.0]))
+    assert [level for level, _ in node.lines] == ["info"]
+    inp.on_route(route([0.0, 300.0], y=[0.0, 50.0]))
+    assert node.lines[-1][0] == "warning" and node.lines[-1][1].startswith("route replaced")
+    assert inp.path.y_points[-1] == 50.0

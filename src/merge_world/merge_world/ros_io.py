@@ -14,6 +14,7 @@ import time
 import typing
 from typing import Callable, TypeVar
 
+import numpy as np
 import rclpy
 import rclpy.executors
 from builtin_interfaces.msg import Time
@@ -217,6 +218,12 @@ class RouteInput:
             return
         if self.path is None:
             self.node.get_logger().info(f"route: {len(path.s_points)} points, merge at s={msg.merge_s:.2f} m")
+        elif not (all(np.array_equal(getattr(path, f), getattr(self.path, f))
+                      for f in ("s_points", "x_points", "y_points"))
+                  and (msg.merge_s, msg.goal_s) == (self.merge_s, self.goal_s)):
+            # a new scenario's route, or another writer's: either way what every later tick is planned on changes
+            self.node.get_logger().warning(f"route replaced: {len(path.s_points)} points, merge at "
+                                           f"s={msg.merge_s:.2f} m, goal at s={msg.goal_s:.2f} m")
         self.path, self.merge_s, self.goal_s = path, msg.merge_s, msg.goal_s
 
     def problem(self, world) -> str | None:
