@@ -18,7 +18,7 @@ from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
 from merge_world.guard import Drops
 from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
-    speed_profile_msg, subscribe_when_connected, answer_qos, input_qos
+    speed_profile_msg, subscribe_when_connected, no_reader, answer_qos, input_qos
 from merge_world.rollout import policy_rollout
 from merge_world.traffic_sensing import NO_POLICY_REASON, SwitchParams, TrafficEstimate
 from merge_world.scenes import warmup_snapshot
@@ -103,10 +103,8 @@ class PolicyNode(Node):
         self.drops = Drops()
         self.world = WorldInput(self, self.drops, self.route)
         DropReport(self, self.drops)
-        subscribe_when_connected(self, lambda: self.route.path is not None
-                                 and any(p.get_subscription_count() > 0 for p in outputs),
-                                 f"the route and a reader of {' or '.join(p.topic_name for p in outputs)}",
-                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops),
+        subscribe_when_connected(self, lambda: (["the route"] if self.route.path is None else [])
+                                 + no_reader(outputs), WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops),
                                  input_qos(), raw=True)
         self.get_logger().info(f"policy: {source}")
 

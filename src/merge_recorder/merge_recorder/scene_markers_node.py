@@ -107,7 +107,7 @@ class SceneMarkers(Node):
         self.route = RouteInput(self, self.p.route_topic)
         self.pub = self.create_publisher(MarkerArray, self.p.marker_topic, qos)
         self.plans: dict[str, SpeedProfile | None] = {t: None for t in self.p.plan_topics}
-        subscribe_when_connected(self, lambda: self.route.path is not None, "the route", WorldState,
+        subscribe_when_connected(self, lambda: [] if self.route.path is not None else ["the route"], WorldState,
                                  self.p.world_topic, self.on_world, qos)
         for t in self.p.plan_topics:
             self.create_subscription(SpeedProfile, t, lambda msg, t=t: self.plans.__setitem__(t, msg), qos)

@@ -32,7 +32,7 @@ from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolv
 from merge_world.guard import Drops, TickSequence, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
-    run_node, snapshot_to_msg, subscribe_when_connected, answer_input, answer_qos, durability_param, input_qos, \
+    run_node, snapshot_to_msg, subscribe_when_connected, no_reader, answer_input, answer_qos, durability_param, input_qos, \
     DURABILITIES
 from merge_world.scenes import warmup_snapshot
 from merge_world.topics import COMMAND_TOPIC, DECISION_TOPIC, RL_PLAN_TOPIC, ROUTE_TOPIC, ST_PLAN_SERVICE, \
@@ -182,12 +182,11 @@ class MergeSupervisor(Node):
         needs_route = self.p.mode == "combined" and self.p.terminal_plan == "service"
         self.route = RouteInput(self, self.p.route_topic) if needs_route else None
         self.world = WorldInput(self, self.drops, self.route)
-        subscribe_when_connected(self, lambda: (self.route is None or self.route.path is not None)
-                                 and self.cmd_pub.get_subscription_count() > 0
-                                 and all(s.get_publisher_count() > 0 for s in plan_subs),
-                                 ("the route, " if needs_route else "") + "a reader of the command and a writer of "
-                                 "each plan", WorldState,
-                                 self.p.world_topic, guarded(self, self.on_world, self.drops), input_qos(), raw=True)
+        subscribe_when_connected(self, lambda: (["the route"] if self.route is not None and self.route.path is None
+                                                else []) + no_reader([self.cmd_pub])
+                                 + [f"a writer of {s.topic_name}" for s in plan_subs if s.get_publisher_count() == 0],
+                                 WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops), input_qos(),
+                                 raw=True)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.pending: dict[tuple[int, int], TickInputs] = {}   # undecided ticks, oldest first
         self.decided: collections.deque = collections.deque(maxlen=TICKS_PENDING)   # the newest decided ticks

@@ -306,26 +306,30 @@ def answer_input(node: Node, msg_type, topic: str, callback, durability: str, pa
 WAIT_WARNING_S = 60.0   # s waited for a node's inputs and readers after which the wait is logged as a warning
 
 
-def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: str, msg_type, topic: str, callback,
+def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_type, topic: str, callback,
                              qos, **kwargs) -> None:
-    """Create the subscription that drives ``node`` (its trigger input) once ``connected()`` holds: the node's outputs
+    """Create the subscription that drives ``node`` (its trigger input) once ``missing()`` is empty: the node's outputs
     have readers and its other inputs writers, matched at the DDS level (publisher.get_subscription_count(),
     subscription.get_publisher_count()). A message sent on a link whose two ends have not matched yet is lost, so an
     upstream that waits for the readers of its topic before it publishes (the bridge's min_subscribers, the fault
-    relay) so waits for the whole chain behind each of them. ``what`` names the wait in the log."""
+    relay) so waits for the whole chain behind each of them. ``missing()`` names what is not there yet (the log says
+    it, with the topic names as remapped)."""
     started = time.monotonic()   # wall time: the node's clock may be /clock, which the bridge has not started
     timer = None
+    resolved = node.resolve_topic_name(topic)
 
     def poll() -> None:
-        if not connected():
-            waited = time.monotonic() - started
+        what = missing()
+        if what:
+            waited, what = time.monotonic() - started, ", ".join(what)
             if waited < WAIT_WARNING_S:
-                node.get_logger().info(f"waiting for {what} before subscribing to {topic} ({waited:.0f} s)",
+                node.get_logger().info(f"waiting for {what} before subscribing to {resolved} ({waited:.0f} s)",
                                        throttle_duration_sec=5.0, skip_first=True)
             else:   # a graph connects in seconds (a fresh install's first start compiles for 30-40 s): this long,
                 # something the node needs is not there
-                node.get_logger().warning(f"still waiting for {what} before subscribing to {topic} ({waited:.0f} s):"
-                                          f" this node answers nothing until then", throttle_duration_sec=10.0)
+                node.get_logger().warning(f"still waiting for {what} before subscribing to {resolved} "
+                                          f"({waited:.0f} s): this node answers nothing until then",
+                                          throttle_duration_sec=10.0)
             return
         timer.cancel()
         node.destroy_timer(timer)
@@ -337,10 +341,14 @@ def subscribe_when_connected(node: Node, connected: Callable[[], bool], what: st
 def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos, **kwargs) -> None:
     """subscribe_when_connected for a node that answers on any of ``outputs`` (publishers; None entries skipped):
     it subscribes once one of them has a reader."""
+    subscribe_when_connected(node, lambda: no_reader(outputs), msg_type, topic, callback, qos, **kwargs)
+
+
+def no_reader(outputs) -> list[str]:
+    """[] when one of ``outputs`` (publishers; None entries skipped) has a reader, else what is missing."""
     pubs = [p for p in outputs if p is not None]
-    subscribe_when_connected(node, lambda: any(p.get_subscription_count() > 0 for p in pubs),
-                             f"a reader of {' or '.join(p.topic_name for p in pubs)}", msg_type, topic, callback, qos,
-                             **kwargs)
+    return [] if any(p.get_subscription_count() > 0 for p in pubs) else \
+        [f"a reader of {' or '.join(p.topic_name for p in pubs)}"]
 
 
 def reader_endpoints(node: Node, topic: str) -> set[bytes]:

@@ -74,8 +74,8 @@ class FaultRelay(Node):
         out_qos = QoSProfile(depth=self.p.depth, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.pub = self.create_publisher(msg_type, self.p.output_topic, out_qos)
-        subscribe_when_connected(self, lambda: self.pub.get_subscription_count() >= self.p.min_output_readers,
-                                 f"{self.p.min_output_readers} reader(s) of {self.p.output_topic}", msg_type,
+        subscribe_when_connected(self, lambda: [] if self.pub.get_subscription_count() >= self.p.min_output_readers
+                                 else [f"{self.p.min_output_readers} reader(s) of {self.pub.topic_name}"], msg_type,
                                  self.p.input_topic, self.on_msg, qos, raw=True)
         if self.p.delay > 0 or self.p.delay_jitter > 0:
             self.create_timer(0.002, self.on_timer)
