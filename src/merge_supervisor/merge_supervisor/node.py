@@ -228,8 +228,9 @@ class MergeSupervisor(Node):
         if superseded is not None:
             # undecided when its successor came (a real-time source ticking faster than input_deadline): it gets no
             # command, and the drop says so; in lockstep the bridge waits for the command or its own deadline
-            self.drop("tick", superseded.world, "superseded: the next world state came before its plans and "
-                                                "input_deadline")
+            self.drop("tick", superseded.world, f"superseded: the next world state came before its plans and "
+                                                f"input_deadline ({self.p.input_deadline:g} s; a source in real time "
+                                                f"sets it below its tick period)")
         # the liveness rule's lag is the tick stream's (a new episode, or another writer's stream, starts from 0), and
         # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
         # the in-process agent keeps one lag per episode

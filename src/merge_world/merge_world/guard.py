@@ -173,7 +173,8 @@ class TickSequence:
         if had is not None:
             # never a stream: its ticks would be those a stream already had, each planned afresh from another world
             # (the key (episode, tick) is what every answer is matched by)
-            return f"backwards: episode {episode} tick {tick} (a stream had ticks {had[5]}..{had[1]})"
+            return (f"backwards: episode {episode} tick {tick} (a stream had ticks {had[5]}..{had[1]}; a source that "
+                    f"restarts publishes a new episode_id)")
         if (episode, tick - 1) in self.candidates:
             return None   # it continues a jump seen before: a stream confirms it
         return f"unconfirmed_jump: episode {episode} tick {tick}" + (
