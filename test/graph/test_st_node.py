@@ -58,7 +58,8 @@ def test_plans_for_the_same_tick_over_dds(ros):
         assert resp.plan.feasible and resp.plan.jerk_command == pytest.approx(local.jerk_command, abs=1e-9)
         req.state.ego.length = -1.0
         resp = call_service(ros, client, req)
-        assert not resp.plan.feasible and "invalid" in resp.plan.reason
+        assert not resp.plan.feasible and resp.plan.reason.startswith("out_of_range: vehicle 'ego'")   # the guard's
+        assert (resp.plan.episode_id, resp.plan.tick) == (req.state.episode_id, req.state.tick) and not resp.plan.t
         assert proc.poll() is None
     finally:
         assert stop(proc) == 0
