@@ -102,8 +102,8 @@ def test_a_brake_fallback_that_is_no_deceleration_stops_start_up_naming_it(ros, 
 
 def test_a_tick_still_undecided_when_its_successor_comes_is_counted_as_superseded(ros):
     """A real-time source does not wait for the command: a tick whose plans have not come by the next world state
-    gets its fallback at once (no ST plan: the brake), and the supervisor says so (a drop reason) instead of passing
-    over it in silence. (The shipped file's terminal_plan local needs no route.)"""
+    gets none, and the supervisor says so (a drop reason) instead of passing over it in silence. (The shipped file's
+    terminal_plan local needs no route.)"""
     from merge_world.ros_io import snapshot_to_msg
     from merge_world.scenes import make_snapshot
     from rclpy.serialization import serialize_message
@@ -113,9 +113,7 @@ def test_a_tick_still_undecided_when_its_successor_comes_is_counted_as_supersede
     try:
         for tick in (0, 1):
             node.on_world(serialize_message(snapshot_to_msg(make_snapshot(ego_s=100.0 + tick, tick=tick))))
-        assert node.drops.counts == {"superseded": 1}
-        command, decision = sent
-        assert command.tick == decision.tick == 0 and decision.rule == "st_missing" and command.jerk < 0
+        assert node.drops.counts == {"superseded": 1} and not sent
     finally:
         node.destroy_node()
 

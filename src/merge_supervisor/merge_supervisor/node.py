@@ -226,13 +226,11 @@ class MergeSupervisor(Node):
         key = (msg.episode_id, msg.tick)
         superseded = self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick
         if superseded is not None:
-            # undecided when its successor came (a real-time source ticking faster than input_deadline): its fallback
-            # now, not at the deadline, and the drop says so; in lockstep the bridge waits for the command or its own
-            # deadline, longer than input_deadline, so this never happens there
+            # undecided when its successor came (a real-time source ticking faster than input_deadline): it gets no
+            # command, and the drop says so; in lockstep the bridge waits for the command or its own deadline
             self.drop("tick", superseded.world, f"superseded: the next world state came before its plans and "
                                                 f"input_deadline ({self.p.input_deadline:g} s; a source in real time "
                                                 f"sets it below its tick period)")
-            self.fall_back(superseded, "the next world state came")
         # the liveness rule's lag is the tick stream's (a new episode, or another writer's stream, starts from 0), and
         # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
         # the in-process agent keeps one lag per episode
@@ -369,12 +367,11 @@ class MergeSupervisor(Node):
             if not c.done and time.monotonic() - c.received >= self.p.input_deadline:
                 self.fall_back(c)
 
-    def fall_back(self, c: TickInputs, why: str | None = None) -> None:
-        """The input deadline passed (or ``why``): the ST plan when it came, else a jerk-limited brake."""
+    def fall_back(self, c: TickInputs) -> None:
+        """The input deadline passed: the ST plan when it came, else a jerk-limited brake."""
         missing = [w for w in ("rl", "st") if getattr(c, w) is None and self.p.mode in ("combined", w)]
-        why = why or f"deadline {self.p.input_deadline} s passed"
         self.get_logger().warning(
-            f"episode {c.world.episode_id} tick {c.world.tick}: {why} without "
+            f"episode {c.world.episode_id} tick {c.world.tick}: deadline {self.p.input_deadline} s passed without "
             f"{' and '.join(missing) + ' plan' if missing else 'the terminal-state plan'} (newest plan ticks "
             f"{self.last_plan_tick}, early plans held for {sorted(self.early)})", throttle_duration_sec=1.0)
         if c.st is not None:
