@@ -163,8 +163,9 @@ def test_a_local_terminal_planner_that_raises_makes_the_rollout_unsafe_and_a_bug
         node.destroy_node()
 
 
-def test_a_burst_of_fake_streams_never_evicts_the_bridges_undecided_tick(ros):
-    """The supervisor holds one undecided tick per stream its world input follows. A burst of 16 two-message fake
+@pytest.mark.parametrize("fakes", [16, 32])   # with 33 the world input lets the bridge's stream go (hardening.md)
+def test_a_burst_of_fake_streams_never_evicts_the_bridges_undecided_tick(ros, fakes):
+    """The supervisor holds one undecided tick per stream its world input follows. A burst of 16 or 32 two-message fake
     streams (a jump and its confirmation each) while the bridge's tick 20 waits for its ST plan: the ticks that
     leave are those of the fake streams the input lets go, counted as evicted, and tick 20 is decided when its plan
     comes (the oldest pending tick left before: the bridge's, with no command and nothing counted)."""
@@ -187,12 +188,12 @@ def test_a_burst_of_fake_streams_never_evicts_the_bridges_undecided_tick(ros):
             node.on_world(world(tick))
             node.on_plan(plan(tick), "st")
         node.on_world(world(20))
-        for i in range(16):
+        for i in range(fakes):
             node.on_world(world(1000 + 10 * i))
             node.on_world(world(1001 + 10 * i))
         node.on_plan(plan(20), "st")
         assert [m.tick for m in sent if hasattr(m, "rule")][-1] == 20
-        assert node.drops.counts == {"unconfirmed_jump": 16, "evicted": 1}
+        assert node.drops.counts == {"unconfirmed_jump": fakes, "evicted": fakes - 15}
     finally:
         node.destroy_node()
 

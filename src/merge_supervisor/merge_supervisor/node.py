@@ -218,19 +218,20 @@ class MergeSupervisor(Node):
         msg = self.world.take(data)
         if msg is None:
             return
-        try:
-            snap = msg_to_snapshot(msg, self.route.path if self.route else None)
-        except ValueError as exc:
-            self.world.drop((msg.episode_id, msg.tick), f"invalid: {exc}")
-            return
         key = (msg.episode_id, msg.tick)
         superseded = self.pending.pop((msg.episode_id, msg.tick - 1), None)   # its stream's previous tick
         if superseded is not None:
             # undecided when its successor came (a real-time source ticking faster than input_deadline): it gets no
-            # command, and the drop says so; in lockstep the bridge waits for the command or its own deadline
+            # command, and the drop says so; in lockstep the bridge waits for the command or its own deadline. (Not
+            # its fallback now: a fake copy of the next tick would then make the supervisor brake the bridge's tick.)
             self.drop("tick", superseded.world, f"superseded: the next world state came before its plans and "
                                                 f"input_deadline ({self.p.input_deadline:g} s; a source in real time "
                                                 f"sets it below its tick period)")
+        try:   # after the superseded tick left: its stream holds one undecided tick at most, whatever comes of this
+            snap = msg_to_snapshot(msg, self.route.path if self.route else None)
+        except ValueError as exc:
+            self.world.drop(key, f"invalid: {exc}")
+            return
         # the liveness rule's lag is the tick stream's (a new episode, or another writer's stream, starts from 0), and
         # every tick of the stream carries it, also one decided without the rule (no policy fits, a fallback), as
         # the in-process agent keeps one lag per episode
