@@ -1,7 +1,7 @@
 """Soak test: many episodes through the full, recorded graph, watching memory, processes and shared memory.
 
     source scripts/env.sh
-    python scripts/soak.py                        # 1000 episodes, combined agent, heavy traffic (about 1 h here)
+    python scripts/soak.py                        # 1000 episodes of the product (scripts/run.sh's agent), heavy traffic
     python scripts/soak.py --episodes 100 --json runs/soak.json
 
 Checks, each printed PASS/FAIL with its figure:
@@ -72,7 +72,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=1000)
     ap.add_argument("--traffic", default="heavy")
-    ap.add_argument("--agent", default="combined")
+    ap.add_argument("--agent", default="product", help="an agent of the graph description (default: the product)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--warmup", type=float, default=0.1, help="share of the episodes before the first RSS baseline")
     ap.add_argument("--max-growth", type=float, default=0.10)
@@ -136,7 +136,8 @@ def main(argv=None) -> int:
     checks.append(("no leaked processes", not alive, f"{len(alive)} of {len(pids)} node processes still alive"))
     leaked = sorted(shm_segments() - shm_before)
     checks.append(("no leaked shared memory", not leaked, f"{len(leaked)} new /dev/shm segments {leaked[:5]}"))
-    got = json.loads(results.read_text())["episodes"] if results.is_file() else []
+    run_json = json.loads(results.read_text()) if results.is_file() else {}
+    got = run_json.get("episodes", [])
     checks.append(("runner got every result", len(got) == a.episodes, f"{len(got)} / {a.episodes} results"))
     rm = subprocess.run([sys.executable, "-m", "merge_recorder.recording_metrics", str(rec),
                          "--json", str(out_dir / "recording_metrics.json")], capture_output=True, text=True)
@@ -156,7 +157,8 @@ def main(argv=None) -> int:
         a.json.write_text(json.dumps({**provenance(), "episodes": a.episodes, "agent": a.agent, "traffic": a.traffic,
                                       "seed": a.seed, "wall_s": wall, "checks": [
                                           {"name": n, "pass": ok, "detail": d} for n, ok, d in checks],
-                                      "rss_growth": growth, "samples": samples}, indent=2))
+                                      "rss_growth": growth, "graph_summary": run_json.get("summary"),
+                                      "samples": samples}, indent=2))
     return 0 if all(ok for _, ok, _ in checks) else 1
 
 
