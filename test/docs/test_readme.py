@@ -14,7 +14,7 @@ README = ROOT / "README.md"
 DOCS = ROOT / "docs"
 THIS = Path(__file__).resolve()
 
-README_LIMIT_BYTES = 14_000
+README_LIMIT_BYTES = 12_000   # about 10 KB of prose and the results table; detail lives in docs/
 
 # (file holding the copy, opening marker, closing marker, generated source, kind)
 # kind "rows": every table row of the copy is in the source, each group of rows (a row naming its first cell and the
