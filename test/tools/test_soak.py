@@ -27,3 +27,11 @@ def test_a_short_soak_passes_every_check_and_records_its_provenance(tmp_path):
     assert res["rss_growth"], "no node process was sampled"
     assert res["graph_summary"]["merge_rate"] == 1.0, res["graph_summary"]
     assert res["command"] and res["code_revision"] and res["date"], "no provenance"
+
+
+@pytest.mark.parametrize("args,message", [(["--agent", "bogus"], "invalid choice: 'bogus'"),
+                                          (["--episodes", "0"], "must be >= 1")])
+def test_a_bad_argument_is_a_usage_error_that_names_it(tmp_path, args, message):
+    run = subprocess.run([sys.executable, "-m", "merge_launch.soak", "--out-dir", str(tmp_path), *args],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2 and message in run.stderr, (run.returncode, run.stderr[-2000:])

@@ -23,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from merge_world.cli import at_least
 from merge_world.progress import progress, write_above
 
 PAGE_KB = os.sysconf("SC_PAGE_SIZE") / 1024
@@ -70,7 +71,7 @@ def episodes_logged(log: Path) -> int:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--episodes", type=at_least(1), default=1000)
     ap.add_argument("--traffic", default="heavy")
     ap.add_argument("--agent", default="product", help="an agent of the graph description (default: the product)")
     ap.add_argument("--seed", type=int, default=0)
@@ -116,6 +117,10 @@ def main(argv=None) -> int:
     wall = time.monotonic() - t0
     bar.update(min(episodes_logged(log), a.episodes) - bar.n)   # the episodes since the last sample
     bar.close()
+    if runner.returncode == 2:   # merge_run refused its arguments (an unknown agent or traffic model): say why
+        last = (log.read_text().strip().splitlines() or ["(no output)"])[-1]
+        print(f"soak: merge_run refused the run (exit 2): {last}", file=sys.stderr)
+        return 2
     time.sleep(2.0)   # let the processes' shared memory be unlinked
 
     checks = []
