@@ -1,4 +1,5 @@
 """The lattice DP (with its exact fallback) against brute-force enumeration on small lattices."""
+import collections
 import math
 
 import numpy as np
@@ -143,3 +144,45 @@ def test_start_inside_obstacle_is_reported():
     F, R, on = lattice_inputs(spec, 100.0, [(102.0, 5.0, 5.0)], 95.0)
     r = lat.solve(5.0, 0.0, 5.0, F, R, on)
     assert not r.found and r.status == -2
+
+
+@pytest.mark.parametrize("courtesy", [False, True])
+def test_the_guides_bound_changes_no_plan(courtesy):
+    """The DP bounded by its guide's path cost (lattice.py, "Pruning by a bound") returns the unbounded DP's path,
+    cost and status bit for bit, on random heavy-traffic scenes with the paper's planner and the courteous one;
+    the scenes take both of the bounded DP's outcomes (its best within the bound, and above it: the re-run)."""
+    from merge_world.scenes import random_scene
+    from st_planner.planner import STPlanner
+    cfg = STPlannerConfig(warmup=False, courtesy=courtesy)
+    bounded, unbounded = STPlanner(cfg), STPlanner(cfg)
+    unbounded.lattice.guide_buckets = 0
+    outcomes = []
+    solve = bounded.lattice.solve
+
+    def recorded(*args, **kwargs):
+        res = solve(*args, **kwargs)
+        outcomes.append(("bounded" if res.dp_bound < math.inf else "unbounded") + f", {res.dp_passes} passes")
+        return res
+    bounded.lattice.solve = recorded
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        snap = random_scene(rng)
+        p, ref = bounded.plan(snap), unbounded.plan(snap)
+        assert (p.source, p.feasible, p.cost, p.reason) == (ref.source, ref.feasible, ref.cost, ref.reason)
+        assert np.array_equal(p.s, ref.s) and np.array_equal(p.j, ref.j)
+        assert (p.lattice_s is None) == (ref.lattice_s is None)
+        if ref.lattice_s is not None:
+            assert np.array_equal(p.lattice_s, ref.lattice_s)
+    print(collections.Counter(outcomes))
+    assert outcomes.count("bounded, 2 passes") > 250
+    assert outcomes.count("bounded, 3 passes") >= 1
+
+
+def test_a_negative_weight_turns_the_bound_off():
+    """The bound needs step costs >= 0 (a node's cost then only grows along a path): a spec with a negative weight
+    runs the DP alone."""
+    assert STLattice(LatticeSpec(n_layers=5, **SMALL)).guide_buckets > 0
+    lat = STLattice(LatticeSpec(n_layers=5, w4=-1.0, **SMALL))
+    assert lat.guide_buckets == 0
+    F, R, on = lattice_inputs(lat.spec, 90.0, [(110.0, 5.0, 5.0)], 95.0)
+    assert lat.solve(5.0, 0.0, 5.0, F, R, on).dp_passes == 1

@@ -35,6 +35,17 @@ Fast DP (``_dp_kernel``)
     costlier path whose (v, a) would have allowed a collision-free continuation.  So it can miss the optimum and,
     worse, report "no path" when one exists.
 
+Pruning by a bound (``STLattice.solve``; the same path, cost and status as the DP without it, bit for bit)
+    Every step cost is >= 0 (the weights are), so a node's cost only grows along a path. A first, cheap pass of the
+    same DP expands only the cheapest node of each of ``guide_buckets`` equal cell ranges of a layer; the cost U of
+    the path it finds is an upper bound. The full DP then skips expanding any node whose cost exceeds U. Every node
+    whose cost is <= U keeps exactly the cost, (v, a) and parent it has without the bound: its winning parent cost
+    no more than it, so it was expanded; a parent that was skipped, or whose own history changed because of a skip,
+    costs more than U and offers more than U, so it wins nothing and ties with nothing. When the pruned DP's best
+    path costs <= U it is therefore the unpruned DP's answer (ties fall to the lowest cell in both); otherwise
+    (the single-history DP can miss the guide's path) the DP runs again without the bound. The node costs (the
+    gap tests) are computed once per call and shared by the passes.
+
 Exact feasibility search (``_exact_kernel``)
     Run only when the fast DP finds no collision-free path to the last layer.  Depth-first search over the full
     state (layer, cell, incoming velocity cells d1, incoming acceleration cells d2), the smoothest continuation
@@ -64,6 +75,8 @@ FOUND = 0
 NO_PATH = -1
 START_COLLIDES = -2
 BUDGET = -3
+
+GUIDE_BUCKETS = 32   # the guide pass's cell ranges per layer (the bound's quality against its cost; validation seeds)
 
 
 @dataclass(frozen=True)
@@ -136,6 +149,8 @@ class LatticeResult:
     dp_ms: float
     exact_ms: float
     exact_expansions: int = 0
+    dp_passes: int = 0          # 1: the DP alone; 2: the guide and the DP (bounded when dp_bound < inf); 3: and
+    dp_bound: float = INF       # the DP again unbounded, its bounded best above dp_bound (module docstring)
 
 
 @njit(cache=True)
@@ -253,13 +268,18 @@ def _imposed(s, v, a, k, dt, ego_len, fol, table, fparams):
 @njit(cache=True)
 def _dp_kernel(v0, a0, ego_len, fr, rr, yf, cnt, K, n_s, ds, dt, lim, w,
                cost, vel, acc, par, stamp, ncost, nstamp, call_id, path_out,
-               courteous, fol, table, fparams):
-    """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND."""
+               courteous, fol, table, fparams, node_id, buckets, bound, pick):
+    """Fast DP.  Returns (status, best cost).  path_out receives the cells when status == FOUND.
+
+    ``call_id`` stamps this pass's nodes, ``node_id`` the node costs (shared by the passes of one solve).
+    ``buckets`` > 0: the guide pass, expanding only the cheapest node of each of that many equal cell ranges of a
+    layer (``pick``: work array of at least ``buckets``); 0: every node. ``bound``: nodes costing more are not
+    expanded (inf: none skipped)."""
     vmin, vmax, amin, amax, jmin, jmax = lim[0], lim[1], lim[2], lim[3], lim[4], lim[5]
     w1, w2, w3, w4, w5, vstar, dc = w[0], w[1], w[2], w[3], w[4], w[5], w[6]
     kv = ds / dt
     inv_dt = 1.0 / dt
-    if _get_node_cost(0, 0, ds, ego_len, fr, rr, yf, cnt, w1, w2, dc, ncost, nstamp, call_id) == INF:
+    if _get_node_cost(0, 0, ds, ego_len, fr, rr, yf, cnt, w1, w2, dc, ncost, nstamp, node_id) == INF:
         return START_COLLIDES, INF
     cost[0, 0] = 0.0
     vel[0, 0] = v0
@@ -271,10 +291,24 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, yf, cnt, K, n_s, ds, dt, lim, w,
     for k in range(K - 1):
         nlo = n_s
         nhi = -1
-        for i in range(lo, hi + 1):
-            if stamp[k, i] != call_id:
+        n_pick = 0
+        if buckets > 0:     # the guide pass: the cheapest node of each bucket, in cell order
+            width = (hi - lo) // buckets + 1
+            for b in range(buckets):
+                pick[b] = -1
+            for i in range(lo, hi + 1):
+                if stamp[k, i] == call_id:
+                    b = (i - lo) // width
+                    if pick[b] < 0 or cost[k, i] < cost[k, pick[b]]:
+                        pick[b] = i
+            n_pick = buckets
+        for q in range(lo, hi + 1) if buckets == 0 else range(n_pick):
+            i = q if buckets == 0 else pick[q]
+            if i < 0 or stamp[k, i] != call_id:
                 continue
             c = cost[k, i]
+            if c > bound:
+                continue
             v = vel[k, i]
             a = acc[k, i]
             alo = max(amin, a + jmin * dt)
@@ -297,10 +331,10 @@ def _dp_kernel(v0, a0, ego_len, fr, rr, yf, cnt, K, n_s, ds, dt, lim, w,
                         or j2 < jmin - TOL or j2 > jmax + TOL):
                     continue
                 # (inlined by hand: a call passing the work arrays costs ~40 ns per transition)
-                if nstamp[k + 1, i2] != call_id:
+                if nstamp[k + 1, i2] != node_id:
                     nc = _node_cost(_min_gap(i2 * ds, ego_len, fr, rr, yf, cnt, k + 1), w1, w2, dc)
                     ncost[k + 1, i2] = nc
-                    nstamp[k + 1, i2] = call_id
+                    nstamp[k + 1, i2] = node_id
                 else:
                     nc = ncost[k + 1, i2]
                 if nc == INF:
@@ -524,7 +558,11 @@ class STLattice:
         self.stamp = np.zeros((K, n), dtype=np.int64)
         self.ncost = np.empty((K, n))
         self.nstamp = np.zeros((K, n), dtype=np.int64)
-        self.call_id = 0
+        self.call_id = 0        # stamps the node costs of one solve
+        self.pass_id = 0        # stamps the nodes of one DP pass
+        self.pick = np.empty(max(GUIDE_BUCKETS, 1), dtype=np.int64)
+        w_ok = bool(np.all(self.w[[0, 1, 2, 3, 4, 7, 9]] >= 0))
+        self.guide_buckets = GUIDE_BUCKETS if w_ok else 0   # the bound needs step costs >= 0
         n_states = K * n * spec.n_v * spec.n_a
         self.bits = np.zeros((n_states + 63) // 64, dtype=np.uint64)
         self.vlist = np.empty(1 << 22, dtype=np.int64)
@@ -571,18 +609,29 @@ class STLattice:
         self.call_id += 1
         cid = self.call_id
         t0 = time.perf_counter()
-        status, cost = (NO_PATH, INF)
+        status, cost, passes, bound = NO_PATH, INF, 0, INF
         if not force_exact:
-            status, cost = _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
-                                      sp.dt, self.lim, self.w, self.cost, self.vel, self.acc, self.par,
-                                      self.stamp, self.ncost, self.nstamp, cid, self.path,
-                                      courteous, fol, self.table, self.fparams)
+            def dp(buckets: int, bound: float):
+                self.pass_id += 1
+                return _dp_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
+                                  sp.dt, self.lim, self.w, self.cost, self.vel, self.acc, self.par,
+                                  self.stamp, self.ncost, self.nstamp, self.pass_id, self.path,
+                                  courteous, fol, self.table, self.fparams, cid, buckets, bound, self.pick)
+            passes = 1
+            if self.guide_buckets:   # the guide's path cost bounds the DP (module docstring: the same answer)
+                guided, guide_cost = dp(self.guide_buckets, INF)
+                bound, passes = (guide_cost if guided == FOUND else INF), 2
+            status, cost = dp(0, bound)
+            if bound < INF and not (status == FOUND and cost <= bound):
+                status, cost = dp(0, INF)
+                passes = 3
         t1 = time.perf_counter()
         if status == FOUND:
             cells = self.path.copy()
-            return LatticeResult(True, "dp", status, cells, cells * sp.ds, float(cost), (t1 - t0) * 1e3, 0.0)
+            return LatticeResult(True, "dp", status, cells, cells * sp.ds, float(cost), (t1 - t0) * 1e3, 0.0,
+                                 dp_passes=passes, dp_bound=bound)
         if status == START_COLLIDES or not (exact_fallback or force_exact):
-            return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0)
+            return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0, passes, bound)
         status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
                                      sp.dt, self.lim, sp.n_v, sp.d2_min, sp.n_a, self.bits, self.vlist,
                                      self.ncost, self.nstamp, cid, self.w, self.path, max_expansions)
@@ -592,8 +641,9 @@ class STLattice:
             cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, sp.ds, sp.dt,
                                     self.lim, self.w, courteous, fol, self.table, self.fparams)
             return LatticeResult(True, "exact_search", status, cells, cells * sp.ds, float(cost),
-                                 (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
-        return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp))
+                                 (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp), passes, bound)
+        return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp),
+                             passes, bound)
 
     def path_cost(self, cells, v0, a0, ego_len, front, rear, on, cars=None) -> float:
         K = self.spec.n_layers
