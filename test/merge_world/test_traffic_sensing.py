@@ -7,12 +7,14 @@ import json
 import math
 import shutil
 
+import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from merge_world.config import ConfigError
 from merge_world.scenes import make_snapshot
 from merge_world.traffic_sensing import (PolicySwitch, SwitchParams, TrafficEstimate, TrafficSignature,
-                                         choose_policy, fit_distance, predicted_s)
+                                         WindowMedian, choose_policy, fit_distance, predicted_s)
 
 SHIPPED = {"heavy": TrafficSignature(7.0, 1.2, 2.0), "medium": TrafficSignature(7.0, 1.8, 2.6),
            "low": TrafficSignature(7.0, 2.4, 3.2), "moderate": TrafficSignature(11.0, 1.2, 2.0),
@@ -277,3 +279,17 @@ def test_under_a_noisy_sensor_the_product_drives_exactly_as_st_alone(sensor):
     assert product["policies"] == {"none": product["ticks"]}
     assert product_trace == st_trace
     assert (product["outcome"], product["ticks"]) == (st["outcome"], st["ticks"])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(min_value=0.0, max_value=60.0, allow_nan=False), max_size=60),
+       st.integers(min_value=1, max_value=25))
+def test_the_window_median_is_numpys_median_of_the_latest_samples(samples, maxlen):
+    """Bit for bit, after every sample, with the oldest dropped past maxlen (repeated values included)."""
+    w = WindowMedian(maxlen)
+    assert math.isnan(w.median())
+    for i, x in enumerate(samples):
+        w.append(x)
+        latest = samples[max(0, i + 1 - maxlen):i + 1]
+        assert list(w) == latest and len(w) == len(latest)
+        assert w.median() == float(np.median(np.array(latest)))

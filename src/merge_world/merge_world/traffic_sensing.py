@@ -25,11 +25,11 @@ fast model's episodes under the strong sensor on validation seeds, where ST alon
 """
 from __future__ import annotations
 
+import bisect
 import collections
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 from .config import check
 from .world import WorldSnapshot
@@ -82,14 +82,47 @@ class SwitchParams:
 MAX_SAMPLES = 20_000   # per estimate and kind: the latest ones (an episode of the project's models sees < 7,000)
 
 
+class WindowMedian:
+    """The latest ``maxlen`` samples and their median, equal to np.median's bit for bit (the middle one, or the
+    mean (a + b) / 2 of the middle two), without sorting them again: a sorted copy is kept beside the window, so a
+    tick's samples cost a binary search each and the median a lookup, where np.median re-partitioned every sample
+    of the episode on every tick."""
+
+    def __init__(self, maxlen: int) -> None:
+        self._window: collections.deque = collections.deque()
+        self._sorted: list[float] = []
+        self.maxlen = maxlen
+
+    def append(self, x: float) -> None:
+        x = float(x)
+        if len(self._window) == self.maxlen:
+            old = self._window.popleft()
+            del self._sorted[bisect.bisect_left(self._sorted, old)]
+        self._window.append(x)
+        bisect.insort(self._sorted, x)
+
+    def __len__(self) -> int:
+        return len(self._window)
+
+    def __iter__(self):
+        return iter(self._window)
+
+    def median(self) -> float:
+        """nan when empty."""
+        xs, n = self._sorted, len(self._sorted)
+        if n == 0:
+            return math.nan
+        return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2.0
+
+
 class TrafficEstimate:
     """The samples of one tick stream (a new stream gets a new estimate); ``observe`` once per tick. Only the latest MAX_SAMPLES of each kind are kept,
     so a stack that never starts a new episode has a bounded estimate that follows its traffic."""
 
     def __init__(self) -> None:
-        self.speeds: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
-        self.headways: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
-        self.residuals: collections.deque = collections.deque(maxlen=MAX_SAMPLES)
+        self.speeds = WindowMedian(MAX_SAMPLES)
+        self.headways = WindowMedian(MAX_SAMPLES)
+        self.residuals = WindowMedian(MAX_SAMPLES)
         self._last: tuple[float, dict] = (math.nan, {})   # the previous state's time and cars by id
 
     def observe(self, snap: WorldSnapshot) -> None:
@@ -115,17 +148,17 @@ class TrafficEstimate:
     @property
     def speed(self) -> float:
         """m/s, the median highway speed seen (nan before any car)."""
-        return _median(self.speeds)
+        return self.speeds.median()
 
     @property
     def headway(self) -> float:
         """s, the median front-to-front time headway seen (nan before any pair of cars)."""
-        return _median(self.headways)
+        return self.headways.median()
 
     @property
     def track_residual(self) -> float:
         """m, the median track residual (nan before any car was seen twice)."""
-        return _median(self.residuals)
+        return self.residuals.median()
 
 
 MAX_TRACK_DT = 1.0   # s: a car's state older than this predicts nothing worth comparing
@@ -136,10 +169,6 @@ def predicted_s(s: float, v: float, a: float, dt: float) -> float:
     if a < 0.0 and v + a * dt < 0.0:
         return s - v * v / (2.0 * a)
     return s + v * dt + 0.5 * a * dt * dt
-
-
-def _median(xs) -> float:
-    return float(np.median(np.fromiter(xs, dtype=np.float64, count=len(xs)))) if len(xs) else math.nan
 
 
 def fit_distance(speed: float, headway: float, sig: TrafficSignature, params: SwitchParams) -> float:
