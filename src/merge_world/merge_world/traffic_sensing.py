@@ -90,16 +90,23 @@ class WindowMedian:
 
     def __init__(self, maxlen: int) -> None:
         self._window: collections.deque = collections.deque()
-        self._sorted: list[float] = []
+        self._sorted: list[float] = []   # the window's numbers, sorted; a NaN (no order) is only counted
+        self._nans = 0
         self.maxlen = maxlen
 
     def append(self, x: float) -> None:
         x = float(x)
         if len(self._window) == self.maxlen:
             old = self._window.popleft()
-            del self._sorted[bisect.bisect_left(self._sorted, old)]
+            if math.isnan(old):
+                self._nans -= 1
+            else:
+                del self._sorted[bisect.bisect_left(self._sorted, old)]
         self._window.append(x)
-        bisect.insort(self._sorted, x)
+        if math.isnan(x):
+            self._nans += 1
+        else:
+            bisect.insort(self._sorted, x)
 
     def __len__(self) -> int:
         return len(self._window)
@@ -108,9 +115,9 @@ class WindowMedian:
         return iter(self._window)
 
     def median(self) -> float:
-        """nan when empty."""
+        """nan when empty or when a sample is NaN (as np.median)."""
         xs, n = self._sorted, len(self._sorted)
-        if n == 0:
+        if n == 0 or self._nans:
             return math.nan
         return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2.0
 
