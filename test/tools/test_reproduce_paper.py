@@ -36,6 +36,11 @@ def test_tables_from_cached_cells(tmp_path):
     assert text.count("mean abs jerk - ST's, paired") == 10 and text.count("where all three merged") == 10
     # (paper) values sit beside ours: heavy's ST crash rate cell
     assert "(0.0%)" in text and "| heavy | crash rate |" in text
+    # the JSON beside the tables: their provenance (the date is in the page too) and every cell's figures
+    made = json.loads(out.with_suffix(".json").read_text())
+    assert made["command"].startswith("reproduce_paper.py --episodes 2") and made["date"] in text
+    assert made["code_revision"] in text and made["code_sha256"] == code and made["seeds"] == [10000000, 10000001]
+    assert len(made["cells"]) == 23 and all("per_episode" not in c and "crash_rate" in c for c in made["cells"])
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0 and "crash" not in second.stdout.split("wrote")[0]   # nothing re-evaluated
 
