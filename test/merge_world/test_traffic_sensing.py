@@ -282,12 +282,12 @@ def test_under_a_noisy_sensor_the_product_drives_exactly_as_st_alone(sensor):
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.lists(st.one_of(st.floats(min_value=0.0, max_value=60.0), st.sampled_from([0.5, 1.0, 2.0]), st.floats()),
-                max_size=60),
+@given(st.lists(st.one_of(st.floats(min_value=0.0, max_value=60.0), st.sampled_from([0.5, 1.0, 2.0, 0.0, -0.0]),
+                          st.floats()), max_size=60),
        st.integers(min_value=1, max_value=25))
 def test_the_window_median_is_numpys_median_of_the_latest_samples(samples, maxlen):
-    """Bit for bit, after every sample, with the oldest dropped past maxlen (repeated values, infinities and NaNs
-    included: a NaN in the window makes the median NaN, as np.median's)."""
+    """Bit for bit (the sign of a zero too), after every sample, with the oldest dropped past maxlen (repeated
+    values, infinities and NaNs included: a NaN in the window makes the median NaN, as np.median's)."""
     w = WindowMedian(maxlen)
     assert math.isnan(w.median())
     for i, x in enumerate(samples):
@@ -295,4 +295,10 @@ def test_the_window_median_is_numpys_median_of_the_latest_samples(samples, maxle
         latest = samples[max(0, i + 1 - maxlen):i + 1]
         assert len(w) == len(latest) and np.array_equal(list(w), latest, equal_nan=True)
         want = float(np.median(np.array(latest)))
-        assert w.median() == want or (math.isnan(w.median()) and math.isnan(want))
+        got = w.median()
+        assert (math.isnan(got) and math.isnan(want)) or np.float64(got).tobytes() == np.float64(want).tobytes()
+
+
+def test_a_window_without_room_is_refused():
+    with pytest.raises(ConfigError, match="maxlen 0"):
+        WindowMedian(0)

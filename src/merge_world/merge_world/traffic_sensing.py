@@ -89,6 +89,7 @@ class WindowMedian:
     of the episode on every tick."""
 
     def __init__(self, maxlen: int) -> None:
+        check(maxlen >= 1, f"a sample window needs room for at least one sample, got maxlen {maxlen}")
         self._window: collections.deque = collections.deque()
         self._sorted: list[float] = []   # the window's numbers, sorted; a NaN (no order) is only counted
         self._nans = 0
@@ -119,7 +120,8 @@ class WindowMedian:
         xs, n = self._sorted, len(self._sorted)
         if n == 0 or self._nans:
             return math.nan
-        return xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2.0
+        # np.median is np.mean of the middle one or two, a sum that starts at +0.0: a zero median is +0.0
+        return 0.0 + xs[n // 2] if n % 2 else ((0.0 + xs[n // 2 - 1]) + xs[n // 2]) / 2.0
 
 
 class TrafficEstimate:

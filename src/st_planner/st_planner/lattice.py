@@ -631,7 +631,8 @@ class STLattice:
             return LatticeResult(True, "dp", status, cells, cells * sp.ds, float(cost), (t1 - t0) * 1e3, 0.0,
                                  dp_passes=passes, dp_bound=bound)
         if status == START_COLLIDES or not (exact_fallback or force_exact):
-            return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0, passes, bound)
+            return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, 0.0, dp_passes=passes,
+                                 dp_bound=bound)
         status, nexp = _exact_kernel(float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, K, sp.n_cells, sp.ds,
                                      sp.dt, self.lim, sp.n_v, sp.d2_min, sp.n_a, self.bits, self.vlist,
                                      self.ncost, self.nstamp, cid, self.w, self.path, max_expansions)
@@ -641,9 +642,9 @@ class STLattice:
             cost = path_cost_kernel(cells, float(v0), float(a0), float(ego_len), fr, rr, yf, cnt, sp.ds, sp.dt,
                                     self.lim, self.w, courteous, fol, self.table, self.fparams)
             return LatticeResult(True, "exact_search", status, cells, cells * sp.ds, float(cost),
-                                 (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp), passes, bound)
+                                 (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp), dp_passes=passes, dp_bound=bound)
         return LatticeResult(False, "none", status, None, None, INF, (t1 - t0) * 1e3, (t2 - t1) * 1e3, int(nexp),
-                             passes, bound)
+                             dp_passes=passes, dp_bound=bound)
 
     def path_cost(self, cells, v0, a0, ego_len, front, rear, on, cars=None) -> float:
         K = self.spec.n_layers
