@@ -3,7 +3,10 @@ have readers (and, for the supervisor, its plan inputs writers), so the first me
 seeing the node's subscription reaches the end of the chain behind it."""
 from __future__ import annotations
 
+import time
+
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Int32
@@ -98,3 +101,30 @@ def test_planner_node_plans_once_before_it_subscribes(ros):
         assert CountingPlanner.calls == 1
     finally:
         node.destroy_node()
+
+
+def test_the_planners_health_says_what_it_waits_for_then_beats_ok(ros):
+    """On /diagnostics (merge_world.ros_io.HealthReport): WARN naming what the node waits for, then, once it has a
+    reader and subscribed, OK; a status every second whether or not anything changed."""
+    seen: list[tuple[float, int, str]] = []
+
+    def on_diagnostics(msg):
+        seen.extend((time.monotonic(), s.level, s.message) for s in msg.status
+                    if s.hardware_id == "merge_stack" and s.name == "health_st_planner")
+    ros.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, QOS)
+    # its own topics (remapped), so that no reader or writer of another test's is counted
+    st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml",
+                    ros_args=["-r", "__node:=health_st_planner", "-r", "/merge/st_plan:=/health_test/st_plan",
+                              "-r", "/merge/jerk_command:=/health_test/jerk_command",
+                              "-r", "/merge/world_state:=/health_test/world_state"], log_name="health_st")
+    try:
+        assert spin_until(ros, lambda: len(seen) >= 2, 60), "no status from the planner"
+        level, message = seen[-1][1:]
+        assert level == DiagnosticStatus.WARN and message.startswith("waiting for a reader of /health_test/st_plan")
+        assert "before subscribing to /health_test/world_state" in message
+        assert 0.5 < seen[-1][0] - seen[-2][0] < 2.0          # the heartbeat: nothing changed, a status came
+        ros.create_subscription(SpeedProfile, "/health_test/st_plan", lambda m: None, QOS)
+        assert spin_until(ros, lambda: seen[-1][1:] == (DiagnosticStatus.OK, "running; 0 inputs dropped"), 10)
+        assert st.poll() is None
+    finally:
+        stop(st, timeout=15)

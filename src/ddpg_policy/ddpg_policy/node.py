@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
 from merge_world.config import ConfigError, check, resolve_path
 from merge_world.guard import Drops
-from merge_world.ros_io import DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
+from merge_world.ros_io import HealthReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, run_node, \
     speed_profile_msg, subscribe_when_connected, no_reader, answer_qos, input_qos
 from merge_world.rollout import policy_rollout
 from merge_world.traffic_sensing import NO_POLICY_REASON, SwitchParams, TrafficEstimate
@@ -102,10 +102,10 @@ class PolicyNode(Node):
         outputs = [p for p in (self.plan_pub, self.cmd_pub) if p is not None]
         self.drops = Drops()
         self.world = WorldInput(self, self.drops, self.route)
-        DropReport(self, self.drops)
+        self.health = HealthReport(self, self.drops)
         subscribe_when_connected(self, lambda: (["the route"] if self.route.path is None else [])
                                  + no_reader(outputs), WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops),
-                                 input_qos(), raw=True)
+                                 input_qos(), health=self.health, raw=True)
         self.get_logger().info(f"policy: {source}")
 
     def on_world(self, data: bytes) -> None:

@@ -15,7 +15,7 @@ from merge_interfaces.msg import JerkCommand, WorldState
 from rclpy.node import Node
 
 from merge_world.guard import Drops
-from merge_world.ros_io import DropReport, WorldInput, answer_qos, declare_params, guarded, input_qos, \
+from merge_world.ros_io import HealthReport, WorldInput, answer_qos, declare_params, guarded, input_qos, \
     msg_to_snapshot, param, reject_unknown_params, run_node, subscribe_when_read
 from merge_world.topics import COMMAND_TOPIC, WORLD_TOPIC
 
@@ -37,9 +37,10 @@ class GapSeekingNode(Node):
         self.pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
         self.drops = Drops()
         self.world = WorldInput(self, self.drops)
-        DropReport(self, self.drops)
+        self.health = HealthReport(self, self.drops)
         subscribe_when_read(self, [self.pub], WorldState, self.p.world_topic,
-                            guarded(self, self.on_world, self.drops), input_qos(), raw=True)
+                            guarded(self, self.on_world, self.drops), input_qos(), health=self.health,
+                            raw=True)
 
     def on_world(self, data: bytes) -> None:
         msg = self.world.take(data)

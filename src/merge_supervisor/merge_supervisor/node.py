@@ -31,7 +31,7 @@ from merge_interfaces.srv import PlanFromState
 from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
 from merge_world.guard import Drops, TickSequence, profile_problem
 from merge_world.kinematics import braking_jerk
-from merge_world.ros_io import ROS_BUILTIN_PARAMS, DropReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
+from merge_world.ros_io import ROS_BUILTIN_PARAMS, HealthReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
     run_node, snapshot_to_msg, subscribe_when_connected, no_reader, answer_input, answer_qos, durability_param, input_qos, \
     DURABILITIES
 from merge_world.scenes import warmup_snapshot
@@ -170,7 +170,7 @@ class MergeSupervisor(Node):
         self.cmd_pub = self.create_publisher(JerkCommand, self.p.command_topic, answer_qos())
         self.decision_pub = self.create_publisher(MergeDecision, self.p.decision_topic, answer_qos())
         self.drops = Drops()              # dropped inputs per reason
-        DropReport(self, self.drops)
+        self.health = HealthReport(self, self.drops)
         plan_subs = []
         if self.p.mode in ("combined", "st"):
             plan_subs.append(answer_input(self, SpeedProfile, self.p.st_plan_topic, guarded(self, self.on_st, self.drops),
@@ -186,7 +186,7 @@ class MergeSupervisor(Node):
                                                 else []) + no_reader([self.cmd_pub])
                                  + [f"a writer of {s.topic_name}" for s in plan_subs if s.get_publisher_count() == 0],
                                  WorldState, self.p.world_topic, guarded(self, self.on_world, self.drops), input_qos(),
-                                 raw=True)
+                                 health=self.health, raw=True)
         self.terminal_client = self.create_client(PlanFromState, self.p.st_plan_service)
         self.pending: dict[tuple[int, int], TickInputs] = {}   # undecided ticks, oldest first
         self.decided: collections.deque = collections.deque(maxlen=TICKS_PENDING)   # the newest decided ticks

@@ -18,7 +18,7 @@ from rclpy.node import Node
 
 from .config import ConfigError
 from .guard import Drops, world_state_problem
-from .ros_io import DropReport, WorldInput, declare_params, vehicle_model_file_param, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
+from .ros_io import HealthReport, WorldInput, declare_params, vehicle_model_file_param, guarded, msg_to_snapshot, param, reject_unknown_params, speed_profile_msg, \
     subscribe_when_read, answer_qos, input_qos
 from .scenes import warmup_snapshot
 from .topics import COMMAND_TOPIC, ST_PLAN_SERVICE, ST_PLAN_TOPIC, WORLD_TOPIC
@@ -70,9 +70,10 @@ class PlannerNode(Node):
             if self.p.publish_command else None
         self.drops = Drops()              # dropped world states (and service requests) per reason
         self.world = WorldInput(self, self.drops)
-        DropReport(self, self.drops)
+        self.health = HealthReport(self, self.drops)
         subscribe_when_read(self, [self.plan_pub, self.cmd_pub], WorldState, self.p.world_topic,
-                            guarded(self, self.on_world, self.drops), input_qos(), raw=True)
+                            guarded(self, self.on_world, self.drops), input_qos(), health=self.health,
+                            raw=True)
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
         self.plan_request = guarded(self, self.plan_msg, self.drops)   # a planner's exception: an infeasible answer
 

@@ -307,13 +307,13 @@ WAIT_WARNING_S = 60.0   # s waited for a node's inputs and readers after which t
 
 
 def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_type, topic: str, callback,
-                             qos, **kwargs) -> None:
+                             qos, *, health: "HealthReport | None" = None, **kwargs) -> None:
     """Create the subscription that drives ``node`` (its trigger input) once ``missing()`` is empty: the node's outputs
     have readers and its other inputs writers, matched at the DDS level (publisher.get_subscription_count(),
     subscription.get_publisher_count()). A message sent on a link whose two ends have not matched yet is lost, so an
     upstream that waits for the readers of its topic before it publishes (the bridge's min_subscribers, the fault
     relay) so waits for the whole chain behind each of them. ``missing()`` names what is not there yet (the log says
-    it, with the topic names as remapped)."""
+    it, with the topic names as remapped), and so does ``health`` (the node's HealthReport) on /diagnostics."""
     started = time.monotonic()   # wall time: the node's clock may be /clock, which the bridge has not started
     timer = None
     resolved = node.resolve_topic_name(topic)
@@ -322,6 +322,8 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
         what = missing()
         if what:
             waited, what = time.monotonic() - started, ", ".join(what)
+            if health is not None:
+                health.waiting = (f"{what} before subscribing to {resolved}", started)
             if waited < WAIT_WARNING_S:
                 node.get_logger().info(f"waiting for {what} before subscribing to {resolved} ({waited:.0f} s)",
                                        throttle_duration_sec=5.0, skip_first=True)
@@ -334,6 +336,8 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
         timer.cancel()
         node.destroy_timer(timer)
         node.create_subscription(msg_type, topic, callback, qos, **kwargs)
+        if health is not None:
+            health.waiting = None
 
     timer = node.create_timer(0.02, poll)
 
@@ -510,33 +514,57 @@ class WorldInput:
         return self.stream[name]
 
 
-class DropReport:
-    """A node's dropped inputs (a merge_world.guard.Drops) on /diagnostics (diagnostic_msgs/DiagnosticArray, as
-    ROS nodes report their health): one status named after the node, a value per reason, the running totals;
-    sent when they changed, at most every ``period`` s. The bridge puts each episode's share into its
-    EpisodeResult."""
+class HealthReport:
+    """A node's health on /diagnostics (diagnostic_msgs/DiagnosticArray, as ROS nodes report theirs, e.g. for a
+    diagnostic aggregator): one status named after the node, hardware_id "merge_stack", and a value per reason its
+    inputs were dropped (a merge_world.guard.Drops; running totals, which the bridge puts into each EpisodeResult).
 
-    def __init__(self, node: Node, drops, period: float = 0.1, topic: str = "/diagnostics") -> None:
+    Sent at most every ``period`` s when the drops changed, and every ``heartbeat`` s in any case, so that a node
+    that says nothing is stale, not healthy. Level and message: WARN while the node waits for something before it
+    subscribes to its trigger input (``waiting``, which subscribe_when_connected keeps), ERROR once it has waited
+    WAIT_WARNING_S (it answers nothing until then), WARN when inputs were dropped since the last report, OK
+    otherwise. Both timers run on the steady clock: a node on /clock time still reports while no /clock comes."""
+
+    def __init__(self, node: Node, drops, period: float = 0.1, heartbeat: float = 1.0,
+                 topic: str = "/diagnostics") -> None:
         from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.clock import Clock, ClockType
         self.node, self.drops, self.sent = node, drops, -1
+        self.heartbeat = heartbeat
+        self.waiting: tuple[str, float] | None = None   # (what the node waits for, since when: time.monotonic())
         self.pub = node.create_publisher(DiagnosticArray, topic, 10)
-        node.create_timer(period, self.report)
+        self._last_sent = -math.inf
+        node.create_timer(period, self.report, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def status(self):
+        """The node's DiagnosticStatus now (see the class docstring)."""
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+        total = self.drops.total
+        if self.waiting is not None:
+            what, since = self.waiting
+            waited = time.monotonic() - since
+            level = DiagnosticStatus.ERROR if waited >= WAIT_WARNING_S else DiagnosticStatus.WARN
+            message = f"waiting for {what} ({waited:.0f} s): answers nothing until then"
+        elif total != max(self.sent, 0):
+            level, message = DiagnosticStatus.WARN, f"{total} inputs dropped ({total - max(self.sent, 0)} new)"
+        else:
+            level, message = DiagnosticStatus.OK, f"running; {total} inputs dropped"
+        return DiagnosticStatus(level=level, name=self.node.get_name(), hardware_id="merge_stack", message=message,
+                                values=[KeyValue(key=k, value=str(n)) for k, n in sorted(self.drops.counts.items())])
 
     def report(self) -> None:
-        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-        if self.drops.total == self.sent:
+        from diagnostic_msgs.msg import DiagnosticArray
+        now = time.monotonic()
+        if self.drops.total == self.sent and now - self._last_sent < self.heartbeat:
             return
-        self.sent = self.drops.total
-        status = DiagnosticStatus(level=DiagnosticStatus.WARN, name=self.node.get_name(), hardware_id="merge_stack",
-                                  message=f"{self.sent} inputs dropped",
-                                  values=[KeyValue(key=k, value=str(n)) for k, n in sorted(self.drops.counts.items())])
-        msg = DiagnosticArray(status=[status])
+        msg = DiagnosticArray(status=[self.status()])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub.publish(msg)
+        self.sent, self._last_sent = self.drops.total, now
 
 
 class DropTotals:
-    """The graph's dropped inputs from the nodes' DropReports: totals per "node/reason", and what was dropped
+    """The graph's dropped inputs from the nodes' HealthReports: totals per "node/reason", and what was dropped
     since a mark (an episode's start)."""
 
     def __init__(self) -> None:

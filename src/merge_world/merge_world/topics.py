@@ -11,4 +11,4 @@ RL_PLAN_TOPIC = "/merge/rl_plan"            # SpeedProfile: the policy's rollout
 DECISION_TOPIC = "/merge/decision"          # MergeDecision: Algorithm 1's rule per tick
 MARKER_TOPIC = "/merge/markers"             # visualization_msgs/MarkerArray (Foxglove's 3D panel)
 CLOCK_TOPIC = "/clock"
-DIAGNOSTICS_TOPIC = "/diagnostics"         # diagnostic_msgs/DiagnosticArray: each node's dropped inputs per reason
+DIAGNOSTICS_TOPIC = "/diagnostics"         # diagnostic_msgs/DiagnosticArray: each node's health, its drops per reason
