@@ -77,7 +77,8 @@ class PlannerNode(Node):
         self.create_service(PlanFromState, self.p.plan_service, self.on_plan_request)
         self.plan_request = guarded(self, self.plan_msg, self.drops)   # a planner's exception: an infeasible answer
 
-    def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | None:
+    def plan_msg(self, msg: WorldState, checked: bool = False) -> SpeedProfile | str:
+        """The plan from ``msg``, or the reason (a str, the drop's) when the state or the planner refuses it."""
         why = None if checked else world_state_problem(msg, sensed=False)   # a service request: a predicted state
         if why is None:
             try:
@@ -86,8 +87,7 @@ class PlannerNode(Node):
                 why = f"invalid: {exc}"
         if why is not None:
             self.world.drop((msg.episode_id, msg.tick), why)
-            self.refusal = why
-            return None
+            return why
         out = speed_profile_msg(msg.header, msg.episode_id, msg.tick, self.planner_name, plan)
         out.reason = plan.reason or getattr(plan, "source", "")
         return out
@@ -97,7 +97,7 @@ class PlannerNode(Node):
         if msg is None:
             return
         out = self.plan_msg(msg, checked=True)
-        if out is None:
+        if isinstance(out, str):
             return
         self.plan_pub.publish(out)
         if self.cmd_pub is not None:
@@ -107,12 +107,12 @@ class PlannerNode(Node):
             self.cmd_pub.publish(cmd)
 
     def on_plan_request(self, request: PlanFromState.Request, response: PlanFromState.Response):
-        self.refusal = "internal_error: the planner raised (see the node's log)"   # what guarded() leaves
-        out = self.plan_request(request.state)
-        if out is None:   # no plan from that state: infeasible, no samples, the reason, for the request's tick
+        out = self.plan_request(request.state)   # None: the planner raised (guarded() logged and counted it)
+        if out is None or isinstance(out, str):  # no plan from that state: infeasible, no samples, the reason
             state = request.state
             response.plan = SpeedProfile(header=state.header, episode_id=state.episode_id, tick=state.tick,
-                                         planner=self.planner_name, feasible=False, reason=self.refusal)
+                                         planner=self.planner_name, feasible=False,
+                                         reason=out or "internal_error: the planner raised (see the node's log)")
         else:
             response.plan = out
         return response
