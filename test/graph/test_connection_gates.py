@@ -3,8 +3,6 @@ have readers (and, for the supervisor, its plan inputs writers), so the first me
 seeing the node's subscription reaches the end of the chain behind it."""
 from __future__ import annotations
 
-import time
-
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
@@ -108,9 +106,10 @@ def test_the_planners_health_says_what_it_waits_for_then_beats_ok(ros):
     reader and subscribed, OK; a status every second whether or not anything changed."""
     seen: list[tuple[float, int, str]] = []
 
-    def on_diagnostics(msg):
-        seen.extend((time.monotonic(), s.level, s.message) for s in msg.status
-                    if s.hardware_id == "merge_stack" and s.name == "health_st_planner")
+    def on_diagnostics(msg):   # the sender's stamps (its system clock): this process may be slow to read them
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        seen.extend((stamp, s.level, s.message) for s in msg.status
+                    if s.hardware_id == "merge_stack" and s.name == "/health_st_planner")
     ros.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, QOS)
     # its own topics (remapped), so that no reader or writer of another test's is counted
     st = start_node("st_planner", "st_planner_node", params_file="package://st_planner/config/st_planner.param.yaml",
@@ -122,7 +121,7 @@ def test_the_planners_health_says_what_it_waits_for_then_beats_ok(ros):
         level, message = seen[-1][1:]
         assert level == DiagnosticStatus.WARN and message.startswith("waiting for a reader of /health_test/st_plan")
         assert "before subscribing to /health_test/world_state" in message
-        assert 0.5 < seen[-1][0] - seen[-2][0] < 2.0          # the heartbeat: nothing changed, a status came
+        assert 0.9 < seen[-1][0] - seen[-2][0] < 3.0          # the heartbeat: nothing changed, a status came
         ros.create_subscription(SpeedProfile, "/health_test/st_plan", lambda m: None, QOS)
         assert spin_until(ros, lambda: seen[-1][1:] == (DiagnosticStatus.OK, "running; 0 inputs dropped"), 10)
         assert st.poll() is None

@@ -25,8 +25,8 @@ class StandInNode:
         node = self
         return type("Publisher", (), {"topic_name": topic, "publish": lambda self, msg: node.sent.append(msg)})()
 
-    def get_name(self):
-        return "st_planner"
+    def get_fully_qualified_name(self):
+        return "/st_planner"
 
     def get_clock(self):
         return Clock()
@@ -87,6 +87,8 @@ def test_the_health_on_diagnostics_says_what_the_node_waits_for_then_beats_and_r
     missing = [["the route"], ["the route"], []]
     ros_io.subscribe_when_connected(node, lambda: missing.pop(0), object, "/merge/world_state", None, None,
                                     health=health)
+    assert node.timers[1][2].clock_type == ClockType.STEADY_TIME   # the wait too: no /clock comes before it ends
+    assert health.status().level == DiagnosticStatus.WARN          # waiting from the start, before the first poll
 
     def sent_at(t):
         now[0] = t
@@ -96,7 +98,7 @@ def test_the_health_on_diagnostics_says_what_the_node_waits_for_then_beats_and_r
     now[0] = 10.0
     node.poll()
     s = sent_at(10.0)
-    assert (s.level, s.name, s.hardware_id) == (DiagnosticStatus.WARN, "st_planner", "merge_stack")
+    assert (s.level, s.name, s.hardware_id) == (DiagnosticStatus.WARN, "/st_planner", "merge_stack")
     assert s.message == "waiting for the route before subscribing to /perception/merge (10 s): answers nothing " \
                         "until then"
     assert sent_at(10.5) is None                                      # no change, no heartbeat due

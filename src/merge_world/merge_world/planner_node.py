@@ -112,7 +112,8 @@ class PlannerNode(Node):
             state = request.state
             response.plan = SpeedProfile(header=state.header, episode_id=state.episode_id, tick=state.tick,
                                          planner=self.planner_name, feasible=False,
-                                         reason=out or "internal_error: the planner raised (see the node's log)")
+                                         reason=out if out is not None
+                                         else "internal_error: the planner raised (see the node's log)")
         else:
             response.plan = out
         return response

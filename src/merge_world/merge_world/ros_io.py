@@ -313,10 +313,15 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
     subscription.get_publisher_count()). A message sent on a link whose two ends have not matched yet is lost, so an
     upstream that waits for the readers of its topic before it publishes (the bridge's min_subscribers, the fault
     relay) so waits for the whole chain behind each of them. ``missing()`` names what is not there yet (the log says
-    it, with the topic names as remapped), and so does ``health`` (the node's HealthReport) on /diagnostics."""
-    started = time.monotonic()   # wall time: the node's clock may be /clock, which the bridge has not started
+    it, with the topic names as remapped), and so does ``health`` (the node's HealthReport) on /diagnostics. The wait
+    runs on the steady clock: the node's clock may be /clock (use_sim_time), which the bridge starts only once its
+    readers are there."""
+    from rclpy.clock import Clock, ClockType
+    started = time.monotonic()
     timer = None
     resolved = node.resolve_topic_name(topic)
+    if health is not None:   # until the first poll says what exactly
+        health.waiting = (f"its inputs and readers before subscribing to {resolved}", started)
 
     def poll() -> None:
         what = missing()
@@ -339,7 +344,7 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
         if health is not None:
             health.waiting = None
 
-    timer = node.create_timer(0.02, poll)
+    timer = node.create_timer(0.02, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos, **kwargs) -> None:
@@ -516,8 +521,9 @@ class WorldInput:
 
 class HealthReport:
     """A node's health on /diagnostics (diagnostic_msgs/DiagnosticArray, as ROS nodes report theirs, e.g. for a
-    diagnostic aggregator): one status named after the node, hardware_id "merge_stack", and a value per reason its
-    inputs were dropped (a merge_world.guard.Drops; running totals, which the bridge puts into each EpisodeResult).
+    diagnostic aggregator): one status named after the node (its fully qualified name: two nodes of one name in
+    different namespaces stay apart), hardware_id "merge_stack", and a value per reason its inputs were dropped,
+    nothing else (a merge_world.guard.Drops; running totals, which the bridge puts into each EpisodeResult).
 
     Sent at most every ``period`` s when the drops changed, and every ``heartbeat`` s in any case, so that a node
     that says nothing is stale, not healthy. Level and message: WARN while the node waits for something before it
@@ -549,7 +555,8 @@ class HealthReport:
             level, message = DiagnosticStatus.WARN, f"{total} inputs dropped ({total - max(self.sent, 0)} new)"
         else:
             level, message = DiagnosticStatus.OK, f"running; {total} inputs dropped"
-        return DiagnosticStatus(level=level, name=self.node.get_name(), hardware_id="merge_stack", message=message,
+        return DiagnosticStatus(level=level, name=self.node.get_fully_qualified_name(), hardware_id="merge_stack",
+                                message=message,
                                 values=[KeyValue(key=k, value=str(n)) for k, n in sorted(self.drops.counts.items())])
 
     def report(self) -> None:
@@ -575,9 +582,10 @@ class DropTotals:
         for status in msg.status:
             if status.hardware_id != "merge_stack":
                 continue
+            node = status.name.lstrip("/")   # "st_planner", "left/st_planner"
             for kv in status.values:
                 try:
-                    self.totals[f"{status.name}/{kv.key}"] = int(kv.value)
+                    self.totals[f"{node}/{kv.key}"] = int(kv.value)
                 except ValueError:
                     continue
 
