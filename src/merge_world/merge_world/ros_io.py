@@ -316,7 +316,6 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
     it, with the topic names as remapped), and so does ``health`` (the node's HealthReport) on /diagnostics. The wait
     runs on the steady clock: the node's clock may be /clock (use_sim_time), which the bridge starts only once its
     readers are there."""
-    from rclpy.clock import Clock, ClockType
     started = time.monotonic()
     timer = None
     resolved = node.resolve_topic_name(topic)
@@ -344,7 +343,13 @@ def subscribe_when_connected(node: Node, missing: Callable[[], list[str]], msg_t
         if health is not None:
             health.waiting = None
 
-    timer = node.create_timer(0.02, poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    timer = node.create_timer(0.02, poll, clock=steady_clock())
+
+
+def steady_clock():
+    """The clock of a node's own timers that must run whether or not /clock comes (use_sim_time)."""
+    from rclpy.clock import Clock, ClockType
+    return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def subscribe_when_read(node: Node, outputs, msg_type, topic: str, callback, qos, **kwargs) -> None:
@@ -534,13 +539,12 @@ class HealthReport:
     def __init__(self, node: Node, drops, period: float = 0.1, heartbeat: float = 1.0,
                  topic: str = "/diagnostics") -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.clock import Clock, ClockType
-        self.node, self.drops, self.sent = node, drops, -1
+        self.node, self.drops, self.sent = node, drops, 0   # the drops total of the last status sent
         self.heartbeat = heartbeat
         self.waiting: tuple[str, float] | None = None   # (what the node waits for, since when: time.monotonic())
         self.pub = node.create_publisher(DiagnosticArray, topic, 10)
         self._last_sent = -math.inf
-        node.create_timer(period, self.report, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        node.create_timer(period, self.report, clock=steady_clock())
 
     def status(self):
         """The node's DiagnosticStatus now (see the class docstring)."""
@@ -551,8 +555,8 @@ class HealthReport:
             waited = time.monotonic() - since
             level = DiagnosticStatus.ERROR if waited >= WAIT_WARNING_S else DiagnosticStatus.WARN
             message = f"waiting for {what} ({waited:.0f} s): answers nothing until then"
-        elif total != max(self.sent, 0):
-            level, message = DiagnosticStatus.WARN, f"{total} inputs dropped ({total - max(self.sent, 0)} new)"
+        elif total != self.sent:
+            level, message = DiagnosticStatus.WARN, f"{total} inputs dropped ({total - self.sent} new)"
         else:
             level, message = DiagnosticStatus.OK, f"running; {total} inputs dropped"
         return DiagnosticStatus(level=level, name=self.node.get_fully_qualified_name(), hardware_id="merge_stack",

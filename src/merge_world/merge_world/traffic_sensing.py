@@ -30,7 +30,6 @@ import collections
 import math
 from dataclasses import dataclass
 
-
 from .config import check
 from .world import WorldSnapshot
 
