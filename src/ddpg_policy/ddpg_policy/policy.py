@@ -98,7 +98,7 @@ class TorchPolicy:
         # mid + half * tanh == low + (tanh + 1) / 2 * (high - low)
         h *= self._half
         h += self._mid
-        if not np.all(np.isfinite(h)):
+        if not np.isfinite(h).all():
             raise ValueError("policy produced a non-finite jerk: the observation has non-finite values")
         return h
 

@@ -35,18 +35,16 @@ step 2 through a planner service and the in-process agent through a direct call,
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field, fields
 from typing import Callable, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from merge_world.config import check, from_dict
 from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
-from merge_world.world import WorldSnapshot, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
+from merge_world.world import WorldSnapshot, centre_clearance, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
 
 
 RL_UNAVAILABLE = "rl_unavailable"   # the rule when there is no policy to supervise (traffic sensing)
@@ -127,39 +125,12 @@ def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.
                               prediction: PredictionParams = PredictionParams(), predicted=None) -> float:
     """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat.
     ``predicted``: (fronts at ``times``, lengths), f-hat's prediction from ``snap`` already made (the plan's)."""
-    if not snap.others:
-        return math.inf
     if predicted is not None:
         S, L = predicted
     else:
         S, _, L = predict_obstacles(snap, times, prediction)
-    return _min_centre_clearance(np.ascontiguousarray(S, dtype=np.float64), np.asarray(L, dtype=np.float64),
-                                 np.asarray(s_abs, dtype=np.float64), float(snap.ego.length), float(snap.merge_s))
-
-
-@njit(cache=True)
-def _min_centre_clearance(S, L, s_e, e_len, merge_s):
-    """min over cars m and times i of the centre distance (world.route_gap + (L_ego + L_car) / 2) between the ego
-    front s_e[i] and car front S[m, i]; inf for a car not yet past the merge point."""
-    best = math.inf
-    for m in range(S.shape[0]):
-        half = 0.5 * (e_len + L[m])
-        for i in range(S.shape[1]):
-            f = S[m, i]
-            if not f > merge_s:
-                continue
-            rear = max(f - L[m], merge_s)
-            e = s_e[i]
-            if rear >= e:
-                gap = rear - e
-            elif f <= e - e_len:
-                gap = (e - e_len) - f
-            else:
-                gap = -min(f - (e - e_len), e - rear)
-            c = gap + half
-            if c < best:
-                best = c
-    return best
+    return centre_clearance(np.ascontiguousarray(S, dtype=np.float64), np.asarray(L, dtype=np.float64),
+                            np.asarray(s_abs, dtype=np.float64), float(snap.ego.length), float(snap.merge_s))
 
 
 def rollout_check(x0: WorldSnapshot, policy: Callable[[WorldSnapshot], float], cfg: SupervisorConfig,

@@ -8,8 +8,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from numba import njit
 
-from .world import WorldSnapshot
+from .config import check
+from .world import WorldSnapshot, car_columns, validate_snapshot
 
 
 @dataclass(frozen=True)
@@ -24,6 +26,11 @@ class ObservationSpec:
     accel_scale: float = 9.0   # m/s^2
     dx_scale: float = 125.0    # m (the sensor range)
 
+    def __post_init__(self) -> None:
+        check(self.cars_ahead >= 0 and self.cars_behind >= 0, "observation: cars_ahead and cars_behind must be >= 0")
+        check(self.size >= 4 + 4 * (self.cars_ahead + self.cars_behind),
+              f"observation: size {self.size} has no room for the ego and {self.cars_ahead} + {self.cars_behind} cars")
+
     def as_dict(self) -> dict:
         return asdict(self)
 
@@ -32,24 +39,54 @@ PAPER_SPEC = ObservationSpec()
 
 
 def build_observation(snap: WorldSnapshot, spec: ObservationSpec = PAPER_SPEC) -> np.ndarray:
+    """The observation of a snapshot (refused, naming the field, when the snapshot is not valid)."""
+    validate_snapshot(snap)
     e = snap.ego
+    _, speed, accel, _, x, y = car_columns(snap)
     obs = np.zeros(spec.size, dtype=np.float32)
-    obs[:4] = (e.x / spec.x_scale, e.y / spec.y_scale, e.speed / spec.speed_scale, e.accel / spec.accel_scale)
-    r2 = snap.sensor_range ** 2
-    ahead, behind = [], []
-    for c in snap.others:
-        dx = c.x - e.x
-        if dx * dx + (c.y - e.y) ** 2 > r2:
-            continue
-        (ahead if dx > 0 else behind).append((abs(dx), dx, c))
-    ahead.sort(key=lambda t: t[0])
-    behind.sort(key=lambda t: t[0])
-    slots = ahead[:spec.cars_ahead] + [None] * (spec.cars_ahead - len(ahead[:spec.cars_ahead])) \
-        + behind[:spec.cars_behind] + [None] * (spec.cars_behind - len(behind[:spec.cars_behind]))
-    for k, item in enumerate(slots):
-        if item is None:
-            continue
-        _, dx, c = item
-        i = 4 + 4 * k
-        obs[i:i + 4] = (dx / spec.dx_scale, (c.speed - e.speed) / spec.speed_scale, c.accel / spec.accel_scale, 1.0)
+    _observation(float(e.x), float(e.y), float(e.speed), float(e.accel), x, y, speed, accel,
+                 float(snap.sensor_range ** 2), _TWO, int(spec.cars_ahead), int(spec.cars_behind),
+                 float(spec.x_scale), float(spec.y_scale), float(spec.speed_scale), float(spec.accel_scale),
+                 float(spec.dx_scale), obs)
     return obs
+
+
+_TWO = 2.0   # an argument, not a literal: the kernel's dy ** 2 is then libm's pow, as Python's float ** 2 is
+
+
+@njit(cache=True)
+def _observation(ex, ey, ev, ea, x, y, speed, accel, r2, two, n_ahead, n_behind, x_scale, y_scale, speed_scale,
+                 accel_scale, dx_scale, obs):
+    """The observation into ``obs`` (zeros). A car is seen when dx^2 + dy^2 <= r2; the nearest n_ahead cars ahead
+    (dx > 0) and n_behind behind by |dx|, the first in ``others`` order among equals (a stable sort's choice)."""
+    obs[0] = ex / x_scale
+    obs[1] = ey / y_scale
+    obs[2] = ev / speed_scale
+    obs[3] = ea / accel_scale
+    n = max(n_ahead, n_behind)
+    keys = np.full((2, n), np.inf)
+    picks = np.full((2, n), -1, dtype=np.int64)
+    for m in range(x.shape[0]):
+        dx = x[m] - ex
+        if dx * dx + abs(y[m] - ey) ** two > r2:   # CPython's float ** takes |base| for an even power, as here
+            continue
+        side = 0 if dx > 0 else 1
+        key = abs(dx)
+        for p in range(n_ahead if side == 0 else n_behind):
+            if key < keys[side, p]:     # strictly: an equal key stays behind the earlier car
+                for q in range(n - 1, p, -1):
+                    keys[side, q] = keys[side, q - 1]
+                    picks[side, q] = picks[side, q - 1]
+                keys[side, p] = key
+                picks[side, p] = m
+                break
+    for side in range(2):
+        for p in range(n_ahead if side == 0 else n_behind):
+            m = picks[side, p]
+            if m < 0:
+                continue
+            i = 4 + 4 * (p if side == 0 else n_ahead + p)
+            obs[i] = (x[m] - ex) / dx_scale
+            obs[i + 1] = (speed[m] - ev) / speed_scale
+            obs[i + 2] = accel[m] / accel_scale
+            obs[i + 3] = 1.0

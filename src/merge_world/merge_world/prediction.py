@@ -23,7 +23,7 @@ from numba import njit
 
 from . import kinematics as _kinematics
 from .config import check
-from .world import VehicleState, WorldSnapshot, is_validated, mark_valid
+from .world import WorldSnapshot, car_columns, is_validated, mark_valid, predicted_snapshot
 
 
 @dataclass(frozen=True)
@@ -117,6 +117,29 @@ def sample_grid(S, V, h, times):
     return So, Vo
 
 
+@njit(cache=True)
+def _predicted_cars(S, V, n, n_sub, dt, x_0, s0, y0, length):
+    """The cars of a rollout's x_1..x_n from the h-grid prediction, as rows sorted by s (ties: x_0's order): the
+    order (n, M) and the columns (s, speed, accel, length, x, y), each (n, M); a car's acceleration is its speed
+    change over the tick, its x moves with its s (the highway is straight along +x), its y and length stay."""
+    M = S.shape[0]
+    order = np.empty((n, M), dtype=np.int64)
+    cols = np.empty((6, n, M))
+    for i in range(n):
+        k = (i + 1) * n_sub
+        o = np.argsort(S[:, k], kind="mergesort")
+        for r in range(M):
+            c = o[r]
+            order[i, r] = c
+            cols[0, i, r] = S[c, k]
+            cols[1, i, r] = V[c, k]
+            cols[2, i, r] = (V[c, k] - V[c, k - n_sub]) / dt
+            cols[3, i, r] = length[c]
+            cols[4, i, r] = x_0[c] + (S[c, k] - s0[c])
+            cols[5, i, r] = y0[c]
+    return order, cols
+
+
 def _grid_steps(t_end: float, h: float) -> int:
     return int(np.ceil(t_end / h - 1e-9))
 
@@ -162,10 +185,10 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
         n_sub, h = 1, dt
     others = x0.others
     if others:
-        s0, v0, _, length = x0.arrays()
+        s0, v0, a0, length, x_0, y0 = car_columns(x0)
         S, V = predict_grid(s0, v0, length, n * n_sub, h, pred.headway, pred.standstill, pred.max_decel)
-        x_0 = np.array([o.x for o in others])
-        ids, ys, lengths = [o.id for o in others], [o.y for o in others], [o.length for o in others]
+        order, cols = _predicted_cars(S, V, n, n_sub, dt, x_0, s0, y0, length)
+        ids = [o.id for o in others]
     limits = model.limits
     states, commands, applied = [x0], [], []
     valid = is_validated(x0)
@@ -176,18 +199,11 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
         u = float(jerk_of(i - 1, x))
         ego = x.ego
         s1, v1, a1, j1 = _kinematics.ego_step(ego.s, ego.speed, ego.accel, u, dt, limits)
-        new_ego = ego.moved(s1 - ego.s, v1, a1, x.path)
-        moved = others
-        if others:
-            # one vectorised step for all cars, then plain floats: ~75 VehicleStates a decision make this loop hot
-            k = i * n_sub
-            s_k, v_k = S[:, k], V[:, k]
-            xs, ss, vs = (x_0 + (s_k - s0)).tolist(), s_k.tolist(), v_k.tolist()
-            acc = ((v_k - V[:, k - n_sub]) / dt).tolist()
-            of_floats = VehicleState.of_floats
-            moved = tuple([of_floats(ids[c], xs[c], ys[c], ss[c], vs[c], acc[c], lengths[c])
-                           for c in np.argsort(s_k, kind="stable").tolist()])
-        nxt = WorldSnapshot.of_fields(time=x.time + dt, tick=x.tick + 1, ego=new_ego, others=moved, **fixed)
+        step = dict(fixed, time=x.time + dt, tick=x.tick + 1, ego=ego.moved(s1 - ego.s, v1, a1, x.path))
+        if others:   # the cars as columns sorted by s (their VehicleStates only if someone reads them)
+            nxt = predicted_snapshot(step, ids, order[i - 1], tuple(cols[:, i - 1]))
+        else:
+            nxt = WorldSnapshot.of_fields(others=(), **step)
         if valid and math.isfinite(s1 + v1 + a1):   # f-hat of a valid snapshot under a finite command is valid
             mark_valid(nxt)                          # (the same cars, finite, speeds >= 0): not checked again
         states.append(nxt)

@@ -14,6 +14,7 @@ import numbers
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -110,12 +111,50 @@ class WorldSnapshot:
         return v.s > self.merge_s
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(s, speed, accel, length) of the other vehicles as float64 arrays, in ``others`` order."""
-        if not self.others:
-            z = np.zeros(0)
-            return z, z, z, z
-        a = np.array([(v.s, v.speed, v.accel, v.length) for v in self.others], dtype=np.float64)
-        return a[:, 0].copy(), a[:, 1].copy(), a[:, 2].copy(), a[:, 3].copy()
+        """(s, speed, accel, length) of the other vehicles as float64 arrays, in ``others`` order (copies)."""
+        s, v, a, length, _, _ = car_columns(self)
+        return s.copy(), v.copy(), a.copy(), length.copy()
+
+    def __getattr__(self, name: str):
+        # reached only for an attribute not in __dict__: a predicted state's ``others``, built on first use
+        if name == "others" and _LAZY in self.__dict__:
+            others = _vehicles(*self.__dict__[_LAZY])
+            self.__dict__["others"] = others
+            return others
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+
+_CARS = "_cars"          # a snapshot's car columns, cached in its __dict__ (the snapshot is frozen)
+_LAZY = "_lazy_others"   # a predicted state's (ids, order, columns) from which ``others`` is built on first use
+
+
+def car_columns(snap: WorldSnapshot) -> tuple[np.ndarray, ...]:
+    """(s, speed, accel, length, x, y) of ``snap.others`` as C-contiguous float64 arrays, in that order: built once
+    per snapshot, for the compiled checks and the observation (read them, never write them)."""
+    cols = snap.__dict__.get(_CARS)
+    if cols is None:
+        rows = [(v.s, v.speed, v.accel, v.length, v.x, v.y) for v in snap.others]
+        a = np.array(rows, dtype=np.float64).reshape(len(rows), 6)
+        cols = tuple(np.ascontiguousarray(a[:, k]) for k in range(6))
+        snap.__dict__[_CARS] = cols
+    return cols
+
+
+def predicted_snapshot(fields: dict, ids: list, order: np.ndarray, columns: tuple) -> WorldSnapshot:
+    """A snapshot of f-hat's whose cars are given as columns (s, speed, accel, length, x, y), sorted by s, and
+    ``order``: each row's index into ``ids``. Its ``others`` (VehicleStates) is built only when read: the rollout's
+    checks, the observation and the planner read the columns."""
+    w = object.__new__(WorldSnapshot)
+    w.__dict__.update(fields)
+    w.__dict__[_CARS] = columns
+    w.__dict__[_LAZY] = (ids, order, columns)
+    return w
+
+
+def _vehicles(ids: list, order: np.ndarray, columns: tuple) -> tuple[VehicleState, ...]:
+    s, v, a, length, x, y = (c.tolist() for c in columns)
+    of_floats = VehicleState.of_floats
+    return tuple([of_floats(ids[c], x[r], y[r], s[r], v[r], a[r], length[r]) for r, c in enumerate(order.tolist())])
 
 
 def in_sensor_range(x: float, y: float, ego_x: float, ego_y: float, sensor_range: float) -> bool:
@@ -142,12 +181,34 @@ def route_gap(ego_s: float, ego_len: float, car_s: float, car_len: float, merge_
 def min_centre_clearance(snap: WorldSnapshot) -> float:
     """Algorithm 1's distance of a state: the smallest centre-to-centre distance along the route between the ego and
     a car on it, i.e. min of (bumper gap + (L_ego + L_car) / 2); inf when no car is on the route."""
+    s, _, _, length, _, _ = car_columns(snap)
     e = snap.ego
+    return float(centre_clearance(s.reshape(-1, 1), length, np.array([float(e.s)]), float(e.length),
+                                  float(snap.merge_s)))
+
+
+@njit(cache=True)
+def centre_clearance(S, L, s_e, e_len, merge_s):
+    """min over cars m and times i of the centre distance (route_gap + (L_ego + L_car) / 2) between the ego front
+    s_e[i] and car front S[m, i] (S: (cars, times)); inf for a car not yet past the merge point."""
     best = math.inf
-    for c in snap.others:
-        g = route_gap(e.s, e.length, c.s, c.length, snap.merge_s)
-        if g < math.inf:
-            best = min(best, g + 0.5 * (e.length + c.length))
+    for m in range(S.shape[0]):
+        half = 0.5 * (e_len + L[m])
+        for i in range(S.shape[1]):
+            f = S[m, i]
+            if not f > merge_s:
+                continue
+            rear = max(f - L[m], merge_s)
+            e = s_e[i]
+            if rear >= e:
+                gap = rear - e
+            elif f <= e - e_len:
+                gap = (e - e_len) - f
+            else:
+                gap = -min(f - (e - e_len), e - rear)
+            c = gap + half
+            if c < best:
+                best = c
     return best
 
 
