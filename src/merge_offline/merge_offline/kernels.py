@@ -1,5 +1,5 @@
 """Compile the numba kernels (the ST planner's DP and QP, f-hat's prediction, Algorithm 1's rollout and terminal
-checks) into their on-disk cache: scripts/setup.sh runs this every time (2 s when cached), so that the nodes of a
+checks, the policy's observation) into their on-disk cache: scripts/setup.sh runs this every time (2 s when cached), so that the nodes of a
 fresh checkout load the kernels at start-up instead of compiling them while the bridge waits for the graph (about
 40 s on 2 cores). The nodes' own warm-up plans the same scene; this only moves the compiling to set-up time.
 
@@ -17,11 +17,12 @@ def compile_kernels() -> float:
 
     from merge_offline.agents import default_supervisor_config, make_agent, product_supervisor_config
     from merge_world.vehicle import load_vehicle_model
+    from merge_world.observation import build_observation
     from merge_world.scenes import warmup_snapshot
     t0 = time.perf_counter()
     planner, vehicle = make_agent("st").planner, load_vehicle_model()   # the installed planner parameters
     for cfg in (default_supervisor_config(), product_supervisor_config()):   # the paper's checks, and the product's
-        decide(warmup_snapshot(), lambda snap: 0.0, planner.plan, cfg, vehicle)
+        decide(warmup_snapshot(), lambda snap: float(build_observation(snap)[0]) * 0.0, planner.plan, cfg, vehicle)
     return time.perf_counter() - t0
 
 

@@ -364,14 +364,15 @@ class MergeSimulation:
         ego = VehicleState(EGO, ex, ey, v.getDistance(EGO), v.getSpeed(EGO), self._ego_a, self.params.ego.length)
         rng = self.params.sensor_range
         others = []
+        of_floats = VehicleState.of_floats   # the constructor for fields of the right types (libsumo gives floats)
         for vid in v.getIDList():
             if vid == EGO:
                 continue
             x, y = v.getPosition(vid)
             if not in_sensor_range(x, y, ex, ey, rng):
                 continue
-            others.append(VehicleState(vid, x, y, g.s_offset + x, v.getSpeed(vid), v.getAcceleration(vid),
-                                       v.getLength(vid)))
+            others.append(of_floats(vid, x, y, g.s_offset + x, v.getSpeed(vid), v.getAcceleration(vid),
+                                    v.getLength(vid)))
         others.sort(key=lambda c: c.s)
         return WorldSnapshot(time=round(tick * self._dt, 9), tick=tick, episode_id=self._episode_id,
                              merge_s=g.merge_s, goal_s=g.goal_s, ego=ego, others=tuple(others), dt=self._dt,
