@@ -82,3 +82,24 @@ def test_usage_errors_name_the_argument(args, message):
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), *args], capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 2 and message in r.stderr
+
+
+def test_every_checkout_runs_in_every_round_in_a_rotated_order_and_each_baseline_gets_its_ratios(monkeypatch):
+    bs = bench_speed
+    speed = {"old": 2.0, "older": 1.0, "here": 4.0}
+    calls = []
+
+    def fake(tree, agents, episodes, model_dir):
+        calls.append(tree.name)
+        return {a: {"episodes_per_s": speed[tree.name] * (1 + len(calls) / 100), "ticks": 1} for a in agents}
+    monkeypatch.setattr(bs, "episodes_per_s_in", fake)
+    monkeypatch.setattr(bs, "_revision", lambda tree: "rev-" + tree.name)
+    out = bs.bench_side_by_side([Path("old"), Path("older")], Path("here"), 3, 3, None)
+    assert calls == ["old", "older", "here", "older", "here", "old", "here", "old", "older"]
+    assert [b["baseline_revision"] for b in out["baselines"]] == ["rev-old", "rev-older"]
+    for b, base in zip(out["baselines"], ("old", "older")):
+        assert len(b["combined"]["ratio_per_round"]) == 3
+        assert b["combined"]["ratio"] == pytest.approx(speed["here"] / speed[base], rel=0.1)
+    page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
+                        "first_seed": 1, "side_by_side": out})
+    assert "| combined | rev-older |" in page and "| st | rev-old |" in page

@@ -6,10 +6,10 @@
   the rest), Algorithm 1's rollout (f-hat and the safety checks, the policy), the two ST plans (f-hat's prediction,
   the DP kernel, the QP, the rest) and the terminal check, in ms a tick; and the floor beside it: the simulation
   step alone and one ST plan, the parts no glue code can remove.
-- --baseline CHECKOUT: a built checkout of another revision (scripts/setup.sh run in it). Episodes/s of the ST and
-  combined agents, measured alternately in that checkout's environment and this one's, ``--rounds`` times on the same
-  seeds and weights; the ratio of the medians is printed (this machine's speed drifts between minutes, so only
-  ratios measured side by side mean anything).
+- --baseline CHECKOUT (repeatable): a built checkout of another revision (scripts/setup.sh run in it). Episodes/s
+  of the ST and combined agents, measured in each checkout's environment and this one's in every one of ``--rounds``
+  rounds (the order rotated) on the same seeds and weights; each baseline's ratio of the medians is printed (this
+  machine's speed drifts between minutes, so only ratios measured side by side mean anything).
 - --graph: the node graph's tick round trip (median, p99) and its hops, from an observer's arrival times
   (world state -> ST plan / RL plan -> command -> next tick); --hogs N starts N busy processes beside a
   graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
@@ -214,21 +214,26 @@ def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir) -> dict:
     return json.loads(line[len("RESULT "):])
 
 
-def bench_side_by_side(baseline: Path, here: Path, episodes: int, rounds: int, model_dir) -> dict:
+def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds: int, model_dir) -> dict:
+    """Episodes/s of the ST and combined agents in each baseline checkout and in this one, all measured in every
+    round, the order rotated from round to round; each baseline's ratios to this revision, median and per round."""
     agents = ("st", "combined")
-    runs: dict[str, dict[str, list[float]]] = {"baseline": {a: [] for a in agents}, "this": {a: [] for a in agents}}
+    trees = [*baselines, here]
+    runs: list[dict[str, list[float]]] = [{a: [] for a in agents} for _ in trees]
     for r in range(rounds):
-        order = (("baseline", baseline), ("this", here)) if r % 2 == 0 else (("this", here), ("baseline", baseline))
-        for which, tree in order:
-            res = episodes_per_s_in(tree, agents, episodes, model_dir)
+        for t in [*range(r % len(trees), len(trees)), *range(r % len(trees))]:
+            res = episodes_per_s_in(trees[t], agents, episodes, model_dir)
             for a in agents:
-                runs[which][a].append(res[a]["episodes_per_s"])
-    out = {"baseline_revision": _revision(baseline), "rounds": rounds,
-           "episodes": episodes, "runs": runs}
-    for a in agents:
-        old, new = float(np.median(runs["baseline"][a])), float(np.median(runs["this"][a]))
-        out[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
-                  "ratio_per_round": [n / o for n, o in zip(runs["this"][a], runs["baseline"][a])]}
+                runs[t][a].append(res[a]["episodes_per_s"])
+    this = runs[-1]
+    out = {"rounds": rounds, "episodes": episodes, "this": this, "baselines": []}
+    for tree, base in zip(baselines, runs):
+        b = {"baseline_revision": _revision(tree), "runs": base}
+        for a in agents:
+            old, new = float(np.median(base[a])), float(np.median(this[a]))
+            b[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
+                    "ratio_per_round": [n / o for n, o in zip(this[a], base[a])]}
+        out["baselines"].append(b)
     return out
 
 
@@ -369,15 +374,18 @@ def markdown(res: dict) -> str:
                   + ("(more: twice the speed with the same plans needs faster kernels, not less glue)."
                      if kern >= half else "(less: the rest is glue code)."), ""]
     if "side_by_side" in res:
-        b = res["side_by_side"]
-        lines += ["## Against an earlier revision", "",
-                  f"{b['episodes']} episodes an agent, {b['rounds']} alternated rounds, this revision against "
-                  f"{b['baseline_revision']}:", "", "| agent | earlier (episodes/s) | now | ratio | per round |",
-                  "|---|---|---|---|---|"]
-        for ag in ("st", "combined"):
-            r = b[ag]
-            lines.append(f"| {ag} | {r['baseline_episodes_per_s']:.2f} | {r['episodes_per_s']:.2f} | "
-                         f"x{r['ratio']:.2f} | " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |")
+        sbs = res["side_by_side"]
+        revs = ", ".join(b["baseline_revision"] for b in sbs["baselines"])
+        lines += ["## Against earlier revisions", "",
+                  f"{sbs['episodes']} episodes an agent, {sbs['rounds']} rounds, in each of which every checkout "
+                  f"ran (the order rotated); this revision against {revs}:", "",
+                  "| agent | revision | earlier (episodes/s) | now | ratio | per round |", "|---|---|---|---|---|---|"]
+        for b in sbs["baselines"]:
+            for ag in ("st", "combined"):
+                r = b[ag]
+                lines.append(f"| {ag} | {b['baseline_revision']} | {r['baseline_episodes_per_s']:.2f} | "
+                             f"{r['episodes_per_s']:.2f} | x{r['ratio']:.2f} | "
+                             + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |")
         lines.append("")
     if "graph" in res:
         g = res["graph"]
@@ -404,8 +412,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="merge_bench_speed", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes", type=int, default=20, help="heavy episodes per measurement")
-    ap.add_argument("--baseline", type=Path, help="a built checkout of another revision to compare with")
-    ap.add_argument("--rounds", type=int, default=3, help="alternated baseline / this runs")
+    ap.add_argument("--baseline", type=Path, action="append", default=[],
+                    help="a built checkout of another revision to compare with (repeatable)")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds, each measuring every checkout once")
     ap.add_argument("--graph", action="store_true", help="the node graph's tick and hops")
     ap.add_argument("--graph-episodes", type=int, default=5)
     ap.add_argument("--hogs", type=int, default=0, help="busy processes beside a graph run")
@@ -419,22 +428,26 @@ def main(argv=None) -> int:
             ap.error(f"--{name.replace('_', '-')} must be >= 1")
     if a.hogs < 0:
         ap.error("--hogs must be >= 0")
-    if a.baseline is not None and not (a.baseline / "install" / "setup.bash").is_file():
-        ap.error(f"--baseline {a.baseline}: not a built checkout (run scripts/setup.sh in it)")
+    for b in a.baseline:
+        if not (b / "install" / "setup.bash").is_file():
+            ap.error(f"--baseline {b}: not a built checkout (run scripts/setup.sh in it)")
     model_dir = default_model_dir("heavy")
     res: dict = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
                  "first_seed": FIRST_SEED, "traffic": "heavy"}
     if not a.no_stages:
         res["stages"] = bench_stages(model_dir, a.episodes)
         print_stages(res["stages"])
-    if a.baseline is not None:
+    if a.baseline:
         here = Path(__file__).resolve()
         here = next(p for p in here.parents if (p / "scripts" / "env.sh").is_file() and (p / "src").is_dir())
-        res["side_by_side"] = sbs = bench_side_by_side(a.baseline.resolve(), here, a.episodes, a.rounds, model_dir)
-        for ag in ("st", "combined"):
-            print(f"{ag}: {sbs[ag]['episodes_per_s']:.2f} episodes/s against {sbs[ag]['baseline_episodes_per_s']:.2f} "
-                  f"at {sbs['baseline_revision']}: x{sbs[ag]['ratio']:.2f} (per round: "
-                  + ", ".join(f"x{r:.2f}" for r in sbs[ag]["ratio_per_round"]) + ")")
+        res["side_by_side"] = sbs = bench_side_by_side([b.resolve() for b in a.baseline], here, a.episodes,
+                                                       a.rounds, model_dir)
+        for b in sbs["baselines"]:
+            for ag in ("st", "combined"):
+                r = b[ag]
+                print(f"{ag}: {r['episodes_per_s']:.2f} episodes/s against {r['baseline_episodes_per_s']:.2f} at "
+                      f"{b['baseline_revision']}: x{r['ratio']:.2f} (per round: "
+                      + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
     if a.graph:
         res["graph"] = g = graph_run(model_dir, a.graph_episodes, hops=False)
         t = g["tick_round_trip"]
@@ -451,9 +464,9 @@ def main(argv=None) -> int:
               f" p99 {t['p99_ms']:.2f} ms; {gh['graph_summary']}")
     from merge_world.provenance import provenance
     res = {**provenance(), **res}
-    if a.baseline is not None:   # the baseline by its revision: a path of this machine means nothing elsewhere
-        res["command"] = res["command"].replace(shlex.quote(str(a.baseline)),
-                                                f"CHECKOUT@{res['side_by_side']['baseline_revision']}")
+    for path, b in zip(a.baseline, res.get("side_by_side", {}).get("baselines", [])):
+        # a baseline by its revision: a path of this machine means nothing elsewhere
+        res["command"] = res["command"].replace(shlex.quote(str(path)), f"CHECKOUT@{b['baseline_revision']}")
     for path, text in ((a.json, json.dumps(res, indent=2) + "\n"), (a.markdown, markdown(res) + "\n")):
         if path is not None:
             path.parent.mkdir(parents=True, exist_ok=True)
