@@ -180,7 +180,10 @@ def bench_floor(model_dir, traces) -> dict:
 _EPISODES_PER_S = """
 import json, sys, time
 from pathlib import Path
-from merge_offline.agents import make_agent
+try:
+    from merge_offline.agents import make_agent
+except ImportError:   # a revision before 2026-12-17 (fbcb6cf), whose agents lived in merge_supervisor
+    from merge_supervisor.agents import make_agent
 from sumo_bridge.episodes import run_episode
 from sumo_bridge.simulation import MergeSimulation
 agents, n, first, model = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
