@@ -8,6 +8,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 from hypothesis import example, given, settings, strategies as st
 
 from merge_world.observation import PAPER_SPEC, ObservationSpec, build_observation
@@ -142,3 +143,28 @@ def test_a_predicted_state_reads_as_any_snapshot():
     s, v, a, length = x3.arrays()
     s[:] = -1.0                                          # a caller's copy: the state's columns are untouched
     assert x3.arrays()[0][0] != -1.0
+    for snap in (x0, x3):                                # and the cached columns cannot be written
+        with pytest.raises(ValueError, match="read-only"):
+            car_columns(snap)[0][0] = 0.0
+
+
+def test_a_spec_without_room_for_its_cars_is_refused_before_the_kernel_writes():
+    """The kernel writes 4 + 4 * (ahead + behind) floats: a spec that skipped ObservationSpec's check (an object of
+    its own, or fields edited after the check) is refused with its reason, not written past the end."""
+    import types
+    snap = make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(160.0, 7.0), (150.0, 7.0), (120.0, 9.0)])
+    small = types.SimpleNamespace(**{**PAPER_SPEC.as_dict(), "size": 4})
+    with pytest.raises(ValueError, match="no room"):
+        build_observation(snap, small)
+    with pytest.raises(ValueError, match="integers"):
+        build_observation(snap, types.SimpleNamespace(**{**PAPER_SPEC.as_dict(), "cars_ahead": 2.5}))
+    with pytest.raises(ValueError, match="integers"):
+        ObservationSpec(cars_ahead=2.5)
+
+
+def test_a_number_given_as_a_string_is_not_a_number():
+    """numpy parses '1.5' as a float: the snapshot check refuses it by its type, naming the field."""
+    snap = make_snapshot(ego_s=100.0, cars=[(160.0, 7.0)])
+    odd = dataclasses.replace(snap, others=(dataclasses.replace(snap.others[0], x="1.5"),))
+    with pytest.raises(ValueError, match="field 'x'"):
+        validate_snapshot(odd)

@@ -3,6 +3,7 @@ and dropped detections, applied to what the agent sees and never to the simulati
 metrics; validated like the other config files."""
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -24,7 +25,7 @@ def truth_at(tick: int, n: int = 40):
     """A world with n highway cars 5 m apart within 110 m of the ego (the truth lists only cars in the sensor
     range), everyone at 7 m/s and moved 0.05 m a tick (a constructed scene: enough to tell the ticks apart)."""
     snap = make_snapshot(ego_s=100.0, ego_v=12.0, cars=[(10.0 + 5.0 * i + 0.05 * tick, 7.0) for i in range(n)])
-    return snap.__class__(**{**snap.__dict__, "tick": tick, "time": 0.2 * tick})
+    return dataclasses.replace(snap, tick=tick, time=0.2 * tick)
 
 
 def run(model: SensorModel, ticks: int = 6, seed: int = 1, n: int = 40):

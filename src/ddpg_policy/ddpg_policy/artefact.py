@@ -194,7 +194,7 @@ def _spec_from_dict(d: dict, where: str) -> ObservationSpec:
         raise ArtefactError(f"{where}: observation spec has unknown field(s) {', '.join(unknown)}")
     try:
         return ObservationSpec(**d)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise ArtefactError(f"{where}: bad observation spec ({exc})") from exc
 
 

@@ -35,6 +35,7 @@ step 2 through a planner service and the in-process agent through a direct call,
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, fields
 from typing import Callable, NamedTuple
@@ -44,7 +45,7 @@ import numpy as np
 from merge_world.config import check, from_dict
 from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
-from merge_world.world import WorldSnapshot, centre_clearance, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
+from merge_world.world import WorldSnapshot, car_columns, centre_clearance, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
 
 
 RL_UNAVAILABLE = "rl_unavailable"   # the rule when there is no policy to supervise (traffic sensing)
@@ -125,6 +126,8 @@ def plan_min_centre_clearance(snap: WorldSnapshot, times: np.ndarray, s_abs: np.
                               prediction: PredictionParams = PredictionParams(), predicted=None) -> float:
     """Centre distance between a planned ego trajectory (s_abs at times from now) and the cars predicted by f-hat.
     ``predicted``: (fronts at ``times``, lengths), f-hat's prediction from ``snap`` already made (the plan's)."""
+    if len(car_columns(snap)[0]) == 0:
+        return math.inf
     if predicted is not None:
         S, L = predicted
     else:

@@ -14,6 +14,16 @@ from .config import check
 from .world import WorldSnapshot, car_columns, validate_snapshot
 
 
+def slots_problem(spec) -> str | None:
+    """Why ``spec``'s sizes cannot hold its cars (None: they can): the kernel writes 4 + 4 * (ahead + behind) floats."""
+    ahead, behind, size = spec.cars_ahead, spec.cars_behind, spec.size
+    if not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in (ahead, behind, size)):
+        return f"size, cars_ahead and cars_behind must be integers >= 0, got {size!r}, {ahead!r}, {behind!r}"
+    if size < 4 + 4 * (ahead + behind):
+        return f"size {size} has no room for the ego and {ahead} + {behind} cars"
+    return None
+
+
 @dataclass(frozen=True)
 class ObservationSpec:
     name: str = "paper20-v1"
@@ -27,9 +37,8 @@ class ObservationSpec:
     dx_scale: float = 125.0    # m (the sensor range)
 
     def __post_init__(self) -> None:
-        check(self.cars_ahead >= 0 and self.cars_behind >= 0, "observation: cars_ahead and cars_behind must be >= 0")
-        check(self.size >= 4 + 4 * (self.cars_ahead + self.cars_behind),
-              f"observation: size {self.size} has no room for the ego and {self.cars_ahead} + {self.cars_behind} cars")
+        problem = slots_problem(self)
+        check(problem is None, f"observation: {problem}")
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -41,11 +50,13 @@ PAPER_SPEC = ObservationSpec()
 def build_observation(snap: WorldSnapshot, spec: ObservationSpec = PAPER_SPEC) -> np.ndarray:
     """The observation of a snapshot (refused, naming the field, when the snapshot is not valid)."""
     validate_snapshot(snap)
+    if spec is not PAPER_SPEC and (problem := slots_problem(spec)) is not None:   # a spec that skipped its check
+        raise ValueError(f"observation spec: {problem}")
     e = snap.ego
     _, speed, accel, _, x, y = car_columns(snap)
     obs = np.zeros(spec.size, dtype=np.float32)
     _observation(float(e.x), float(e.y), float(e.speed), float(e.accel), x, y, speed, accel,
-                 float(snap.sensor_range ** 2), _TWO, int(spec.cars_ahead), int(spec.cars_behind),
+                 float(snap.sensor_range ** 2), _TWO, spec.cars_ahead, spec.cars_behind,
                  float(spec.x_scale), float(spec.y_scale), float(spec.speed_scale), float(spec.accel_scale),
                  float(spec.dx_scale), obs)
     return obs

@@ -118,13 +118,14 @@ class WorldSnapshot:
     def __getattr__(self, name: str):
         # reached only for an attribute not in __dict__: a predicted state's ``others``, built on first use
         if name == "others" and _LAZY in self.__dict__:
-            others = _vehicles(*self.__dict__[_LAZY])
+            others = _vehicles(*self.__dict__.pop(_LAZY))
             self.__dict__["others"] = others
             return others
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
 
-_CARS = "_cars"          # a snapshot's car columns, cached in its __dict__ (the snapshot is frozen)
+# A snapshot's __dict__ is not its field map (use dataclasses.replace / fields): besides the fields it holds
+_CARS = "_cars"          # the car columns, cached (the snapshot is frozen; the arrays are read-only)
 _LAZY = "_lazy_others"   # a predicted state's (ids, order, columns) from which ``others`` is built on first use
 
 
@@ -136,14 +137,16 @@ def car_columns(snap: WorldSnapshot) -> tuple[np.ndarray, ...]:
         rows = [(v.s, v.speed, v.accel, v.length, v.x, v.y) for v in snap.others]
         a = np.array(rows, dtype=np.float64).reshape(len(rows), 6)
         cols = tuple(np.ascontiguousarray(a[:, k]) for k in range(6))
+        for c in cols:
+            c.flags.writeable = False
         snap.__dict__[_CARS] = cols
     return cols
 
 
 def predicted_snapshot(fields: dict, ids: list, order: np.ndarray, columns: tuple) -> WorldSnapshot:
-    """A snapshot of f-hat's whose cars are given as columns (s, speed, accel, length, x, y), sorted by s, and
-    ``order``: each row's index into ``ids``. Its ``others`` (VehicleStates) is built only when read: the rollout's
-    checks, the observation and the planner read the columns."""
+    """A snapshot of f-hat's whose cars are given as read-only columns (s, speed, accel, length, x, y), sorted by s,
+    and ``order``: each row's index into ``ids``. Its ``others`` (VehicleStates) is built only when read: the
+    rollout's checks, the observation and the planner read the columns."""
     w = object.__new__(WorldSnapshot)
     w.__dict__.update(fields)
     w.__dict__[_CARS] = columns
@@ -239,6 +242,7 @@ def _check_vehicle(v, role: str) -> None:
         raise ValueError(f"world state: field 'length' of vehicle {v.id!r} ({role}) must be > 0: {v.length!r}")
 
 
+_NOT_NUMBERS = {bool, np.bool_, str, bytes}
 _VALID = "_validated"   # set in a snapshot's __dict__ once validate_snapshot passed it (the snapshot is frozen)
 
 
@@ -276,7 +280,8 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
         rows = [(v.x, v.y, v.s, v.speed, v.accel, v.length) for v in vehicles]
         arr = np.array(rows, dtype=np.float64)
         ok = bool(np.isfinite(arr).all() and (arr[:, 3] >= 0).all() and (arr[:, 5] > 0).all())
-        ok = ok and bool not in set(map(type, itertools.chain.from_iterable(rows)))  # numpy takes True as 1.0
+        # numpy takes True as 1.0 and parses a numeric string
+        ok = ok and not _NOT_NUMBERS & set(map(type, itertools.chain.from_iterable(rows)))
     except (TypeError, ValueError, AttributeError):
         ok = False
     if not ok:
