@@ -60,3 +60,19 @@ def test_the_liveness_variants_differ_in_the_rule_alone():
     assert not paper.liveness and live.liveness
     import dataclasses
     assert dataclasses.replace(live, liveness=False) == paper
+
+
+def test_the_qp_variants_differ_from_the_shipped_planner_in_the_qp_settings_alone():
+    import dataclasses
+    from merge_offline.tradeoff import QP_PAIRS, qp_variants
+    variants = qp_variants()
+    assert {n for pair in QP_PAIRS for n in pair} <= set(variants)
+    shipped = variants["combined (QP as shipped)"][1]("heavy")["st_config"]
+    qp_fields = {"qp_polish", "qp_eps_abs", "qp_eps_rel"}
+    seen = set()
+    for name, (agent, options) in variants.items():
+        cfg = options("heavy")["st_config"]
+        changed = {f.name for f in dataclasses.fields(cfg) if getattr(cfg, f.name) != getattr(shipped, f.name)}
+        assert changed <= qp_fields and (changed or "as shipped" in name), (name, changed)
+        seen.add(frozenset(changed))
+    assert len(seen) == 4     # as shipped, no polish, tolerances, both

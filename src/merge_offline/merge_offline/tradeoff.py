@@ -1,7 +1,7 @@
 """An extension of the paper against the paper, per traffic model, paired on the same seeds: what it costs and what
 it buys in time to merge, jerk and the braking a merge imposes on the highway cars behind the ego.
 
-    merge_tradeoff --extension courtesy|liveness|switch [--traffic T1,T2,..] [--traffic-file F]
+    merge_tradeoff --extension courtesy|liveness|switch|qp [--traffic T1,T2,..] [--traffic-file F]
                    [--episodes 200] [--seed 10000000] [--workers 2] [--json J] [--markdown M]
 
 - courtesy: the paper's ST planner and Algorithm 1 beside their courtesy extension (the installed st_planner and
@@ -12,6 +12,9 @@ it buys in time to merge, jerk and the braking a merge imposes on the highway ca
   policies (docs/traffic_switch.md; where none fits, the RL agent brakes and Algorithm 1 runs ST), and ST; by default on Table III's out-of-distribution cells, where the one
   policy is the cell's mismatched one (RL trained on medium on heavy and low, on moderate on slow and fast). The
   paired rows add the crash-rate difference.
+- qp: the installed ST planner and the paper's Algorithm 1 beside the same with the QP smoother's polish off and/or
+  its tolerances at 1e-5 (shipped: polish on, 1e-6): what a faster QP would change in the episodes, the measure a
+  deliberate change of those settings is decided on (the shipped settings are not changed by this tool).
 
 Per cell: merge, crash and timeout rates, mean time to merge and |jerk|, and the imposed-braking rates
 (merge_world.imposed_braking: a car behind braking beyond 3 m/s^2, at its 6 m/s^2 limit, to a standstill). Per
@@ -86,14 +89,37 @@ def switch_variants():
     }
 
 
+def qp_variants():
+    """name -> (agent, options builder): ST and the paper's Algorithm 1 with the installed QP settings and with
+    cheaper ones (polish off, tolerances 1e-5, both)."""
+    import dataclasses
+    from merge_offline.agents import default_st_config, paper_supervisor_config
+    shipped = default_st_config()
+    cheaper = {"no polish": {"qp_polish": False}, "tol 1e-5": {"qp_eps_abs": 1e-5, "qp_eps_rel": 1e-5},
+               "tol 1e-5, no polish": {"qp_eps_abs": 1e-5, "qp_eps_rel": 1e-5, "qp_polish": False}}
+    out = {"st (QP as shipped)": ("st", lambda t: {"st_config": shipped}),
+           "st (QP tol 1e-5, no polish)": ("st", lambda t: {"st_config": dataclasses.replace(
+               shipped, **cheaper["tol 1e-5, no polish"])})}
+    out["combined (QP as shipped)"] = ("combined", lambda t: {"st_config": shipped, "trained_on": t,
+                                                               "supervisor_config": paper_supervisor_config()})
+    for name, change in cheaper.items():
+        out[f"combined (QP {name})"] = ("combined", lambda t, c=dataclasses.replace(shipped, **change): {
+            "st_config": c, "trained_on": t, "supervisor_config": paper_supervisor_config()})
+    return out
+
+
+QP_PAIRS = (("st (QP tol 1e-5, no polish)", "st (QP as shipped)"),
+            ("combined (QP no polish)", "combined (QP as shipped)"),
+            ("combined (QP tol 1e-5)", "combined (QP as shipped)"),
+            ("combined (QP tol 1e-5, no polish)", "combined (QP as shipped)"))
 SWITCH_PAIRS = (("rl (switch)", "rl (one policy)"), ("combined (switch)", "combined (one policy)"),
                 ("combined (switch)", "st"))
 EXTENSIONS = {"courtesy": (courtesy_variants, COURTESY_PAIRS), "liveness": (liveness_variants, LIVENESS_PAIRS),
-              "switch": (switch_variants, SWITCH_PAIRS)}
+              "switch": (switch_variants, SWITCH_PAIRS), "qp": (qp_variants, QP_PAIRS)}
 SHIPPED_POLICIES = TRAFFIC
 # Table III's out-of-distribution cells: the traffic and the policy trained on other traffic that it evaluates there
 MISMATCHED = {"heavy": "medium", "low": "medium", "slow": "moderate", "fast": "moderate"}
-DEFAULT_TRAFFIC = {"courtesy": TRAFFIC, "liveness": TRAFFIC, "switch": tuple(MISMATCHED)}
+DEFAULT_TRAFFIC = {"courtesy": TRAFFIC, "liveness": TRAFFIC, "switch": tuple(MISMATCHED), "qp": TRAFFIC}
 
 
 def policy_of(extension: str, traffic: str, trained_on: str) -> str:
