@@ -1,7 +1,7 @@
 """Compile the numba kernels (the ST planner's DP and QP, f-hat's prediction, Algorithm 1's rollout and terminal
-checks, the policy's observation) into their on-disk cache: scripts/setup.sh runs this every time (2 s when cached), so that the nodes of a
-fresh checkout load the kernels at start-up instead of compiling them while the bridge waits for the graph (about
-40 s on 2 cores). The nodes' own warm-up plans the same scene; this only moves the compiling to set-up time.
+checks, the policy's observation) into their on-disk cache: scripts/setup.sh runs this every time (2 s when cached),
+so that the nodes of a fresh checkout load the kernels at start-up instead of compiling them while the bridge waits
+for the graph (about 40 s on 2 cores). The nodes' own warm-up plans the same scene; this only moves the compiling to set-up time.
 
     python -m merge_offline.kernels
 """
@@ -22,7 +22,8 @@ def compile_kernels() -> float:
     t0 = time.perf_counter()
     planner, vehicle = make_agent("st").planner, load_vehicle_model()   # the installed planner parameters
     for cfg in (default_supervisor_config(), product_supervisor_config()):   # the paper's checks, and the product's
-        decide(warmup_snapshot(), lambda snap: float(build_observation(snap)[0]) * 0.0, planner.plan, cfg, vehicle)
+        decide(warmup_snapshot(), lambda snap: 0.0, planner.plan, cfg, vehicle)
+    build_observation(warmup_snapshot())
     return time.perf_counter() - t0
 
 

@@ -95,16 +95,15 @@ def qp_variants():
     import dataclasses
     from merge_offline.agents import default_st_config, paper_supervisor_config
     shipped = default_st_config()
-    cheaper = {"no polish": {"qp_polish": False}, "tol 1e-5": {"qp_eps_abs": 1e-5, "qp_eps_rel": 1e-5},
-               "tol 1e-5, no polish": {"qp_eps_abs": 1e-5, "qp_eps_rel": 1e-5, "qp_polish": False}}
-    out = {"st (QP as shipped)": ("st", lambda t: {"st_config": shipped}),
-           "st (QP tol 1e-5, no polish)": ("st", lambda t: {"st_config": dataclasses.replace(
-               shipped, **cheaper["tol 1e-5, no polish"])})}
-    out["combined (QP as shipped)"] = ("combined", lambda t: {"st_config": shipped, "trained_on": t,
-                                                               "supervisor_config": paper_supervisor_config()})
-    for name, change in cheaper.items():
-        out[f"combined (QP {name})"] = ("combined", lambda t, c=dataclasses.replace(shipped, **change): {
-            "st_config": c, "trained_on": t, "supervisor_config": paper_supervisor_config()})
+    tol = {"qp_eps_abs": 1e-5, "qp_eps_rel": 1e-5}
+    configs = {"as shipped": shipped, "no polish": dataclasses.replace(shipped, qp_polish=False),
+               "tol 1e-5": dataclasses.replace(shipped, **tol),
+               "tol 1e-5, no polish": dataclasses.replace(shipped, **tol, qp_polish=False)}
+    out = {f"st (QP {k})": ("st", lambda t, c=configs[k]: {"st_config": c})
+           for k in ("as shipped", "tol 1e-5, no polish")}
+    out.update({f"combined (QP {k})": ("combined", lambda t, c=c: {"st_config": c, "trained_on": t,
+                                                                    "supervisor_config": paper_supervisor_config()})
+                for k, c in configs.items()})
     return out
 
 

@@ -45,7 +45,8 @@ import numpy as np
 from merge_world.config import check, from_dict
 from merge_world.courtesy import follower_reaction
 from merge_world.prediction import PredictionParams, predict_obstacles, rollout_world
-from merge_world.world import WorldSnapshot, car_columns, centre_clearance, is_unsafe, min_centre_clearance, validate_snapshot  # noqa: F401
+from merge_world.world import (WorldSnapshot, car_columns, centre_clearance, is_unsafe,  # noqa: F401
+                               min_centre_clearance, validate_snapshot)
 
 
 RL_UNAVAILABLE = "rl_unavailable"   # the rule when there is no policy to supervise (traffic sensing)

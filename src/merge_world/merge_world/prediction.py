@@ -185,7 +185,7 @@ def rollout_world(x0: WorldSnapshot, n: int, jerk_of, dt: float | None = None, m
         n_sub, h = 1, dt
     others = x0.others
     if others:
-        s0, v0, a0, length, x_0, y0 = car_columns(x0)
+        s0, v0, _, length, x_0, y0 = car_columns(x0)
         S, V = predict_grid(s0, v0, length, n * n_sub, h, pred.headway, pred.standstill, pred.max_decel)
         order, cols = _predicted_cars(S, V, n, n_sub, dt, x_0, s0, y0, length)
         cols.flags.writeable = False   # the states' car columns (views of it)
