@@ -103,3 +103,17 @@ def test_every_checkout_runs_in_every_round_in_a_rotated_order_and_each_baseline
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})
     assert "| combined | rev-older |" in page and "| st | rev-old |" in page
+
+
+def test_the_page_lists_every_graph_run_by_the_loops_priority():
+    def run(priority, hogs, median, p99):
+        return {"episodes": 3, "hogs": hogs, "loop_priority": priority, "graph_summary": "fallback / rejected "
+                "commands: 0 / 0", "tick_round_trip": {"n": 300, "median_ms": median, "p99_ms": p99}}
+    res = {"command": "merge_bench_speed", "date": "d", "code_revision": "r", "first_seed": 1,
+           "machine": {"cpus": 2, "load_avg_1min": 0.5}, "graph": run("normal", 0, 4.0, 9.0),
+           "graph_priorities": [run("fifo:10", 0, 3.5, 8.5)],
+           "graph_hogs": [run("normal", 2, 13.1, 26.3), run("fifo:10", 2, 5.3, 10.9)]}
+    page = bench_speed.markdown(res)
+    rows = [ln for ln in page.splitlines() if ln.startswith("| normal") or ln.startswith("| fifo")]
+    assert rows == ["| normal | 0 | 3 | 300 | 4.00 | 9.00 | 0 / 0 |", "| fifo:10 | 0 | 3 | 300 | 3.50 | 8.50 | 0 / 0 |",
+                    "| normal | 2 | 3 | 300 | 13.10 | 26.30 | 0 / 0 |", "| fifo:10 | 2 | 3 | 300 | 5.30 | 10.90 | 0 / 0 |"]

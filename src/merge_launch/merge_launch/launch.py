@@ -25,6 +25,7 @@ class Run:
     wrappers: dict[str, Callable[[list[str]], list[str]]] = field(default_factory=dict)
     world_readers: int = 0      # world-state subscribers the actions add (the bridge waits for them)
     result_readers: int = 0     # EpisodeResult subscribers the actions add
+    loop_priority: str = "normal"   # CPU priority of the loop's nodes: the bridge and the agent's (processes.py)
 
     @property
     def agent_nodes(self) -> list[str]:
@@ -34,10 +35,12 @@ class Run:
         return node_command(self.graph, name, [*self.overrides.get(name, []), *overrides], self.remaps.get(name, []))
 
     def start_node(self, name: str, overrides: list[str] = ()) -> None:
-        """Start graph node ``name``; a restart (faults) starts it with its first, plain command."""
+        """Start graph node ``name``, a node of the loop at ``loop_priority``; a restart (faults) starts it with its
+        first, plain command."""
         cmd = self.command(name, overrides)
         wrapped = self.wrappers.get(name, lambda c: c)(cmd)
-        self.processes.start(name, wrapped)
+        loop = name == self.graph.bridge or name in self.agent_nodes
+        self.processes.start(name, wrapped, self.loop_priority if loop else "normal")
         self.processes.commands[name] = cmd
 
 

@@ -3,10 +3,13 @@ the launcher's life (they die with it, even by kill -9), and stopped as ``ros2 l
 SIGKILL after a grace period)."""
 from __future__ import annotations
 
+import argparse
 import ctypes
 import os
+import re
 import signal
 import subprocess
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,14 +45,70 @@ def die_with_launcher() -> None:
     ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+PRIORITIES = ("normal", "nice:N", "idle", "fifo:N")
+_LEVEL = re.compile(r"-?[0-9]{1,3}")
+
+
+def priority_problem(text: str, allowed: tuple[str, ...] = PRIORITIES) -> str | None:
+    """Why ``text`` is not a CPU priority of ``allowed``, or None: normal (as the launcher), nice:N (N in -20..19,
+    added to the launcher's nice value), idle (SCHED_IDLE) or fifo:N (SCHED_FIFO, the real-time class, at N in
+    1..99)."""
+    kind, sep, level = text.partition(":")
+    form = f"{kind}:N" if sep else kind
+    if form not in allowed:
+        return f"expected {', '.join(allowed)}, got {text!r}"
+    if sep:
+        lo, hi = (-20, 19) if kind == "nice" else (1, 99)
+        if not _LEVEL.fullmatch(level) or not lo <= int(level) <= hi:
+            return f"{text!r}: N must be an integer in {lo}..{hi}"
+    return None
+
+
+def priority_arg(*allowed: str):
+    """An argparse type for the CPU priorities of ``allowed`` (priority_problem's forms), written as it is applied
+    (fifo:010 -> fifo:10)."""
+    def parse(text: str) -> str:
+        why = priority_problem(text, allowed)
+        if why:
+            raise argparse.ArgumentTypeError(why)
+        kind, sep, level = text.partition(":")
+        return f"{kind}:{int(level)}" if sep else kind
+    return parse
+
+
+def priority_refused(priority: str) -> str | None:
+    """Why a process of this machine cannot take ``priority`` (fifo:N needs CAP_SYS_NICE or an RLIMIT_RTPRIO of at
+    least N, a negative nice CAP_SYS_NICE or RLIMIT_NICE), or None. Asked of a throwaway process, before any node
+    starts, so that the run fails at once and says why instead of in each node's start."""
+    if priority == "normal":
+        return None
+    probe = f"from merge_launch.processes import apply_priority; apply_priority({priority!r})"
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    if r.returncode == 0:
+        return None
+    last = (r.stderr.strip().splitlines() or ["?"])[-1]
+    need = (f"CAP_SYS_NICE or `ulimit -r` >= {priority[5:]} (limits.conf rtprio)" if priority.startswith("fifo:")
+            else "CAP_SYS_NICE or `ulimit -e` (limits.conf nice)")
+    return f"{priority} is not permitted to this user here ({last}); it needs {need}"
+
+
+def apply_priority(priority: str) -> None:
+    """The calling thread (and what it starts from now on) at CPU priority ``priority`` (priority_problem's forms).
+    At fifo:N it and the threads it starts (the DDS middleware's included) run before every normal process on the
+    machine; the kernel's real-time throttling (sched_rt_runtime_us) still leaves the others some CPU."""
+    if priority == "idle":
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    elif priority.startswith("nice:"):
+        os.nice(int(priority[5:]))
+    elif priority.startswith("fifo:"):
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority[5:])))
+
+
 def priority_preexec(priority: str):
-    """A preexec_fn: die with the launcher, at CPU priority ``priority``: normal, nice:N or idle (SCHED_IDLE)."""
+    """A preexec_fn: die with the launcher, at CPU priority ``priority``."""
     def preexec() -> None:
         die_with_launcher()
-        if priority == "idle":
-            os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
-        elif priority.startswith("nice:"):
-            os.nice(int(priority[5:]))
+        apply_priority(priority)
     return preexec
 
 
@@ -68,14 +127,22 @@ class Processes:
     log_dir: Path
     procs: dict[str, subprocess.Popen] = field(default_factory=dict)
     commands: dict[str, list[str]] = field(default_factory=dict)
+    priorities: dict[str, str] = field(default_factory=dict)   # each node's CPU priority, kept for a restart
     stopped: set[str] = field(default_factory=set)    # stopped on purpose (a fault): not a death
 
-    def start(self, name: str, cmd: list[str], priority: str = "normal", log_name: str | None = None) -> None:
+    def start(self, name: str, cmd: list[str], priority: str | None = None, log_name: str | None = None) -> None:
+        """Start node ``name`` at ``priority`` (None: the one it was first started at, else normal)."""
+        priority = priority or self.priorities.get(name, "normal")
         self.log_dir.mkdir(parents=True, exist_ok=True)
         with open(self.log(log_name or name), "w") as out:
-            self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
-                                                preexec_fn=priority_preexec(priority))
+            try:
+                self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                                    preexec_fn=priority_preexec(priority))
+            except subprocess.SubprocessError as exc:   # the priority refused in the child (priority_refused)
+                raise ConfigError(f"node {name} could not be started at CPU priority {priority}: {exc} "
+                                  f"({priority_refused(priority) or 'the priority was refused'})") from None
         self.commands.setdefault(name, cmd)
+        self.priorities.setdefault(name, priority)
         self.stopped.discard(name)
 
     def log(self, name: str) -> Path:

@@ -4,23 +4,17 @@ process is woken per message), started before the graph; after it, the file is c
 are drawn into it, and a recording that does not hold the whole run fails it (exit 3)."""
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .launch import Action, Run
-from .processes import executable
+from .processes import executable, priority_arg
 
 DEFAULT_PRIORITY = "nice:10"   # idle measured no cheaper here, and a saturated machine starves it (docs/benchmarks)
-
-
-def record_priority(text: str) -> str:
-    """An argparse type: idle, nice:N or normal."""
-    if text in ("idle", "normal") or (text.startswith("nice:") and text[5:].lstrip("-").isdigit()):
-        return text
-    raise argparse.ArgumentTypeError(f"expected idle, nice:N or normal, got {text!r}")
+# the recorder in its own process is never real-time: it must not delay the loop it records
+record_priority = priority_arg("idle", "nice:N", "normal")
 
 
 def default_path() -> Path:

@@ -29,7 +29,7 @@ from .description import DEFAULT_GRAPH, GraphDescription, load_graph
 from .faults import Faults, Relays, parse_fault, parse_relay
 from .launch import Run
 from .live_view import DEFAULT_ADDRESS, LiveView, parse_address
-from .processes import Processes, log_tail
+from .processes import Processes, log_tail, priority_arg, priority_refused
 from .recording import DEFAULT_PRIORITY, Recording, default_path, record_priority
 from .results import ResultCollector, summary_of
 
@@ -73,6 +73,14 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="CPU priority of recording nodes in their own processes: nice:N (default nice:10), idle "
                          "(SCHED_IDLE: only CPU time nothing else wants; measured costlier here, and a saturated "
                          "machine starves the recorder and loses the recording), or normal (as the graph)")
+    ap.add_argument("--loop-priority", default="normal", type=priority_arg("normal", "nice:N", "fifo:N"),
+                    metavar="normal|nice:N|fifo:N",
+                    help="CPU priority of the bridge and the agent's nodes, the lockstep loop (kept when a fault "
+                         "restarts one): normal (default: as the launcher), nice:N (relative to the launcher's), or "
+                         "fifo:N (SCHED_FIFO at N in 1..99, the real-time class: no normal process on the machine "
+                         "delays a tick; needs CAP_SYS_NICE or `ulimit -r` >= N, checked before the graph starts). "
+                         "A recorder inside a loop node (--record-in) shares its priority; the recorder in its own "
+                         "process, relays and the live view stay at theirs")
     ap.add_argument("--record-in", default="auto", metavar="auto|process|NODE",
                     help="where the recorder runs: inside NODE's process (recording_container; NODE needs a "
                          "node_class in the description), sharing its DDS participant, so no recorder process is "
@@ -178,7 +186,11 @@ def main(argv=None) -> int:
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")  # one sample per tick: thread pools only add latency
     graph = args.graph
-    run = Run(graph, args.agent, Processes(log_dir()), overrides=args.overrides)
+    problem = priority_refused(args.loop_priority)
+    if problem:
+        print(f"merge_run: --loop-priority {problem}", file=sys.stderr)
+        return 2
+    run = Run(graph, args.agent, Processes(log_dir()), overrides=args.overrides, loop_priority=args.loop_priority)
     actions = actions_of(args)
     collector = ResultCollector(ticks=any(a.needs_ticks for a in actions))
     bridge = graph.bridge

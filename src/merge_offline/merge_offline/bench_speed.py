@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from merge_launch.processes import apply_priority, die_with_launcher, priority_arg, priority_refused
 from merge_world.seeds import VALIDATION
 
 FIRST_SEED = VALIDATION.start + 2000
@@ -251,9 +252,10 @@ def _revision(tree: Path) -> str:
 HOPS = ("world state -> RL plan", "world state -> ST plan", "last plan -> command", "command -> next tick")
 
 
-def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
+def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str = "normal") -> dict:
     """One merge_run of the combined graph watched by an observer: /clock periods (the tick round trip) and, with
-    ``hops``, the arrival of each tick's messages. ``hogs`` busy processes run beside it."""
+    ``hops``, the arrival of each tick's messages. ``hogs`` busy processes run beside it; the loop's nodes run at
+    ``priority`` (merge_run --loop-priority)."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -262,26 +264,38 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
     from merge_world.ros_io import claim_domain_id
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()))
     os.environ["ROS_DOMAIN_ID"] = env["ROS_DOMAIN_ID"]
-    rclpy.init(args=[])
-    node = rclpy.create_node("bench_speed_observer")
+    # with a real-time loop the observer (its DDS threads too, started by rclpy.init) is real-time as well, so that
+    # the times it takes are the graph's, not its own wait for a CPU; the hogs and the launcher run as in a real run
+    own = os.sched_getscheduler(0), os.sched_getparam(0)
+
+    def as_before() -> None:
+        die_with_launcher()
+        os.sched_setscheduler(0, *own)
+    if priority.startswith("fifo:"):
+        apply_priority(priority)
+    hog_procs = []
     clock: list[float] = []
     seen: dict[tuple[str, int], float] = {}
-    node.create_subscription(Clock, topics.CLOCK_TOPIC, lambda m: clock.append(time.perf_counter()),
-                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-    if hops:
-        best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-        for key, typ, topic in (("ws", WorldState, topics.WORLD_TOPIC), ("st", SpeedProfile, topics.ST_PLAN_TOPIC),
-                                ("rl", SpeedProfile, topics.RL_PLAN_TOPIC), ("cmd", JerkCommand, topics.COMMAND_TOPIC)):
-            def arrived(msg, key=key):
-                stamp = msg.header.stamp
-                seen.setdefault((key, stamp.sec * 10 ** 9 + stamp.nanosec), time.perf_counter())
-            node.create_subscription(typ, topic, arrived, best_effort)
-    hog_procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(hogs)]
+    rclpy.init(args=[])
     try:
+        node = rclpy.create_node("bench_speed_observer")
+        node.create_subscription(Clock, topics.CLOCK_TOPIC, lambda m: clock.append(time.perf_counter()),
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        if hops:
+            best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
+            for key, typ, topic in (("ws", WorldState, topics.WORLD_TOPIC), ("st", SpeedProfile, topics.ST_PLAN_TOPIC),
+                                    ("rl", SpeedProfile, topics.RL_PLAN_TOPIC),
+                                    ("cmd", JerkCommand, topics.COMMAND_TOPIC)):
+                def arrived(msg, key=key):
+                    stamp = msg.header.stamp
+                    seen.setdefault((key, stamp.sec * 10 ** 9 + stamp.nanosec), time.perf_counter())
+                node.create_subscription(typ, topic, arrived, best_effort)
+        hog_procs += [subprocess.Popen([sys.executable, "-c", "while True: pass"], preexec_fn=as_before)
+                      for _ in range(hogs)]
         proc = subprocess.Popen([sys.executable, "-m", "merge_launch.run", "--agent", "combined", "--episodes",
                                  str(episodes), "--seed", str(FIRST_SEED), "--traffic", "heavy", "--no-record",
-                                 "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
-                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                                 "--loop-priority", priority, "--param", f"ddpg_policy:model_dir:={model_dir}"], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=as_before)
         while proc.poll() is None:
             rclpy.spin_once(node, timeout_sec=0.05)
         log = proc.stdout.read()
@@ -289,16 +303,21 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0) -> dict:
         for h in hog_procs:
             h.kill()
             h.wait()
-        node.destroy_node()
         rclpy.try_shutdown()
+        os.sched_setscheduler(0, *own)
     if proc.returncode != 0:
         raise SystemExit(f"merge_bench_speed: the graph run failed (exit {proc.returncode}):\n{log[-2000:]}")
     summary = [ln.strip() for ln in log.splitlines() if "fallback / rejected" in ln]
-    out = {"episodes": episodes, "hogs": hogs, "tick_round_trip": pct(np.diff(clock)),
+    out = {"episodes": episodes, "hogs": hogs, "loop_priority": priority, "tick_round_trip": pct(np.diff(clock)),
            "graph_summary": summary[-1] if summary else "", "fallbacks": _fallbacks(summary[-1] if summary else "")}
     if hops:
         out["hops"] = _hops(seen, clock)
     return out
+
+
+def _tick_line(g: dict) -> str:
+    t = g["tick_round_trip"]
+    return f"median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms over {t['n']} ticks; {g['graph_summary']}"
 
 
 def _fallbacks(summary: str) -> int | None:
@@ -402,11 +421,19 @@ def markdown(res: dict) -> str:
             for h, v in res["graph_hops"]["hops"].items():
                 lines.append(f"| {h} | {v['median_ms']:.2f} | {v['p99_ms']:.2f} |")
             lines.append("")
-    if "graph_hogs" in res:
-        g = res["graph_hogs"]
-        lines += [f"With {g['hogs']} busy processes beside the graph, {g['episodes']} episodes: median "
-                  f"{g['tick_round_trip']['median_ms']:.2f} ms, p99 {g['tick_round_trip']['p99_ms']:.2f} ms; "
-                  f"{g['graph_summary']}.", ""]
+    runs = [g for g in (res.get("graph"), *res.get("graph_priorities", []), *res.get("graph_hogs", [])) if g]
+    if runs:
+        lines += [] if "graph" in res else ["## The node graph", ""]
+        lines += ["Every graph run of this page, by the CPU priority of the loop's nodes (merge_run --loop-priority; "
+                  "the observer takes fifo too when the loop does, so that its own wait for a CPU is not counted):",
+                  "", "| the loop's priority | busy processes beside it | episodes | ticks | median (ms) | p99 (ms) | "
+                  "fallback / rejected |", "|---|---|---|---|---|---|---|"]
+        for g in runs:
+            t = g["tick_round_trip"]
+            lines.append(f"| {g.get('loop_priority', 'normal')} | {g['hogs']} | {g['episodes']} | {t['n']} | "
+                         f"{t['median_ms']:.2f} | {t['p99_ms']:.2f} | "
+                         f"{g['graph_summary'].rpartition(':')[2].strip()} |")
+        lines.append("")
     return "\n".join(lines)
 
 
@@ -422,6 +449,9 @@ def main(argv=None) -> int:
     ap.add_argument("--graph-episodes", type=int, default=5)
     ap.add_argument("--hogs", type=int, default=0, help="busy processes beside a graph run")
     ap.add_argument("--hog-episodes", type=int, default=100)
+    ap.add_argument("--loop-priority", action="append", default=[], type=priority_arg("normal", "nice:N", "fifo:N"),
+                    help="a CPU priority of the loop's nodes (merge_run --loop-priority, repeatable) to measure "
+                         "beside normal: a graph run at it after the normal one, and a run with --hogs at each")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--markdown", type=Path, help="the run as a page (docs/bench_speed.md)")
@@ -431,6 +461,10 @@ def main(argv=None) -> int:
             ap.error(f"--{name.replace('_', '-')} must be >= 1")
     if a.hogs < 0:
         ap.error("--hogs must be >= 0")
+    for priority in a.loop_priority:
+        refused = priority_refused(priority)
+        if refused:
+            ap.error(f"--loop-priority {refused}")
     for b in a.baseline:
         if not (b / "install" / "setup.bash").is_file():
             ap.error(f"--baseline {b}: not a built checkout (run scripts/setup.sh in it)")
@@ -451,20 +485,25 @@ def main(argv=None) -> int:
                 print(f"{ag}: {r['episodes_per_s']:.2f} episodes/s against {r['baseline_episodes_per_s']:.2f} at "
                       f"{b['baseline_revision']}: x{r['ratio']:.2f} (per round: "
                       + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
+    priorities = ["normal", *(p for p in a.loop_priority if p != "normal")]
     if a.graph:
         res["graph"] = g = graph_run(model_dir, a.graph_episodes, hops=False)
-        t = g["tick_round_trip"]
-        print(f"graph tick round trip: median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms over {t['n']} ticks; "
-              f"{g['graph_summary']}")
+        print(f"graph tick round trip: {_tick_line(g)}")
         res["graph_hops"] = gh = graph_run(model_dir, a.graph_episodes, hops=True)
         print("hops (an observer on every topic, which costs CPU itself):")
         for h, v in gh["hops"].items():
             print(f"  {h:28s} median {v['median_ms']:.2f} ms  p99 {v['p99_ms']:.2f} ms")
+        res["graph_priorities"] = []
+        for priority in priorities[1:]:
+            res["graph_priorities"].append(g := graph_run(model_dir, a.graph_episodes, hops=False, priority=priority))
+            print(f"graph, its loop at {priority}: {_tick_line(g)}")
     if a.hogs:
-        res["graph_hogs"] = gh = graph_run(model_dir, a.hog_episodes, hops=False, hogs=a.hogs)
-        t = gh["tick_round_trip"]
-        print(f"graph with {a.hogs} busy processes beside it, {a.hog_episodes} episodes: median {t['median_ms']:.2f} ms,"
-              f" p99 {t['p99_ms']:.2f} ms; {gh['graph_summary']}")
+        res["graph_hogs"] = []
+        for priority in priorities:
+            res["graph_hogs"].append(g := graph_run(model_dir, a.hog_episodes, hops=False, hogs=a.hogs,
+                                                    priority=priority))
+            print(f"graph with {a.hogs} busy processes beside it, its loop at {priority}, {a.hog_episodes} episodes: "
+                  f"{_tick_line(g)}")
     from merge_world.provenance import provenance
     res = {**provenance(), **res}
     for path, b in zip(a.baseline, res.get("side_by_side", {}).get("baselines", [])):
