@@ -129,6 +129,21 @@ def test_rollout_states_are_the_states_built_one_by_one(snap, jerks):
         assert x == dataclasses.replace(x, others=cars)
 
 
+@given(snapshots())
+def test_the_columns_validation_keeps_are_the_cars_as_they_are(snap):
+    """validate_snapshot keeps the rows it checked as the car columns: the same bits as columns built from the
+    VehicleStates of a copy that was never validated, read-only."""
+    checked = dataclasses.replace(snap)
+    validate_snapshot(checked)
+    assert "_cars" in checked.__dict__
+    kept, built = car_columns(checked), car_columns(dataclasses.replace(snap))
+    assert len(kept) == 6 and all(same_bits(a, b) and a.flags.c_contiguous for a, b in zip(kept, built))
+    assert same_bits(np.array(kept).T, np.array([(c.s, c.speed, c.accel, c.length, c.x, c.y)
+                                                 for c in snap.others]).reshape(-1, 6))
+    with pytest.raises(ValueError, match="read-only"):
+        kept[0][...] = 0.0
+
+
 def test_a_predicted_state_reads_as_any_snapshot():
     """A rollout state's cars appear when read, and the snapshot copies, compares and pickles as any other."""
     import pickle
@@ -162,9 +177,51 @@ def test_a_spec_without_room_for_its_cars_is_refused_before_the_kernel_writes():
         ObservationSpec(cars_ahead=2.5)
 
 
-def test_a_number_given_as_a_string_is_not_a_number():
-    """numpy parses '1.5' as a float: the snapshot check refuses it by its type, naming the field."""
+class _FloatLike:
+    def __float__(self) -> float:
+        return 1.5
+
+
+class _Text(str):
+    pass
+
+
+@pytest.mark.parametrize("value", ["1.5", _Text("1.5"), np.str_("1.5"), np.bytes_(b"1.5"), True, np.bool_(True),
+                                   np.array(1.5), np.array([1.5]), _FloatLike(), 1.5 + 0j, np.complex128(1.5),
+                                   __import__("decimal").Decimal("1.5"), None, 10 ** 400],
+                         ids=lambda v: type(v).__name__)
+def test_a_value_that_is_not_a_finite_real_number_is_refused_naming_the_field(value):
+    """numpy would read every one of these as a float (or drop its imaginary part): the snapshot check takes only
+    plain numbers on its fast path, and the per-vehicle checks name the field of anything else."""
     snap = make_snapshot(ego_s=100.0, cars=[(160.0, 7.0)])
-    odd = dataclasses.replace(snap, others=(dataclasses.replace(snap.others[0], x="1.5"),))
+    odd = dataclasses.replace(snap, others=(dataclasses.replace(snap.others[0], x=value),))
     with pytest.raises(ValueError, match="field 'x'"):
         validate_snapshot(odd)
+
+
+@pytest.mark.parametrize("value", [__import__("fractions").Fraction(3, 2), np.float32(1.5), np.int64(2), 2 ** 64 + 1])
+def test_a_real_number_of_another_type_passes_and_its_columns_are_the_floats(value):
+    snap = make_snapshot(ego_s=100.0, cars=[(160.0, 7.0)])
+    other = dataclasses.replace(snap, others=(dataclasses.replace(snap.others[0], x=value),))
+    validate_snapshot(other)
+    assert car_columns(other)[4][0] == float(value)
+
+
+def test_huge_finite_values_pass_without_a_floating_point_warning_and_infinities_are_named():
+    snap = make_snapshot(ego_s=100.0, cars=[(160.0, 7.0), (170.0, 7.0)])
+    huge = dataclasses.replace(snap, others=tuple(dataclasses.replace(c, x=1e308, y=1e308) for c in snap.others))
+    bad = dataclasses.replace(snap, others=(dataclasses.replace(snap.others[0], x=math.inf),
+                                            dataclasses.replace(snap.others[1], x=-math.inf)))
+    with np.errstate(all="raise"):
+        validate_snapshot(huge)   # the sum overflows: the per-vehicle checks take it, and pass it
+        with pytest.raises(ValueError, match="field 'x' .* is not finite"):
+            validate_snapshot(bad)
+
+
+@pytest.mark.parametrize("cars", [0, 1, 2])
+def test_the_kept_columns_cannot_be_made_writable(cars):
+    snap = make_snapshot(ego_s=100.0, cars=[(160.0 + 10 * k, 7.0) for k in range(cars)])
+    validate_snapshot(snap)
+    for column in car_columns(snap):
+        with pytest.raises(ValueError):
+            column.flags.writeable = True

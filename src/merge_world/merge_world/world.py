@@ -134,12 +134,21 @@ def car_columns(snap: WorldSnapshot) -> tuple[np.ndarray, ...]:
     per snapshot, for the compiled checks and the observation (read them, never write them)."""
     cols = snap.__dict__.get(_CARS)
     if cols is None:
-        rows = [(v.s, v.speed, v.accel, v.length, v.x, v.y) for v in snap.others]
-        a = np.array(rows, dtype=np.float64).reshape(len(rows), 6)
-        cols = tuple(np.ascontiguousarray(a[:, k]) for k in range(6))
-        for c in cols:
-            c.flags.writeable = False
-        snap.__dict__[_CARS] = cols
+        cols = _keep_columns(snap, np.array(_rows(snap.others), dtype=np.float64).reshape(-1, 6))
+    return cols
+
+
+def _rows(vehicles) -> list[tuple]:
+    """Each vehicle's (s, speed, accel, length, x, y): the car columns' order."""
+    return [(v.s, v.speed, v.accel, v.length, v.x, v.y) for v in vehicles]
+
+
+def _keep_columns(snap: WorldSnapshot, rows: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Cache the cars' (n, 6) rows as car_columns' read-only columns: rows of one transposed copy."""
+    t = np.array(rows.T, order="C")   # a copy, whatever the rows' layout: the columns share nothing writable
+    t.flags.writeable = False
+    cols = tuple(t)
+    snap.__dict__[_CARS] = cols
     return cols
 
 
@@ -226,9 +235,13 @@ _VEHICLE_FIELDS = ("x", "y", "s", "speed", "accel", "length")
 def _check_number(val, what: str) -> float:
     if isinstance(val, bool) or not isinstance(val, numbers.Real):
         raise ValueError(f"{what} must be a real number, got {val!r}")
-    if not math.isfinite(float(val)):
+    try:
+        f = float(val)
+    except OverflowError:   # an int past the float range
+        f = math.inf
+    if not math.isfinite(f):
         raise ValueError(f"{what} is not finite: {val!r}")
-    return float(val)
+    return f
 
 
 def _check_vehicle(v, role: str) -> None:
@@ -242,7 +255,10 @@ def _check_vehicle(v, role: str) -> None:
         raise ValueError(f"world state: field 'length' of vehicle {v.id!r} ({role}) must be > 0: {v.length!r}")
 
 
-_NOT_NUMBERS = {bool, np.bool_, str, bytes}
+# the value types the vectorised check takes (what the bridge and the messages give): numpy converts them as float()
+# does; any other (an int, a numpy string, an object with __float__, a one-element array, a bool) gets the
+# per-vehicle checks, which name what is wrong
+_PLAIN_NUMBERS = frozenset({float, np.float64})
 _VALID = "_validated"   # set in a snapshot's __dict__ once validate_snapshot passed it (the snapshot is frozen)
 
 
@@ -276,14 +292,15 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
     if snap.path is not None and not isinstance(snap.path, EgoPath):
         raise ValueError(f"world state: field 'path' must be an EgoPath or None, got {type(snap.path).__name__}")
     vehicles = (snap.ego,) + snap.others
-    try:
-        rows = [(v.x, v.y, v.s, v.speed, v.accel, v.length) for v in vehicles]
+    ok = all(isinstance(v, VehicleState) for v in vehicles)
+    if ok:
+        rows = _rows(vehicles)
+        ok = _PLAIN_NUMBERS.issuperset(map(type, itertools.chain.from_iterable(rows)))
+    if ok:
         arr = np.array(rows, dtype=np.float64)
-        ok = bool(np.isfinite(arr).all() and (arr[:, 3] >= 0).all() and (arr[:, 5] > 0).all())
-        # numpy takes True as 1.0 and parses a numeric string
-        ok = ok and not _NOT_NUMBERS & set(map(type, itertools.chain.from_iterable(rows)))
-    except (TypeError, ValueError, AttributeError):
-        ok = False
+        with np.errstate(over="ignore", invalid="ignore"):
+            # a finite sum: every value finite (a sum past 1e308 only sends it to the per-vehicle checks)
+            ok = bool(np.isfinite(arr.sum()) and arr[:, 1].min() >= 0 and arr[:, 3].min() > 0)
     if not ok:
         _check_vehicle(snap.ego, "ego")
         for v in snap.others:
@@ -292,4 +309,6 @@ def validate_snapshot(snap: WorldSnapshot) -> None:
     if len(set(ids)) != len(ids):
         dup = next(i for i in ids if ids.count(i) > 1)
         raise ValueError(f"world state: duplicate vehicle id {dup!r}")
+    if ok and _CARS not in snap.__dict__:   # the rows just checked are the car columns the compiled checks read
+        _keep_columns(snap, arr[1:])
     mark_valid(snap)
