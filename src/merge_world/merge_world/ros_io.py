@@ -36,8 +36,10 @@ ROS_BUILTIN_PARAMS = {"use_sim_time", "start_type_description_service"}  # every
 
 
 def to_time(t: float) -> Time:
-    sec = int(math.floor(t))
-    return Time(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+    """A stamp from seconds, to the nearest nanosecond; a fraction that rounds up to a whole second carries into
+    sec (a sum of 0.2 s ticks lands just below whole seconds: 94.99999999999 s is 95 s, not 94)."""
+    sec, nanosec = divmod(round(t * 1e9), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def from_time(stamp: Time) -> float:
