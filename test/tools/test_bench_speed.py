@@ -50,7 +50,7 @@ def test_hops_are_taken_per_tick_from_the_arrival_times():
     ns = 10 ** 9
     seen = {("ws", 0): 1.000, ("rl", 0): 1.002, ("st", 0): 1.003, ("cmd", 0): 1.005,
             ("ws", ns // 5): 2.000, ("rl", ns // 5): 2.001}          # an incomplete tick is left out
-    hops = bench_speed._hops(seen, [0.5, 1.008, 2.5])
+    hops = bench_speed._hops(seen, [(-ns // 5, 0.5), (ns // 5, 1.008), (2 * ns // 5, 2.5)])
     assert hops["world state -> RL plan"]["median_ms"] == pytest.approx(2.0)
     assert hops["world state -> ST plan"]["median_ms"] == pytest.approx(3.0)
     assert hops["last plan -> command"]["median_ms"] == pytest.approx(2.0)
@@ -105,15 +105,43 @@ def test_every_checkout_runs_in_every_round_in_a_rotated_order_and_each_baseline
     assert "| combined | rev-older |" in page and "| st | rev-old |" in page
 
 
+def test_an_episode_start_is_not_a_tick_round_trip():
+    # /clock advances a tick (0.2 s) within an episode and two across the end of one (the bridge's clock_offset); the
+    # results are stamped one tick after their episode's last tick; 18 -> 22: a message the observer missed
+    ns = 10 ** 8
+    values = [0, 2, 4, 8, 10, 14, 16, 18, 22, 24]
+    arrivals = [0.0, 0.004, 0.008, 0.020, 0.024, 0.040, 0.045, 0.050, 0.060, 0.063]
+    clock = [(v * ns, a) for v, a in zip(values, arrivals)]
+    ticks, starts, missed = bench_speed.split_clock_periods(clock, [12 * ns, 6 * ns])
+    assert ticks == pytest.approx([0.004, 0.004, 0.004, 0.005, 0.005, 0.003])
+    assert starts == pytest.approx([0.012, 0.016])
+    assert missed == 1
+    # without the results every longer advance is a gap, none a start
+    assert bench_speed.split_clock_periods(clock, [])[1:] == ([], 1 + 1 + 1)
+    assert bench_speed.split_clock_periods([(0, 0.0)], []) == ([], [], 0)
+    # the last command of an episode is followed by the next episode's start, not by a next tick
+    seen = {("ws", 4 * ns): 0.008, ("rl", 4 * ns): 0.009, ("st", 4 * ns): 0.010, ("cmd", 4 * ns): 0.011,
+            ("ws", 2 * ns): 0.004, ("rl", 2 * ns): 0.005, ("st", 2 * ns): 0.006, ("cmd", 2 * ns): 0.007}
+    hops = bench_speed._hops(seen, [(v * ns, a) for v, a in zip(values, arrivals)])
+    assert hops["command -> next tick"]["n"] == 1
+    assert hops["command -> next tick"]["median_ms"] == pytest.approx(1.0)
+    assert hops["world state -> RL plan"]["n"] == 2
+
+
 def test_the_page_lists_every_graph_run_by_the_loops_priority():
     def run(priority, hogs, median, p99):
         return {"episodes": 3, "hogs": hogs, "loop_priority": priority, "graph_summary": "fallback / rejected "
-                "commands: 0 / 0", "tick_round_trip": {"n": 300, "median_ms": median, "p99_ms": p99}}
+                "commands: 0 / 0", "tick_round_trip": {"n": 300, "median_ms": median, "p99_ms": p99, "max_ms": 20.0},
+                "episode_starts": {"n": 2, "median_ms": 11.0, "p99_ms": 12.0, "max_ms": 12.5},
+                "every_clock_period": {"n": 302, "median_ms": median, "p99_ms": p99 + 1, "max_ms": 20.0}}
     res = {"command": "merge_bench_speed", "date": "d", "code_revision": "r", "first_seed": 1,
            "machine": {"cpus": 2, "load_avg_1min": 0.5}, "graph": run("normal", 0, 4.0, 9.0),
            "graph_priorities": [run("fifo:10", 0, 3.5, 8.5)],
            "graph_hogs": [run("normal", 2, 13.1, 26.3), run("fifo:10", 2, 5.3, 10.9)]}
     page = bench_speed.markdown(res)
     rows = [ln for ln in page.splitlines() if ln.startswith("| normal") or ln.startswith("| fifo")]
-    assert rows == ["| normal | 0 | 3 | 300 | 4.00 | 9.00 | 0 / 0 |", "| fifo:10 | 0 | 3 | 300 | 3.50 | 8.50 | 0 / 0 |",
-                    "| normal | 2 | 3 | 300 | 13.10 | 26.30 | 0 / 0 |", "| fifo:10 | 2 | 3 | 300 | 5.30 | 10.90 | 0 / 0 |"]
+    rest = "20.00 | 11.00 / 12.50"
+    assert rows == [f"| normal | 0 | 3 | 300 | 4.00 | 9.00 | {rest} | 10.00 | 0 / 0 |",
+                    f"| fifo:10 | 0 | 3 | 300 | 3.50 | 8.50 | {rest} | 9.50 | 0 / 0 |",
+                    f"| normal | 2 | 3 | 300 | 13.10 | 26.30 | {rest} | 27.30 | 0 / 0 |",
+                    f"| fifo:10 | 2 | 3 | 300 | 5.30 | 10.90 | {rest} | 11.90 | 0 / 0 |"]

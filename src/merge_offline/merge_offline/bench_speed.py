@@ -38,7 +38,8 @@ FIRST_SEED = VALIDATION.start + 2000
 
 def pct(x) -> dict:
     x = np.asarray(x, dtype=float) * 1e3
-    return {"median_ms": float(np.median(x)), "p99_ms": float(np.percentile(x, 99)), "n": int(x.size)}
+    return {"median_ms": float(np.median(x)), "p99_ms": float(np.percentile(x, 99)), "max_ms": float(x.max()),
+            "n": int(x.size)}
 
 
 # ------------------------------------------------------------------------------------------- stages, in-process
@@ -259,7 +260,7 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
-    from merge_interfaces.msg import JerkCommand, SpeedProfile, WorldState
+    from merge_interfaces.msg import EpisodeResult, JerkCommand, SpeedProfile, WorldState
     from merge_world import topics
     from merge_world.ros_io import claim_domain_id
     env = dict(os.environ, ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID") or str(claim_domain_id()))
@@ -274,12 +275,17 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
     if priority.startswith("fifo:"):
         apply_priority(priority)
     hog_procs = []
-    clock: list[float] = []
+    clock: list[tuple[int, float]] = []   # (the /clock value in ns, its arrival)
+    ended: list[int] = []                  # each EpisodeResult's stamp (ns): where an episode ended
     seen: dict[tuple[str, int], float] = {}
     rclpy.init(args=[])
     try:
         node = rclpy.create_node("bench_speed_observer")
-        node.create_subscription(Clock, topics.CLOCK_TOPIC, lambda m: clock.append(time.perf_counter()),
+        node.create_subscription(Clock, topics.CLOCK_TOPIC,
+                                 lambda m: clock.append((m.clock.sec * 10 ** 9 + m.clock.nanosec, time.perf_counter())),
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        node.create_subscription(EpisodeResult, topics.RESULT_TOPIC,
+                                 lambda m: ended.append(m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec),
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         if hops:
             best_effort = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -308,16 +314,45 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
     if proc.returncode != 0:
         raise SystemExit(f"merge_bench_speed: the graph run failed (exit {proc.returncode}):\n{log[-2000:]}")
     summary = [ln.strip() for ln in log.splitlines() if "fallback / rejected" in ln]
-    out = {"episodes": episodes, "hogs": hogs, "loop_priority": priority, "tick_round_trip": pct(np.diff(clock)),
+    ticks, starts, missed = split_clock_periods(clock, ended)
+    out = {"episodes": episodes, "hogs": hogs, "loop_priority": priority, "tick_round_trip": pct(ticks),
+           "episode_starts": pct(starts) if starts else None, "every_clock_period": pct(np.diff([a for _, a in clock])),
+           "clock_messages_missed": missed,
            "graph_summary": summary[-1] if summary else "", "fallbacks": _fallbacks(summary[-1] if summary else "")}
     if hops:
         out["hops"] = _hops(seen, clock)
     return out
 
 
+def split_clock_periods(clock: list[tuple[int, float]], ended: list[int]) -> tuple[list[float], list[float], int]:
+    """The periods (s) between consecutive /clock messages, given as (clock value in ns, arrival time), and the
+    stamps (ns) of the episodes' results: the tick round trips, where the clock advanced by one tick; the episode
+    starts, where it advanced past an episode's end (the period holds that episode's end and the simulation's
+    reset, not a tick of the loop: the bridge's clock runs on across episodes, one tick left out between them,
+    sumo_bridge.node's clock_offset); and how many ticks' messages the observer missed (a longer advance with no
+    episode end in it: those periods are neither).
+
+    The clock's tick is its most common advance."""
+    if len(clock) < 2:
+        return [], [], 0
+    values = np.array([v for v, _ in clock], dtype=np.int64)
+    period = np.diff(np.array([a for _, a in clock]))
+    advance = np.diff(values)
+    tick = np.median(advance)
+    # an episode ended between two messages when a result's stamp (one tick after its last tick's) lies between
+    ends = np.sort(np.asarray(ended, dtype=np.int64))
+    ended_inside = np.searchsorted(ends, values[1:], side="left") > np.searchsorted(ends, values[:-1], side="right")
+    one_tick = np.abs(advance - tick) < 0.5 * tick
+    start = ~one_tick & ended_inside
+    missed = int(np.round(advance[~one_tick & ~ended_inside] / tick).sum() - np.count_nonzero(~one_tick & ~ended_inside))
+    return period[one_tick].tolist(), period[start].tolist(), missed
+
+
 def _tick_line(g: dict) -> str:
-    t = g["tick_round_trip"]
-    return f"median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms over {t['n']} ticks; {g['graph_summary']}"
+    t, e = g["tick_round_trip"], g.get("episode_starts")
+    starts = f"; {e['n']} episode starts median {e['median_ms']:.2f} ms, max {e['max_ms']:.2f} ms" if e else ""
+    return (f"median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms, max {t['max_ms']:.2f} ms over {t['n']} "
+            f"ticks{starts}; {g['graph_summary']}")
 
 
 def _fallbacks(summary: str) -> int | None:
@@ -327,17 +362,20 @@ def _fallbacks(summary: str) -> int | None:
         return None
 
 
-def _hops(seen: dict, clock: list[float]) -> dict:
-    """Per tick (keyed by the world state's stamp): the hop durations between the observer's arrival times."""
+def _hops(seen: dict, clock: list[tuple[int, float]]) -> dict:
+    """Per tick (keyed by the world state's stamp): the hop durations between the observer's arrival times; the
+    last hop only to a next tick of the same episode (split_clock_periods), not to the next episode's start."""
     by_key = collections.defaultdict(dict)
     for (key, stamp), t in seen.items():
         by_key[stamp][key] = t
-    clocks = np.asarray(clock)
+    values = np.array([v for v, _ in clock], dtype=np.int64)
+    arrivals = np.array([a for _, a in clock])
+    tick = np.median(np.diff(values)) if values.size > 1 else 0
     series = {h: [] for h in HOPS}
     for stamp, a in by_key.items():
         if not all(k in a for k in ("ws", "st", "rl", "cmd")):
             continue
-        nxt = clocks[clocks > a["cmd"]]
+        nxt = arrivals[(arrivals > a["cmd"]) & (values > stamp) & (values < stamp + 1.5 * tick)]
         series["world state -> RL plan"].append(a["rl"] - a["ws"])
         series["world state -> ST plan"].append(a["st"] - a["ws"])
         series["last plan -> command"].append(a["cmd"] - max(a["st"], a["rl"]))   # the supervisor's own part
@@ -412,9 +450,10 @@ def markdown(res: dict) -> str:
     if "graph" in res:
         g = res["graph"]
         lines += ["## The node graph", "",
-                  f"Tick round trip (consecutive /clock messages, combined agent, {g['episodes']} episodes): median "
-                  f"{g['tick_round_trip']['median_ms']:.2f} ms, p99 {g['tick_round_trip']['p99_ms']:.2f} ms over "
-                  f"{g['tick_round_trip']['n']} ticks; {g['graph_summary']}.", ""]
+                  f"Tick round trip (consecutive /clock messages of an episode, combined agent, {g['episodes']} "
+                  f"episodes): {_tick_line(g)}. An episode's start (the period from its predecessor's last tick to "
+                  "its first: the episode's end, the simulation's reset) is not a tick of the loop and is counted "
+                  "apart.", ""]
         if "graph_hops" in res:
             lines += ["Hops, from an observer subscribed to every topic (a run of its own: the observer's "
                       "callbacks cost CPU beside the graph):", "", "| hop | median (ms) | p99 (ms) |", "|---|---|---|"]
@@ -425,13 +464,18 @@ def markdown(res: dict) -> str:
     if runs:
         lines += [] if "graph" in res else ["## The node graph", ""]
         lines += ["Every graph run of this page, by the CPU priority of the loop's nodes (merge_run --loop-priority; "
-                  "the observer takes fifo too when the loop does, so that its own wait for a CPU is not counted):",
+                  "the observer takes fifo too when the loop does, so that its own wait for a CPU is not counted). "
+                  "The last column is what this page called the tick round trip until 2026-12-25: every period "
+                  "between /clock messages, the episode starts included:",
                   "", "| the loop's priority | busy processes beside it | episodes | ticks | median (ms) | p99 (ms) | "
-                  "fallback / rejected |", "|---|---|---|---|---|---|---|"]
+                  "max (ms) | episode starts: median / max (ms) | every /clock period: p99 (ms) | "
+                  "fallback / rejected |", "|---|---|---|---|---|---|---|---|---|---|"]
         for g in runs:
-            t = g["tick_round_trip"]
+            t, e, every = g["tick_round_trip"], g.get("episode_starts"), g.get("every_clock_period")
             lines.append(f"| {g.get('loop_priority', 'normal')} | {g['hogs']} | {g['episodes']} | {t['n']} | "
-                         f"{t['median_ms']:.2f} | {t['p99_ms']:.2f} | "
+                         f"{t['median_ms']:.2f} | {t['p99_ms']:.2f} | {t['max_ms']:.2f} | "
+                         + (f"{e['median_ms']:.2f} / {e['max_ms']:.2f}" if e else "-") + " | "
+                         + (f"{every['p99_ms']:.2f}" if every else "-") + " | "
                          f"{g['graph_summary'].rpartition(':')[2].strip()} |")
         lines.append("")
     return "\n".join(lines)
