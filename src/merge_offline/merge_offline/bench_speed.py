@@ -10,8 +10,9 @@
   of the ST and combined agents, measured in each checkout's environment and this one's in every one of ``--rounds``
   rounds (the order rotated) on the same seeds and weights; each baseline's ratio of the medians is printed (this
   machine's speed drifts between minutes, so only ratios measured side by side mean anything).
-- --graph: the node graph's tick round trip (median, p99) and its hops, from an observer's arrival times
-  (world state -> ST plan / RL plan -> command -> next tick); --hogs N starts N busy processes beside a
+- --graph: the node graph's tick round trip (median, p99, max: the periods between the /clock messages of an
+  episode; the episodes' starts, where the simulation resets, apart) and its hops, from an observer's arrival
+  times (world state -> ST plan / RL plan -> command -> next tick); --hogs N starts N busy processes beside a
   graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
 
 Seeds: the validation range (merge_world.seeds), heavy traffic, the shipped heavy policy.
