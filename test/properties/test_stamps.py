@@ -2,6 +2,7 @@
 behind. The bridge stamps /clock and the world state with a sum of 0.2 s ticks, which lands just below whole
 seconds."""
 import math
+from fractions import Fraction
 
 from hypothesis import given, strategies as st
 
@@ -29,7 +30,8 @@ def test_a_sum_of_ticks_just_below_a_whole_second_is_stamped_at_it():
 def test_a_stamp_is_the_nearest_nanosecond(t):
     s = to_time(t)
     assert 0 <= s.nanosec < 10 ** 9
-    assert abs(ns(s) - t * 1e9) <= 0.5 + 1e-6 * max(1.0, t)   # float rounding of t * 1e9 itself
+    exact = Fraction(t) * 10 ** 9          # t's own value, in exact arithmetic
+    assert abs(ns(s) - exact) <= Fraction(1, 2) + Fraction(t) * Fraction(1, 2 ** 52) * 10 ** 9   # t * 1e9's rounding
     assert abs(from_time(s) - t) <= 1e-9 + 1e-15 * t
 
 

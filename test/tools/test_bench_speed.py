@@ -50,7 +50,7 @@ def test_hops_are_taken_per_tick_from_the_arrival_times():
     ns = 10 ** 9
     seen = {("ws", 0): 1.000, ("rl", 0): 1.002, ("st", 0): 1.003, ("cmd", 0): 1.005,
             ("ws", ns // 5): 2.000, ("rl", ns // 5): 2.001}          # an incomplete tick is left out
-    hops = bench_speed._hops(seen, [(-ns // 5, 0.5), (ns // 5, 1.008), (2 * ns // 5, 2.5)])
+    hops = bench_speed._hops(seen, [(0, 0.5), (ns // 5, 1.008), (2 * ns // 5, 2.5)])
     assert hops["world state -> RL plan"]["median_ms"] == pytest.approx(2.0)
     assert hops["world state -> ST plan"]["median_ms"] == pytest.approx(3.0)
     assert hops["last plan -> command"]["median_ms"] == pytest.approx(2.0)
@@ -107,17 +107,18 @@ def test_every_checkout_runs_in_every_round_in_a_rotated_order_and_each_baseline
 
 def test_an_episode_start_is_not_a_tick_round_trip():
     # /clock advances a tick (0.2 s) within an episode and two across the end of one (the bridge's clock_offset); the
-    # results are stamped one tick after their episode's last tick; 18 -> 22: a message the observer missed
+    # results are stamped at the tick between; 18 -> 22: a message the observer missed; 28 -> 34: an end and a missed
+    # message; 34 -> 32: a clock that ran back
     ns = 10 ** 8
-    values = [0, 2, 4, 8, 10, 14, 16, 18, 22, 24]
-    arrivals = [0.0, 0.004, 0.008, 0.020, 0.024, 0.040, 0.045, 0.050, 0.060, 0.063]
+    values = [0, 2, 4, 8, 10, 14, 16, 18, 22, 24, 26, 28, 34, 32, 34]
+    arrivals = [0.0, 0.004, 0.008, 0.020, 0.024, 0.040, 0.045, 0.050, 0.060, 0.063, 0.067, 0.070, 0.090, 0.100, 0.104]
     clock = [(v * ns, a) for v, a in zip(values, arrivals)]
-    ticks, starts, missed = bench_speed.split_clock_periods(clock, [12 * ns, 6 * ns])
-    assert ticks == pytest.approx([0.004, 0.004, 0.004, 0.005, 0.005, 0.003])
+    ticks, starts, left_out = bench_speed.split_clock_periods(clock, [12 * ns, 6 * ns, 30 * ns])
+    assert ticks == pytest.approx([0.004, 0.004, 0.004, 0.005, 0.005, 0.003, 0.004, 0.003, 0.004])
     assert starts == pytest.approx([0.012, 0.016])
-    assert missed == 1
-    # without the results every longer advance is a gap, none a start
-    assert bench_speed.split_clock_periods(clock, [])[1:] == ([], 1 + 1 + 1)
+    assert left_out == 3
+    # without the results no period is a start
+    assert bench_speed.split_clock_periods(clock, [])[1:] == ([], 5)
     assert bench_speed.split_clock_periods([(0, 0.0)], []) == ([], [], 0)
     # the last command of an episode is followed by the next episode's start, not by a next tick
     seen = {("ws", 4 * ns): 0.008, ("rl", 4 * ns): 0.009, ("st", 4 * ns): 0.010, ("cmd", 4 * ns): 0.011,

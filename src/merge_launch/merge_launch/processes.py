@@ -87,7 +87,8 @@ def priority_refused(priority: str) -> str | None:
     if r.returncode == 0:
         return None
     last = (r.stderr.strip().splitlines() or ["?"])[-1]
-    need = (f"CAP_SYS_NICE or `ulimit -r` >= {priority[5:]} (limits.conf rtprio)" if priority.startswith("fifo:")
+    need = (f"CAP_SYS_NICE or `ulimit -r` >= {priority[5:]} (limits.conf rtprio), and in a container real-time time "
+            f"for its cgroup (cpu.rt_runtime_us)" if priority.startswith("fifo:")
             else "CAP_SYS_NICE or `ulimit -e` (limits.conf nice)")
     return f"{priority} is not permitted to this user here ({last}); it needs {need}"
 
@@ -138,9 +139,10 @@ class Processes:
             try:
                 self.procs[name] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
                                                     preexec_fn=priority_preexec(priority))
-            except subprocess.SubprocessError as exc:   # the priority refused in the child (priority_refused)
-                raise ConfigError(f"node {name} could not be started at CPU priority {priority}: {exc} "
-                                  f"({priority_refused(priority) or 'the priority was refused'})") from None
+            except subprocess.SubprocessError as exc:   # the child's set-up failed: the priority, if it was that
+                why = priority_refused(priority)
+                raise ConfigError(f"node {name} could not be started"
+                                  + (f" at CPU priority {priority}: {why}" if why else f": {exc}")) from None
         self.commands.setdefault(name, cmd)
         self.priorities.setdefault(name, priority)
         self.stopped.discard(name)

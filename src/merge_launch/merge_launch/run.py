@@ -78,7 +78,8 @@ def parse_args(argv=None) -> argparse.Namespace:
                     help="CPU priority of the bridge and the agent's nodes, the lockstep loop (kept when a fault "
                          "restarts one): normal (default: as the launcher), nice:N (relative to the launcher's), or "
                          "fifo:N (SCHED_FIFO at N in 1..99, the real-time class: no normal process on the machine "
-                         "delays a tick; needs CAP_SYS_NICE or `ulimit -r` >= N, checked before the graph starts). "
+                         "competes with the loop's nodes for the CPU, their start-up included; needs CAP_SYS_NICE or "
+                         "`ulimit -r` >= N, checked before the graph starts). "
                          "A recorder inside a loop node (--record-in) shares its priority; the recorder in its own "
                          "process, relays and the live view stay at theirs")
     ap.add_argument("--record-in", default="auto", metavar="auto|process|NODE",

@@ -280,6 +280,7 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
     ended: list[int] = []                  # each EpisodeResult's stamp (ns): where an episode ended
     seen: dict[tuple[str, int], float] = {}
     rclpy.init(args=[])
+    node = None
     try:
         node = rclpy.create_node("bench_speed_observer")
         node.create_subscription(Clock, topics.CLOCK_TOPIC,
@@ -310,15 +311,17 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
         for h in hog_procs:
             h.kill()
             h.wait()
+        if node is not None:   # its DDS participant, readers of the graph's topics, gone before the next run's graph
+            node.destroy_node()
         rclpy.try_shutdown()
         os.sched_setscheduler(0, *own)
     if proc.returncode != 0:
         raise SystemExit(f"merge_bench_speed: the graph run failed (exit {proc.returncode}):\n{log[-2000:]}")
     summary = [ln.strip() for ln in log.splitlines() if "fallback / rejected" in ln]
-    ticks, starts, missed = split_clock_periods(clock, ended)
+    ticks, starts, left_out = split_clock_periods(clock, ended)
     out = {"episodes": episodes, "hogs": hogs, "loop_priority": priority, "tick_round_trip": pct(ticks),
            "episode_starts": pct(starts) if starts else None, "every_clock_period": pct(np.diff([a for _, a in clock])),
-           "clock_messages_missed": missed,
+           "clock_periods_left_out": left_out,
            "graph_summary": summary[-1] if summary else "", "fallbacks": _fallbacks(summary[-1] if summary else "")}
     if hops:
         out["hops"] = _hops(seen, clock)
@@ -327,31 +330,31 @@ def graph_run(model_dir, episodes: int, hops: bool, hogs: int = 0, priority: str
 
 def split_clock_periods(clock: list[tuple[int, float]], ended: list[int]) -> tuple[list[float], list[float], int]:
     """The periods (s) between consecutive /clock messages, given as (clock value in ns, arrival time), and the
-    stamps (ns) of the episodes' results: the tick round trips, where the clock advanced by one tick; the episode
-    starts, where it advanced past an episode's end (the period holds that episode's end and the simulation's
-    reset, not a tick of the loop: the bridge's clock runs on across episodes, one tick left out between them,
-    sumo_bridge.node's clock_offset); and how many ticks' messages the observer missed (a longer advance with no
-    episode end in it: those periods are neither).
+    stamps (ns) of the episodes' results, as (tick round trips, episode starts, how many periods are neither).
 
-    The clock's tick is its most common advance."""
+    A tick round trip: the clock advanced by one tick (the median advance). An episode start: it advanced by two,
+    with an episode's result stamped between (the bridge's clock runs on across episodes with one tick left out,
+    where the result is stamped: sumo_bridge.node's clock_offset); that period holds the episode's end and the
+    simulation's reset, not a tick of the loop. Any other advance (a message the observer missed, a clock that ran
+    back) is left out of both and counted."""
     if len(clock) < 2:
         return [], [], 0
     values = np.array([v for v, _ in clock], dtype=np.int64)
     period = np.diff(np.array([a for _, a in clock]))
     advance = np.diff(values)
-    tick = np.median(advance)
-    # an episode ended between two messages when a result's stamp (one tick after its last tick's) lies between
+    ticks = np.rint(advance / np.median(advance))
     ends = np.sort(np.asarray(ended, dtype=np.int64))
     ended_inside = np.searchsorted(ends, values[1:], side="left") > np.searchsorted(ends, values[:-1], side="right")
-    one_tick = np.abs(advance - tick) < 0.5 * tick
-    start = ~one_tick & ended_inside
-    missed = int(np.round(advance[~one_tick & ~ended_inside] / tick).sum() - np.count_nonzero(~one_tick & ~ended_inside))
-    return period[one_tick].tolist(), period[start].tolist(), missed
+    one_tick = (ticks == 1) & ~ended_inside
+    start = (ticks == 2) & ended_inside
+    return period[one_tick].tolist(), period[start].tolist(), int(np.count_nonzero(~one_tick & ~start))
 
 
 def _tick_line(g: dict) -> str:
     t, e = g["tick_round_trip"], g.get("episode_starts")
     starts = f"; {e['n']} episode starts median {e['median_ms']:.2f} ms, max {e['max_ms']:.2f} ms" if e else ""
+    if g.get("clock_periods_left_out"):
+        starts += f"; {g['clock_periods_left_out']} periods left out (/clock messages the observer missed)"
     return (f"median {t['median_ms']:.2f} ms, p99 {t['p99_ms']:.2f} ms, max {t['max_ms']:.2f} ms over {t['n']} "
             f"ticks{starts}; {g['graph_summary']}")
 
