@@ -68,6 +68,10 @@ def test_lockstep_episode_matches_in_process_run(ros, bridge):
     # ticks arrive in order, one state per tick
     ticks = [m.tick for m in client.states if m.episode_id == resp.episode_id]
     assert ticks == list(range(len(ticks)))
+    # stamped on one clock, a tick (0.2 s) apart to the nanosecond; the result at the tick after the last state
+    stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec for m in client.states
+              if m.episode_id == resp.episode_id] + [res.header.stamp.sec * 10 ** 9 + res.header.stamp.nanosec]
+    assert {b - a for a, b in zip(stamps, stamps[1:])} == {200_000_000}
     # the same seed and controller in one process give the same outcome, tick for tick
     sim = MergeSimulation()
     snap = sim.reset("medium", 11)
