@@ -132,6 +132,30 @@ def test_a_node_whose_shutdown_hangs_exits_after_its_grace_with_its_stacks_in_th
     assert "shutdown_that_hangs" in err and "Timeout" in err, err[-2000:]
 
 
+def test_a_shutdown_that_hangs_past_faulthandlers_watchdog_is_ended_by_the_kernel():
+    """The interpreter's finalization stops faulthandler's watchdog; a teardown that blocks after it (a
+    middleware's) is ended by SIGALRM, armed with the deadline (here: the watchdog cancelled, then a hang)."""
+    code = ("import faulthandler, os, signal, time\n"
+            "from merge_world.ros_io import BACKSTOP_S, stop_on_signals\n"
+            "flag = stop_on_signals(grace_s=1.0)\n"
+            "print('ready', flush=True)\n"
+            "while not flag['stop']:\n    time.sleep(0.05)\n"
+            "faulthandler.cancel_dump_traceback_later()\n"
+            "time.sleep(120)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
+        proc.send_signal(signal.SIGTERM)
+        t0 = time.monotonic()
+        proc.communicate(timeout=30)
+        waited = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGALRM, proc.returncode
+    assert 2.5 <= waited < 20, waited    # 1 s of grace + 2 s of backstop, not the 120 s sleep
+
+
 def test_another_handled_signal_neither_stops_a_node_nor_arms_its_deadline():
     """An integrator's own handler (here for SIGHUP) runs; the node goes on (the deadline is for SIGINT/SIGTERM)."""
     code = ("import os, signal, time\n"

@@ -397,6 +397,7 @@ def make_executor():
 
 
 SHUTDOWN_GRACE_S = 4.0   # below the launcher's 5 s before SIGKILL (merge_launch.processes), so the stacks get written
+BACKSTOP_S = 2           # after the grace: the kernel ends a process that even faulthandler's deadline did not
 _STOP_FLAG: dict | None = None   # one installation per process
 
 
@@ -406,7 +407,9 @@ def stop_on_signals(grace_s: float = SHUTDOWN_GRACE_S) -> dict:
     cleanly. Pair with rclpy.init(signal_handler_options=SignalHandlerOptions.NO). Installed once per process.
 
     The shutdown is bounded: ``grace_s`` after the first SIGINT/SIGTERM, a process that has not ended writes every
-    thread's stack to stderr (its log) and exits with status 1. A node whose launcher died by kill -9 gets SIGTERM
+    thread's stack to stderr (its log) and exits with status 1; BACKSTOP_S later, should it still run (faulthandler's
+    watchdog stops when the interpreter finalizes, where a middleware's teardown can block), the kernel ends it
+    with SIGALRM. A node whose launcher died by kill -9 gets SIGTERM
     from the kernel and nothing else, so nobody would kill it later. The deadline is armed from a thread woken by the
     signal's C-level handler (signal.set_wakeup_fd), so it holds while the main thread waits in C code that has
     released the interpreter lock (an executor's wait, a blocked lock) and never gets back to run the Python-level
@@ -426,6 +429,9 @@ def stop_on_signals(grace_s: float = SHUTDOWN_GRACE_S) -> dict:
         if not armed.is_set():
             armed.set()
             faulthandler.dump_traceback_later(grace_s, exit=True)
+            # and the kernel's own deadline, SIGALRM's default action: faulthandler's watchdog ends with the
+            # interpreter's finalization, in which a middleware's teardown can still block
+            signal.alarm(math.ceil(grace_s) + BACKSTOP_S)
 
     def on_signal(signum, frame) -> None:
         stop()
