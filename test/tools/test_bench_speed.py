@@ -77,7 +77,11 @@ def test_a_short_run_splits_the_combined_tick_into_stages_that_add_up(tmp_path):
 
 
 @pytest.mark.parametrize("args, message", [(["--episodes", "0"], "--episodes must be >= 1"),
-                                           (["--baseline", "/nonexistent"], "not a built checkout")])
+                                           (["--baseline", "/nonexistent"], "not a built checkout"),
+                                           (["--variant", "qp_polish"], "'qp_polish' is not NAME:=VALUE"),
+                                           (["--variant", "qp_polsh:=false"], "unknown key(s) qp_polsh"),
+                                           (["--variant", "ds:=-0.1"], "'ds' must be > 0"),
+                                           (["--variant", "limits:=1"], "limits")])
 def test_usage_errors_name_the_argument(args, message):
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), *args], capture_output=True,
                        text=True, timeout=120)
@@ -89,7 +93,8 @@ def test_every_checkout_runs_in_every_round_in_a_rotated_order_and_each_baseline
     speed = {"old": 2.0, "older": 1.0, "here": 4.0}
     calls = []
 
-    def fake(tree, agents, episodes, model_dir):
+    def fake(tree, agents, episodes, model_dir, overrides=None):
+        assert overrides is None
         calls.append(tree.name)
         return {a: {"episodes_per_s": speed[tree.name] * (1 + len(calls) / 100), "ticks": 1} for a in agents}
     monkeypatch.setattr(bs, "episodes_per_s_in", fake)
@@ -146,3 +151,48 @@ def test_the_page_lists_every_graph_run_by_the_loops_priority():
                     f"| fifo:10 | 0 | 3 | 300 | 3.50 | 8.50 | {rest} | 9.50 | 0 / 0 |",
                     f"| normal | 2 | 3 | 300 | 13.10 | 26.30 | {rest} | 27.30 | 0 / 0 |",
                     f"| fifo:10 | 2 | 3 | 300 | 5.30 | 10.90 | {rest} | 11.90 | 0 / 0 |"]
+
+
+def test_a_variant_is_this_checkout_with_those_planner_parameters_in_the_same_rounds(monkeypatch):
+    bs = bench_speed
+    label, overrides = bs.planner_variant("qp_polish:=false qp_eps_abs:=1e-5 qp_max_iter:=100")
+    assert overrides == {"qp_polish": False, "qp_eps_abs": 1e-5, "qp_max_iter": 100}
+    assert label == "qp_polish:=false qp_eps_abs:=1e-05 qp_max_iter:=100"
+    from merge_offline.agents import default_st_config
+    import dataclasses
+    installed, varied = default_st_config(), default_st_config(overrides)
+    assert {f.name for f in dataclasses.fields(installed)
+            if getattr(installed, f.name) != getattr(varied, f.name)} == set(overrides)
+    speed = {None: 4.0, "qp_polish=False": 5.0}
+    calls = []
+
+    def fake(tree, agents, episodes, model_dir, overrides=None):
+        key = None if overrides is None else ",".join(f"{k}={v}" for k, v in overrides.items())
+        calls.append((tree.name, key))
+        return {a: {"episodes_per_s": speed[key] if tree.name == "here" else 2.0, "ticks": 1} for a in agents}
+    monkeypatch.setattr(bs, "episodes_per_s_in", fake)
+    monkeypatch.setattr(bs, "_revision", lambda tree: "rev-" + tree.name)
+    out = bs.bench_side_by_side([Path("old")], Path("here"), 3, 2, None, [bs.planner_variant("qp_polish:=false")])
+    assert calls == [("old", None), ("here", None), ("here", "qp_polish=False"),
+                     ("here", None), ("here", "qp_polish=False"), ("old", None)]
+    (v,) = out["variants"]
+    assert v["variant"] == "qp_polish:=false" and v["overrides"] == {"qp_polish": False}
+    assert v["combined"]["ratio"] == pytest.approx(5.0 / 4.0) and v["st"]["ratio_per_round"] == [1.25, 1.25]
+    assert out["baselines"][0]["combined"]["ratio"] == pytest.approx(2.0)   # the baseline against the installed
+    page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
+                        "first_seed": 1, "side_by_side": out})
+    assert "| combined | `qp_polish:=false` | 4.00 | 5.00 | x1.25 | x1.25, x1.25 |" in page
+    assert "## Against earlier revisions" in page
+    out["baselines"] = []
+    page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
+                        "first_seed": 1, "side_by_side": out})
+    assert "## Against earlier revisions" not in page and "`qp_polish:=false`" in page
+
+
+@pytest.mark.slow   # an episode in a fresh process
+def test_a_variants_episodes_run_with_its_parameters():
+    # episodes_per_s_in refuses a result whose planner did not report the variant's parameters back
+    from merge_offline.agents import default_model_dir
+    _, overrides = bench_speed.planner_variant("qp_polish:=false")
+    res = bench_speed.episodes_per_s_in(ROOT, ("st",), 1, default_model_dir("heavy"), overrides)
+    assert set(res) == {"st"} and res["st"]["episodes_per_s"] > 0 and res["st"]["ticks"] > 0

@@ -135,13 +135,14 @@ def default_model_dir(trained_on: str):
     return share_file("ddpg_policy", "models/" + trained_on)
 
 
-def default_st_config():
+def default_st_config(overrides=None):
     """The ST planner as the graph runs it: the st_planner node's installed parameter file, with the shared vehicle
-    model's limits and f-hat."""
+    model's limits and f-hat; ``overrides`` (planner keys -> values) replace the file's values, checked like them."""
     from st_planner.node import NODE_KEYS
     from st_planner.config import STPlannerConfig
     params = _installed_params("st_planner")
-    return STPlannerConfig.from_dict({k: v for k, v in params.items() if k not in NODE_KEYS}, load_vehicle_model())
+    return STPlannerConfig.from_dict({**{k: v for k, v in params.items() if k not in NODE_KEYS}, **(overrides or {})},
+                                     load_vehicle_model())
 
 
 def default_supervisor_config():

@@ -14,6 +14,10 @@
   episode; the episodes' starts, where the simulation resets, apart) and its hops, from an observer's arrival
   times (world state -> ST plan / RL plan -> command -> next tick); --hogs N starts N busy processes beside a
   graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
+- --variant "NAME:=VALUE ..." (repeatable): this checkout with those st_planner parameters in place of the installed
+  ones (qp_polish:=false, ds:=0.1), measured in the same rounds as the checkouts, its ratios against this revision as
+  installed. A variant plans differently: it prices a deliberate plan change (docs/qp_tradeoff.md has the episodes'
+  side of one), it is not a revision's speed-up.
 
 Seeds: the validation range (merge_world.seeds), heavy traffic, the shipped heavy policy.
 """
@@ -32,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from merge_launch.processes import apply_priority, die_with_launcher, priority_arg, priority_refused
+from merge_world.config import ConfigError, parse_yaml
 from merge_world.seeds import VALIDATION
 
 FIRST_SEED = VALIDATION.start + 2000
@@ -190,10 +195,15 @@ except ImportError:   # a revision before 2026-12-17 (fbcb6cf), whose agents liv
 from sumo_bridge.episodes import run_episode
 from sumo_bridge.simulation import MergeSimulation
 agents, n, first, model = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
+options, out = {}, {}
+if len(sys.argv) > 5:   # a variant: st_planner parameters in place of the installed ones
+    from merge_offline.agents import default_st_config
+    overrides = json.loads(sys.argv[5])
+    options["st_config"] = config = default_st_config(overrides)
+    out["planner_parameters"] = {k: getattr(config, k) for k in overrides}
 sim = MergeSimulation()
-out = {}
 for name in agents:
-    agent = make_agent(name, model_dir=model)
+    agent = make_agent(name, model_dir=model, **options)
     run_episode(sim, agent, "heavy", first - 1)
     t = time.perf_counter()
     ticks = sum(run_episode(sim, agent, "heavy", first + i)["ticks"] for i in range(n))
@@ -202,10 +212,32 @@ print("RESULT " + json.dumps(out))
 """
 
 
-def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir) -> dict:
-    """Episodes/s of ``agents`` measured in a fresh process in ``checkout``'s environment (its scripts/env.sh)."""
+def planner_variant(text: str) -> tuple[str, dict]:
+    """--variant's value, "NAME:=VALUE ..." (st_planner parameters, the values YAML as in merge_run --param) ->
+    (its label, the overrides); a malformed item, an unknown key or a bad value raises ConfigError naming it."""
+    overrides = {}
+    for item in text.split():
+        name, sep, value = item.partition(":=")
+        if not sep or not name:
+            raise ConfigError(f"variant {text!r}: {item!r} is not NAME:=VALUE")
+        overrides[name] = parse_yaml(value)
+    if not overrides:
+        raise ConfigError("variant: no NAME:=VALUE given")
+    from .agents import default_st_config
+    config = default_st_config(overrides)   # the planner config's own checks, before any episode runs
+    overrides = {k: getattr(config, k) for k in overrides}   # as the planner reads them (YAML's 1 for 1.0)
+    shared = [k for k, v in overrides.items() if not isinstance(v, (bool, int, float))]
+    if shared:   # limits, prediction, follower: the node takes them from the vehicle model, not its parameters
+        raise ConfigError(f"variant: {', '.join(shared)}: the shared vehicle model's, not a planner parameter")
+    return " ".join(f"{k}:={json.dumps(v)}" for k, v in overrides.items()), overrides
+
+
+def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir, overrides: dict | None = None) -> dict:
+    """Episodes/s of ``agents`` measured in a fresh process in ``checkout``'s environment (its scripts/env.sh), with
+    ``overrides`` in place of the installed st_planner parameters (this checkout's variants only)."""
+    variant = "" if overrides is None else " " + shlex.quote(json.dumps(overrides))
     cmd = (f"source {checkout / 'scripts' / 'env.sh'} && exec python -c \"$MERGE_BENCH_CODE\" "
-           f"{','.join(agents)} {episodes} {FIRST_SEED} {model_dir}")
+           f"{','.join(agents)} {episodes} {FIRST_SEED} {model_dir}{variant}")
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("AMENT_", "COLCON_", "PYTHONPATH", "VIRTUAL_ENV", "MERGE_CACHE_DIR"))}
     env["MERGE_BENCH_CODE"] = _EPISODES_PER_S
@@ -217,29 +249,40 @@ def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir) -> dict:
     if r.returncode != 0 or line is None:
         raise SystemExit(f"merge_bench_speed: the episodes run in {checkout} failed (exit {r.returncode}):\n"
                          + (r.stderr or r.stdout)[-2000:])
-    return json.loads(line[len("RESULT "):])
+    res = json.loads(line[len("RESULT "):])
+    if overrides is not None and res.pop("planner_parameters", None) != overrides:
+        raise SystemExit(f"merge_bench_speed: the variant's episodes in {checkout} did not run with {overrides}")
+    return res
 
 
-def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds: int, model_dir) -> dict:
-    """Episodes/s of the ST and combined agents in each baseline checkout and in this one, all measured in every
-    round, the order rotated from round to round; each baseline's ratios to this revision, median and per round."""
+def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds: int, model_dir,
+                       variants: list[tuple[str, dict]] = ()) -> dict:
+    """Episodes/s of the ST and combined agents in each baseline checkout, in this one and in this one with each
+    variant's planner parameters, all measured in every round, the order rotated from round to round; each
+    baseline's ratios to this revision, and this revision's with each variant, median and per round."""
     agents = ("st", "combined")
-    trees = [*baselines, here]
-    runs: list[dict[str, list[float]]] = [{a: [] for a in agents} for _ in trees]
+    measured = [*((tree, None) for tree in baselines), (here, None), *((here, ov) for _, ov in variants)]
+    runs: list[dict[str, list[float]]] = [{a: [] for a in agents} for _ in measured]
     for r in range(rounds):
-        for t in [*range(r % len(trees), len(trees)), *range(r % len(trees))]:
-            res = episodes_per_s_in(trees[t], agents, episodes, model_dir)
+        for t in [*range(r % len(measured), len(measured)), *range(r % len(measured))]:
+            tree, overrides = measured[t]
+            res = episodes_per_s_in(tree, agents, episodes, model_dir, overrides)
             for a in agents:
                 runs[t][a].append(res[a]["episodes_per_s"])
-    this = runs[-1]
-    out = {"rounds": rounds, "episodes": episodes, "this": this, "baselines": []}
-    for tree, base in zip(baselines, runs):
-        b = {"baseline_revision": _revision(tree), "runs": base}
+    this = runs[len(baselines)]
+
+    def ratios(slow: dict, fast: dict) -> dict:
+        out = {}
         for a in agents:
-            old, new = float(np.median(base[a])), float(np.median(this[a]))
-            b[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
-                    "ratio_per_round": [n / o for n, o in zip(this[a], base[a])]}
-        out["baselines"].append(b)
+            old, new = float(np.median(slow[a])), float(np.median(fast[a]))
+            out[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
+                      "ratio_per_round": [n / o for n, o in zip(fast[a], slow[a])]}
+        return out
+    out = {"rounds": rounds, "episodes": episodes, "this": this, "baselines": [], "variants": []}
+    for tree, base in zip(baselines, runs):
+        out["baselines"].append({"baseline_revision": _revision(tree), "runs": base, **ratios(base, this)})
+    for (label, overrides), var in zip(variants, runs[len(baselines) + 1:]):
+        out["variants"].append({"variant": label, "overrides": overrides, "runs": var, **ratios(this, var)})
     return out
 
 
@@ -439,18 +482,30 @@ def markdown(res: dict) -> str:
                      if kern >= half else "(less: the rest is glue code)."), ""]
     if "side_by_side" in res:
         sbs = res["side_by_side"]
-        revs = ", ".join(b["baseline_revision"] for b in sbs["baselines"])
-        lines += ["## Against earlier revisions", "",
-                  f"{sbs['episodes']} episodes an agent, {sbs['rounds']} rounds, in each of which every checkout "
-                  f"ran (the order rotated); this revision against {revs}:", "",
-                  "| agent | revision | earlier (episodes/s) | now | ratio | per round |", "|---|---|---|---|---|---|"]
-        for b in sbs["baselines"]:
-            for ag in ("st", "combined"):
-                r = b[ag]
-                lines.append(f"| {ag} | {b['baseline_revision']} | {r['baseline_episodes_per_s']:.2f} | "
-                             f"{r['episodes_per_s']:.2f} | x{r['ratio']:.2f} | "
-                             + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |")
-        lines.append("")
+        rounds = (f"{sbs['episodes']} episodes an agent, {sbs['rounds']} rounds, in each of which every checkout "
+                  "and variant ran (the order rotated)")
+
+        def rows(against: dict, label: str) -> list[str]:
+            return [f"| {ag} | {label} | {r['baseline_episodes_per_s']:.2f} | {r['episodes_per_s']:.2f} | "
+                    f"x{r['ratio']:.2f} | " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |"
+                    for ag in ("st", "combined") for r in [against[ag]]]
+        if sbs["baselines"]:
+            revs = ", ".join(b["baseline_revision"] for b in sbs["baselines"])
+            lines += ["## Against earlier revisions", "", f"{rounds}; this revision against {revs}:", "",
+                      "| agent | revision | earlier (episodes/s) | now | ratio | per round |", "|---|---|---|---|---|---|"]
+            for b in sbs["baselines"]:
+                lines += rows(b, b["baseline_revision"])
+            lines.append("")
+        if sbs.get("variants"):
+            lines += ["## This revision with other planner parameters", "",
+                      f"{rounds}; this revision with other st_planner parameters (`--variant`) against it as "
+                      "installed. A variant plans differently: this is the price side of a deliberate plan change "
+                      "(docs/qp_tradeoff.md has the episodes' side of the QP's), not a speed-up of the same plans:",
+                      "", "| agent | variant | installed (episodes/s) | variant | ratio | per round |",
+                      "|---|---|---|---|---|---|"]
+            for v in sbs["variants"]:
+                lines += rows(v, f"`{v['variant']}`")
+            lines.append("")
     if "graph" in res:
         g = res["graph"]
         lines += ["## The node graph", "",
@@ -500,6 +555,9 @@ def main(argv=None) -> int:
     ap.add_argument("--loop-priority", action="append", default=[], type=priority_arg("normal", "nice:N", "fifo:N"),
                     help="a CPU priority of the loop's nodes (merge_run --loop-priority, repeatable) to measure "
                          "beside normal: a graph run at it after the normal one, and a run with --hogs at each")
+    ap.add_argument("--variant", action="append", default=[], metavar='"NAME:=VALUE ..."',
+                    help="this checkout with these st_planner parameters, measured beside it (repeatable; needs "
+                         "--baseline or runs alone against this revision)")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--markdown", type=Path, help="the run as a page (docs/bench_speed.md)")
@@ -516,22 +574,29 @@ def main(argv=None) -> int:
     for b in a.baseline:
         if not (b / "install" / "setup.bash").is_file():
             ap.error(f"--baseline {b}: not a built checkout (run scripts/setup.sh in it)")
+    variants = []
+    for text in a.variant:
+        try:
+            variants.append(planner_variant(text))
+        except ConfigError as exc:
+            ap.error(f"--variant: {exc}")
     model_dir = default_model_dir("heavy")
     res: dict = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
                  "first_seed": FIRST_SEED, "traffic": "heavy"}
     if not a.no_stages:
         res["stages"] = bench_stages(model_dir, a.episodes)
         print_stages(res["stages"])
-    if a.baseline:
+    if a.baseline or variants:
         here = Path(__file__).resolve()
         here = next(p for p in here.parents if (p / "scripts" / "env.sh").is_file() and (p / "src").is_dir())
         res["side_by_side"] = sbs = bench_side_by_side([b.resolve() for b in a.baseline], here, a.episodes,
-                                                       a.rounds, model_dir)
-        for b in sbs["baselines"]:
+                                                       a.rounds, model_dir, variants)
+        for what, against in [*((f"this revision against {b['baseline_revision']}", b) for b in sbs["baselines"]),
+                              *((f"{v['variant']} against as installed", v) for v in sbs["variants"])]:
             for ag in ("st", "combined"):
-                r = b[ag]
-                print(f"{ag}: {r['episodes_per_s']:.2f} episodes/s against {r['baseline_episodes_per_s']:.2f} at "
-                      f"{b['baseline_revision']}: x{r['ratio']:.2f} (per round: "
+                r = against[ag]
+                print(f"{ag}, {what}: {r['episodes_per_s']:.2f} against {r['baseline_episodes_per_s']:.2f} "
+                      f"episodes/s, x{r['ratio']:.2f} (per round: "
                       + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
     priorities = ["normal", *(p for p in a.loop_priority if p != "normal")]
     if a.graph:
