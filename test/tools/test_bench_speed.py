@@ -179,10 +179,12 @@ def test_a_variant_is_this_checkout_with_those_planner_parameters_in_the_same_ro
     assert v["variant"] == "qp_polish:=false" and v["overrides"] == {"qp_polish": False}
     assert v["combined"]["ratio"] == pytest.approx(5.0 / 4.0) and v["st"]["ratio_per_round"] == [1.25, 1.25]
     assert out["baselines"][0]["combined"]["ratio"] == pytest.approx(2.0)   # the baseline against the installed
+    assert v["against_baselines"]["rev-old"]["st"]["ratio"] == pytest.approx(2.5)
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})
     assert "| combined | `qp_polish:=false` | 4.00 | 5.00 | x1.25 | x1.25, x1.25 |" in page
     assert "## Against earlier revisions" in page
+    assert "| st | `qp_polish:=false` | 2.00 | 5.00 | x2.50 | x2.50, x2.50 |" in page   # against rev-old
     out["baselines"] = []
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})

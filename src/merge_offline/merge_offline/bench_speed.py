@@ -282,7 +282,9 @@ def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds:
     for tree, base in zip(baselines, runs):
         out["baselines"].append({"baseline_revision": _revision(tree), "runs": base, **ratios(base, this)})
     for (label, overrides), var in zip(variants, runs[len(baselines) + 1:]):
-        out["variants"].append({"variant": label, "overrides": overrides, "runs": var, **ratios(this, var)})
+        out["variants"].append({"variant": label, "overrides": overrides, "runs": var, **ratios(this, var),
+                                "against_baselines": {b["baseline_revision"]: ratios(base, var)
+                                                      for b, base in zip(out["baselines"], runs)}})
     return out
 
 
@@ -506,6 +508,13 @@ def markdown(res: dict) -> str:
             for v in sbs["variants"]:
                 lines += rows(v, f"`{v['variant']}`")
             lines.append("")
+            for rev in sbs["variants"][0]["against_baselines"]:   # empty without --baseline
+                lines += [f"The same variants against {rev}, from the same rounds:", "",
+                          f"| agent | variant | {rev} (episodes/s) | variant | ratio | per round |",
+                          "|---|---|---|---|---|---|"]
+                for v in sbs["variants"]:
+                    lines += rows(v["against_baselines"][rev], f"`{v['variant']}`")
+                lines.append("")
     if "graph" in res:
         g = res["graph"]
         lines += ["## The node graph", "",
