@@ -68,3 +68,7 @@ def test_wildcard_sections_overrides_and_rclpy_keys_apply_as_rcl_applies_them(tm
     assert forwarded.plan(snap).jerk_command == pytest.approx(expected, abs=1e-12)
     with pytest.raises(ConfigError, match="NAME:=VALUE"):
         terminal_planner(terminal_planner_params=str(f), terminal_planner_overrides=["w5=20"])
+    with pytest.raises(ConfigError, match=r"terminal_planner_overrides: the value of 'w5:=\[1' is not YAML"):
+        terminal_planner(terminal_planner_params=str(f), terminal_planner_overrides=["w5:=[1"])
+    with pytest.raises(ConfigError, match="terminal_planner_overrides: 'w5' is given twice"):
+        terminal_planner(terminal_planner_params=str(f), terminal_planner_overrides=["w5:=1.0", "w5:=2.0"])

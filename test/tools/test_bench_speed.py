@@ -2,6 +2,7 @@
 benchmark's output, not in tests), its stage split on a short real run, and its usage errors."""
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -78,10 +79,10 @@ def test_a_short_run_splits_the_combined_tick_into_stages_that_add_up(tmp_path):
 
 @pytest.mark.parametrize("args, message", [(["--episodes", "0"], "--episodes must be >= 1"),
                                            (["--baseline", "/nonexistent"], "not a built checkout"),
-                                           (["--variant", "qp_polish"], "'qp_polish' is not NAME:=VALUE"),
+                                           (["--variant", "qp_polish"], "expected NAME:=VALUE, got 'qp_polish'"),
                                            (["--variant", "qp_polsh:=false"], "unknown key(s) qp_polsh"),
                                            (["--variant", "ds:=-0.1"], "'ds' must be > 0"),
-                                           (["--variant", "limits:=1"], "limits")])
+                                           (["--variant", "limits:=1"], "the shared vehicle model's")])
 def test_usage_errors_name_the_argument(args, message):
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "bench_speed.py"), *args], capture_output=True,
                        text=True, timeout=120)
@@ -154,41 +155,58 @@ def test_the_page_lists_every_graph_run_by_the_loops_priority():
 
 
 def test_a_variant_is_this_checkout_with_those_planner_parameters_in_the_same_rounds(monkeypatch):
+    import dataclasses
+    from merge_offline.agents import default_st_config
     bs = bench_speed
     label, overrides = bs.planner_variant("qp_polish:=false qp_eps_abs:=1e-5 qp_max_iter:=100")
     assert overrides == {"qp_polish": False, "qp_eps_abs": 1e-5, "qp_max_iter": 100}
     assert label == "qp_polish:=false qp_eps_abs:=1e-05 qp_max_iter:=100"
-    from merge_offline.agents import default_st_config
-    import dataclasses
     installed, varied = default_st_config(), default_st_config(overrides)
     assert {f.name for f in dataclasses.fields(installed)
             if getattr(installed, f.name) != getattr(varied, f.name)} == set(overrides)
-    speed = {None: 4.0, "qp_polish=False": 5.0}
+    # speeds that differ by checkout, variant and round (a round r runs at 1 + r/10 of the machine's speed)
+    speed = {("old", None): 1.0, ("older", None): 0.5, ("here", None): 2.0, ("here", "qp_polish"): 3.0,
+             ("here", "ds"): 4.0}
     calls = []
 
     def fake(tree, agents, episodes, model_dir, overrides=None):
-        key = None if overrides is None else ",".join(f"{k}={v}" for k, v in overrides.items())
-        calls.append((tree.name, key))
-        return {a: {"episodes_per_s": speed[key] if tree.name == "here" else 2.0, "ticks": 1} for a in agents}
+        key = (tree.name, None if overrides is None else next(iter(overrides)))
+        calls.append(key)
+        r = (len(calls) - 1) // len(speed)
+        return {a: {"episodes_per_s": speed[key] * (1 + r / 10) * (2 if a == "st" else 1), "ticks": 1}
+                for a in agents}
     monkeypatch.setattr(bs, "episodes_per_s_in", fake)
     monkeypatch.setattr(bs, "_revision", lambda tree: "rev-" + tree.name)
-    out = bs.bench_side_by_side([Path("old")], Path("here"), 3, 2, None, [bs.planner_variant("qp_polish:=false")])
-    assert calls == [("old", None), ("here", None), ("here", "qp_polish=False"),
-                     ("here", None), ("here", "qp_polish=False"), ("old", None)]
-    (v,) = out["variants"]
-    assert v["variant"] == "qp_polish:=false" and v["overrides"] == {"qp_polish": False}
-    assert v["combined"]["ratio"] == pytest.approx(5.0 / 4.0) and v["st"]["ratio_per_round"] == [1.25, 1.25]
-    assert out["baselines"][0]["combined"]["ratio"] == pytest.approx(2.0)   # the baseline against the installed
-    assert v["against_baselines"]["rev-old"]["st"]["ratio"] == pytest.approx(2.5)
+    variants = [bs.planner_variant("qp_polish:=false"), bs.planner_variant("ds:=0.1")]
+    out = bs.bench_side_by_side([Path("old"), Path("older")], Path("here"), 3, 3, None, variants)
+    order = [("old", None), ("older", None), ("here", None), ("here", "qp_polish"), ("here", "ds")]
+    assert calls == order + order[1:] + order[:1] + order[2:] + order[:2]
+    a, b = out["variants"]
+    assert (a["variant"], a["overrides"], b["variant"]) == ("qp_polish:=false", {"qp_polish": False}, "ds:=0.1")
+    assert a["combined"]["ratio"] == pytest.approx(1.5) and b["st"]["ratio"] == pytest.approx(2.0)
+    assert a["combined"]["ratio_per_round"] == pytest.approx([1.5, 1.5, 1.5])   # each round against its own
+    assert [x["baseline_revision"] for x in b["against_baselines"]] == ["rev-old", "rev-older"]
+    assert b["against_baselines"][1]["combined"]["ratio"] == pytest.approx(8.0)
+    assert out["baselines"][1]["combined"]["ratio"] == pytest.approx(4.0)       # this revision against rev-older
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})
-    assert "| combined | `qp_polish:=false` | 4.00 | 5.00 | x1.25 | x1.25, x1.25 |" in page
-    assert "## Against earlier revisions" in page
-    assert "| st | `qp_polish:=false` | 2.00 | 5.00 | x2.50 | x2.50, x2.50 |" in page   # against rev-old
-    out["baselines"] = []
+    assert "| combined | `qp_polish:=false` | 2.20 | 3.30 | x1.50 | x1.50, x1.50, x1.50 |" in page
+    assert "| combined | `ds:=0.1` | 0.55 | 4.40 | x8.00 | x8.00, x8.00, x8.00 |" in page   # against rev-older
+    assert "## Against earlier revisions" in page and "every checkout and variant ran" in page
+    out["baselines"], out["variants"] = [], [{**v, "against_baselines": []} for v in out["variants"]]
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})
-    assert "## Against earlier revisions" not in page and "`qp_polish:=false`" in page
+    assert "## Against earlier revisions" not in page and "`ds:=0.1`" in page and "against rev-" not in page
+
+
+@pytest.mark.parametrize("text, message", [("ds:=0.1 ds:=0.2", "'ds' is given twice"),
+                                           ("ds:=[1", "is not YAML"), ("d_c:=!!float", "is not YAML"),
+                                           ("qp_polish:=true", "the installed planner's value already"),
+                                           ("prediction:=1", "the shared vehicle model's"),
+                                           ("publish_command:=true", "the node's, not its planner's"), ("", "no NAME")])
+def test_a_variant_that_would_measure_something_else_is_refused(text, message):
+    with pytest.raises(bench_speed.ConfigError, match=re.escape(message)):
+        bench_speed.planner_variant(text)
 
 
 @pytest.mark.slow   # an episode in a fresh process
@@ -196,5 +214,6 @@ def test_a_variants_episodes_run_with_its_parameters():
     # episodes_per_s_in refuses a result whose planner did not report the variant's parameters back
     from merge_offline.agents import default_model_dir
     _, overrides = bench_speed.planner_variant("qp_polish:=false")
-    res = bench_speed.episodes_per_s_in(ROOT, ("st",), 1, default_model_dir("heavy"), overrides)
-    assert set(res) == {"st"} and res["st"]["episodes_per_s"] > 0 and res["st"]["ticks"] > 0
+    res = bench_speed.episodes_per_s_in(ROOT, ("st", "combined"), 1, default_model_dir("heavy"), overrides)
+    assert set(res) == {"st", "combined"}
+    assert all(r["episodes_per_s"] > 0 and r["ticks"] > 0 for r in res.values())

@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from gap_planner.gap_seeking import GapSeekingParams, gap_seeking_jerk
+from merge_world.config import ConfigError
 from merge_world.vehicle import load_vehicle_model
 from merge_world.world import WorldSnapshot
 
@@ -140,8 +141,15 @@ def default_st_config(overrides=None):
     model's limits and f-hat; ``overrides`` (planner keys -> values) replace the file's values, checked like them."""
     from st_planner.node import NODE_KEYS
     from st_planner.config import STPlannerConfig
+    overrides = dict(overrides or {})
+    for name in overrides:
+        if name in ("limits", "prediction", "follower"):
+            raise ConfigError(f"st_planner: {name!r} is the shared vehicle model's (merge_world.vehicle), not a "
+                              "planner parameter")
+        if name in NODE_KEYS:
+            raise ConfigError(f"st_planner: {name!r} is the node's, not its planner's: it does nothing offline")
     params = _installed_params("st_planner")
-    return STPlannerConfig.from_dict({**{k: v for k, v in params.items() if k not in NODE_KEYS}, **(overrides or {})},
+    return STPlannerConfig.from_dict({**{k: v for k, v in params.items() if k not in NODE_KEYS}, **overrides},
                                      load_vehicle_model())
 
 

@@ -16,8 +16,8 @@
   graph run of --hog-episodes episodes and reports the bridge's fallbacks and the p99.
 - --variant "NAME:=VALUE ..." (repeatable): this checkout with those st_planner parameters in place of the installed
   ones (qp_polish:=false, ds:=0.1), measured in the same rounds as the checkouts, its ratios against this revision as
-  installed. A variant plans differently: it prices a deliberate plan change (docs/qp_tradeoff.md has the episodes'
-  side of one), it is not a revision's speed-up.
+  installed and against each baseline. A variant plans differently: it prices a deliberate plan change
+  (docs/qp_tradeoff.md has the episodes' side of one), it is not a revision's speed-up.
 
 Seeds: the validation range (merge_world.seeds), heavy traffic, the shipped heavy policy.
 """
@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from merge_launch.processes import apply_priority, die_with_launcher, priority_arg, priority_refused
-from merge_world.config import ConfigError, parse_yaml
+from merge_world.config import ConfigError, parse_assignments
 from merge_world.seeds import VALIDATION
 
 FIRST_SEED = VALIDATION.start + 2000
@@ -195,40 +195,37 @@ except ImportError:   # a revision before 2026-12-17 (fbcb6cf), whose agents liv
 from sumo_bridge.episodes import run_episode
 from sumo_bridge.simulation import MergeSimulation
 agents, n, first, model = sys.argv[1].split(","), int(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
-options, out = {}, {}
+options, overrides, out = {}, {}, {}
 if len(sys.argv) > 5:   # a variant: st_planner parameters in place of the installed ones
     from merge_offline.agents import default_st_config
     overrides = json.loads(sys.argv[5])
-    options["st_config"] = config = default_st_config(overrides)
-    out["planner_parameters"] = {k: getattr(config, k) for k in overrides}
+    options["st_config"] = default_st_config(overrides)
 sim = MergeSimulation()
 for name in agents:
     agent = make_agent(name, model_dir=model, **options)
     run_episode(sim, agent, "heavy", first - 1)
     t = time.perf_counter()
     ticks = sum(run_episode(sim, agent, "heavy", first + i)["ticks"] for i in range(n))
-    out[name] = {"episodes_per_s": n / (time.perf_counter() - t), "ticks": ticks}
+    out[name] = {"episodes_per_s": n / (time.perf_counter() - t), "ticks": ticks,
+                 "planner_parameters": {k: getattr(agent.planner.cfg, k) for k in overrides}}
 print("RESULT " + json.dumps(out))
 """
 
 
 def planner_variant(text: str) -> tuple[str, dict]:
     """--variant's value, "NAME:=VALUE ..." (st_planner parameters, the values YAML as in merge_run --param) ->
-    (its label, the overrides); a malformed item, an unknown key or a bad value raises ConfigError naming it."""
-    overrides = {}
-    for item in text.split():
-        name, sep, value = item.partition(":=")
-        if not sep or not name:
-            raise ConfigError(f"variant {text!r}: {item!r} is not NAME:=VALUE")
-        overrides[name] = parse_yaml(value)
-    if not overrides:
-        raise ConfigError("variant: no NAME:=VALUE given")
+    (its label, the overrides as the planner reads them); a malformed item, an unknown key, a bad value or a value
+    the installed planner already has raises ConfigError naming it."""
     from .agents import default_st_config
-    config = default_st_config(overrides)   # the planner config's own checks, before any episode runs
+    overrides = parse_assignments(text.split(), "--variant")
+    if not overrides:
+        raise ConfigError("--variant: no NAME:=VALUE given")
+    config, installed = default_st_config(overrides), default_st_config()   # the planner config's own checks
     overrides = {k: getattr(config, k) for k in overrides}   # as the planner reads them (YAML's 1 for 1.0)
-    shared = [k for k, v in overrides.items() if not isinstance(v, (bool, int, float))]
-    if shared:   # limits, prediction, follower: the node takes them from the vehicle model, not its parameters
-        raise ConfigError(f"variant: {', '.join(shared)}: the shared vehicle model's, not a planner parameter")
+    same = [k for k, v in overrides.items() if getattr(installed, k) == v]
+    if same:
+        raise ConfigError(f"--variant: {', '.join(same)}: the installed planner's value already (a variant of "
+                          "nothing)")
     return " ".join(f"{k}:={json.dumps(v)}" for k, v in overrides.items()), overrides
 
 
@@ -236,8 +233,8 @@ def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir, override
     """Episodes/s of ``agents`` measured in a fresh process in ``checkout``'s environment (its scripts/env.sh), with
     ``overrides`` in place of the installed st_planner parameters (this checkout's variants only)."""
     variant = "" if overrides is None else " " + shlex.quote(json.dumps(overrides))
-    cmd = (f"source {checkout / 'scripts' / 'env.sh'} && exec python -c \"$MERGE_BENCH_CODE\" "
-           f"{','.join(agents)} {episodes} {FIRST_SEED} {model_dir}{variant}")
+    cmd = (f"source {shlex.quote(str(checkout / 'scripts' / 'env.sh'))} && exec python -c \"$MERGE_BENCH_CODE\" "
+           f"{','.join(agents)} {episodes} {FIRST_SEED} {shlex.quote(str(model_dir))}{variant}")
     env = {k: v for k, v in os.environ.items()
            if not k.startswith(("AMENT_", "COLCON_", "PYTHONPATH", "VIRTUAL_ENV", "MERGE_CACHE_DIR"))}
     env["MERGE_BENCH_CODE"] = _EPISODES_PER_S
@@ -250,8 +247,11 @@ def episodes_per_s_in(checkout: Path, agents, episodes: int, model_dir, override
         raise SystemExit(f"merge_bench_speed: the episodes run in {checkout} failed (exit {r.returncode}):\n"
                          + (r.stderr or r.stdout)[-2000:])
     res = json.loads(line[len("RESULT "):])
-    if overrides is not None and res.pop("planner_parameters", None) != overrides:
-        raise SystemExit(f"merge_bench_speed: the variant's episodes in {checkout} did not run with {overrides}")
+    for agent in agents:   # what each agent's planner ran with (a baseline's revision reports nothing)
+        ran = res[agent].pop("planner_parameters", {})
+        if overrides is not None and ran != overrides:
+            raise SystemExit(f"merge_bench_speed: the {agent} agent's planner in {checkout} ran with {ran}, not the "
+                             f"variant's {overrides}")
     return res
 
 
@@ -271,20 +271,23 @@ def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds:
                 runs[t][a].append(res[a]["episodes_per_s"])
     this = runs[len(baselines)]
 
-    def ratios(slow: dict, fast: dict) -> dict:
+    def ratios(reference: dict, measured: dict, reference_key: str) -> dict:
         out = {}
         for a in agents:
-            old, new = float(np.median(slow[a])), float(np.median(fast[a]))
-            out[a] = {"baseline_episodes_per_s": old, "episodes_per_s": new, "ratio": new / old,
-                      "ratio_per_round": [n / o for n, o in zip(fast[a], slow[a])]}
+            old, new = float(np.median(reference[a])), float(np.median(measured[a]))
+            out[a] = {reference_key: old, "episodes_per_s": new, "ratio": new / old,
+                      "ratio_per_round": [n / o for n, o in zip(measured[a], reference[a])]}
         return out
+    revisions = [_revision(tree) for tree in baselines]
     out = {"rounds": rounds, "episodes": episodes, "this": this, "baselines": [], "variants": []}
-    for tree, base in zip(baselines, runs):
-        out["baselines"].append({"baseline_revision": _revision(tree), "runs": base, **ratios(base, this)})
+    for rev, base in zip(revisions, runs):
+        out["baselines"].append({"baseline_revision": rev, "runs": base,
+                                 **ratios(base, this, "baseline_episodes_per_s")})
     for (label, overrides), var in zip(variants, runs[len(baselines) + 1:]):
-        out["variants"].append({"variant": label, "overrides": overrides, "runs": var, **ratios(this, var),
-                                "against_baselines": {b["baseline_revision"]: ratios(base, var)
-                                                      for b, base in zip(out["baselines"], runs)}})
+        out["variants"].append({
+            "variant": label, "overrides": overrides, "runs": var, **ratios(this, var, "installed_episodes_per_s"),
+            "against_baselines": [{"baseline_revision": rev, **ratios(base, var, "baseline_episodes_per_s")}
+                                  for rev, base in zip(revisions, runs)]})
     return out
 
 
@@ -485,10 +488,10 @@ def markdown(res: dict) -> str:
     if "side_by_side" in res:
         sbs = res["side_by_side"]
         rounds = (f"{sbs['episodes']} episodes an agent, {sbs['rounds']} rounds, in each of which every checkout "
-                  "and variant ran (the order rotated)")
+                  + ("and variant " if sbs.get("variants") else "") + "ran (the order rotated)")
 
-        def rows(against: dict, label: str) -> list[str]:
-            return [f"| {ag} | {label} | {r['baseline_episodes_per_s']:.2f} | {r['episodes_per_s']:.2f} | "
+        def rows(against: dict, label: str, reference_key: str) -> list[str]:
+            return [f"| {ag} | {label} | {r[reference_key]:.2f} | {r['episodes_per_s']:.2f} | "
                     f"x{r['ratio']:.2f} | " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |"
                     for ag in ("st", "combined") for r in [against[ag]]]
         if sbs["baselines"]:
@@ -496,24 +499,25 @@ def markdown(res: dict) -> str:
             lines += ["## Against earlier revisions", "", f"{rounds}; this revision against {revs}:", "",
                       "| agent | revision | earlier (episodes/s) | now | ratio | per round |", "|---|---|---|---|---|---|"]
             for b in sbs["baselines"]:
-                lines += rows(b, b["baseline_revision"])
+                lines += rows(b, b["baseline_revision"], "baseline_episodes_per_s")
             lines.append("")
         if sbs.get("variants"):
             lines += ["## This revision with other planner parameters", "",
                       f"{rounds}; this revision with other st_planner parameters (`--variant`) against it as "
                       "installed. A variant plans differently: this is the price side of a deliberate plan change "
                       "(docs/qp_tradeoff.md has the episodes' side of the QP's), not a speed-up of the same plans:",
-                      "", "| agent | variant | installed (episodes/s) | variant | ratio | per round |",
+                      "", "| agent | variant | installed (episodes/s) | variant (episodes/s) | ratio | per round |",
                       "|---|---|---|---|---|---|"]
             for v in sbs["variants"]:
-                lines += rows(v, f"`{v['variant']}`")
+                lines += rows(v, f"`{v['variant']}`", "installed_episodes_per_s")
             lines.append("")
-            for rev in sbs["variants"][0]["against_baselines"]:   # empty without --baseline
+            for i, b in enumerate(sbs["baselines"]):
+                rev = b["baseline_revision"]
                 lines += [f"The same variants against {rev}, from the same rounds:", "",
-                          f"| agent | variant | {rev} (episodes/s) | variant | ratio | per round |",
+                          f"| agent | variant | {rev} (episodes/s) | variant (episodes/s) | ratio | per round |",
                           "|---|---|---|---|---|---|"]
                 for v in sbs["variants"]:
-                    lines += rows(v["against_baselines"][rev], f"`{v['variant']}`")
+                    lines += rows(v["against_baselines"][i], f"`{v['variant']}`", "baseline_episodes_per_s")
                 lines.append("")
     if "graph" in res:
         g = res["graph"]
@@ -556,7 +560,7 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=20, help="heavy episodes per measurement")
     ap.add_argument("--baseline", type=Path, action="append", default=[],
                     help="a built checkout of another revision to compare with (repeatable)")
-    ap.add_argument("--rounds", type=int, default=3, help="rounds, each measuring every checkout once")
+    ap.add_argument("--rounds", type=int, default=3, help="rounds, each measuring every checkout and variant once")
     ap.add_argument("--graph", action="store_true", help="the node graph's tick and hops")
     ap.add_argument("--graph-episodes", type=int, default=5)
     ap.add_argument("--hogs", type=int, default=0, help="busy processes beside a graph run")
@@ -565,8 +569,8 @@ def main(argv=None) -> int:
                     help="a CPU priority of the loop's nodes (merge_run --loop-priority, repeatable) to measure "
                          "beside normal: a graph run at it after the normal one, and a run with --hogs at each")
     ap.add_argument("--variant", action="append", default=[], metavar='"NAME:=VALUE ..."',
-                    help="this checkout with these st_planner parameters, measured beside it (repeatable; needs "
-                         "--baseline or runs alone against this revision)")
+                    help="this checkout with these st_planner parameters, measured in the same rounds as it and "
+                         "any --baseline (repeatable)")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--json", type=Path)
     ap.add_argument("--markdown", type=Path, help="the run as a page (docs/bench_speed.md)")
@@ -588,7 +592,7 @@ def main(argv=None) -> int:
         try:
             variants.append(planner_variant(text))
         except ConfigError as exc:
-            ap.error(f"--variant: {exc}")
+            ap.error(str(exc))
     model_dir = default_model_dir("heavy")
     res: dict = {"machine": {"cpus": os.cpu_count(), "load_avg_1min": os.getloadavg()[0]},
                  "first_seed": FIRST_SEED, "traffic": "heavy"}
@@ -600,13 +604,17 @@ def main(argv=None) -> int:
         here = next(p for p in here.parents if (p / "scripts" / "env.sh").is_file() and (p / "src").is_dir())
         res["side_by_side"] = sbs = bench_side_by_side([b.resolve() for b in a.baseline], here, a.episodes,
                                                        a.rounds, model_dir, variants)
-        for what, against in [*((f"this revision against {b['baseline_revision']}", b) for b in sbs["baselines"]),
-                              *((f"{v['variant']} against as installed", v) for v in sbs["variants"])]:
+        comparisons = [(f"this revision against {b['baseline_revision']}", b, "baseline_episodes_per_s")
+                       for b in sbs["baselines"]]
+        for v in sbs["variants"]:
+            comparisons += [(f"{v['variant']} against the installed planner", v, "installed_episodes_per_s"),
+                            *((f"{v['variant']} against {b['baseline_revision']}", b, "baseline_episodes_per_s")
+                              for b in v["against_baselines"])]
+        for what, against, reference_key in comparisons:
             for ag in ("st", "combined"):
                 r = against[ag]
-                print(f"{ag}, {what}: {r['episodes_per_s']:.2f} against {r['baseline_episodes_per_s']:.2f} "
-                      f"episodes/s, x{r['ratio']:.2f} (per round: "
-                      + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
+                print(f"{ag}, {what}: {r['episodes_per_s']:.2f} against {r[reference_key]:.2f} episodes/s, "
+                      f"x{r['ratio']:.2f} (per round: " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
     priorities = ["normal", *(p for p in a.loop_priority if p != "normal")]
     if a.graph:
         res["graph"] = g = graph_run(model_dir, a.graph_episodes, hops=False)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from merge_interfaces.msg import JerkCommand, MergeDecision, SpeedProfile, WorldState
 from merge_interfaces.srv import PlanFromState
-from merge_world.config import ConfigError, check, load_yaml, parse_yaml, resolve_path
+from merge_world.config import ConfigError, check, load_yaml, parse_assignments, resolve_path
 from merge_world.guard import Drops, TickSequence, profile_problem
 from merge_world.kinematics import braking_jerk
 from merge_world.ros_io import ROS_BUILTIN_PARAMS, HealthReport, RouteInput, WorldInput, guarded, vehicle_model_file_param, load_params, msg_to_snapshot, param, \
@@ -147,11 +147,7 @@ def load_terminal_planner(p: SupervisorNodeParams, vehicle):
             params.update(section["ros__parameters"])
     if not any(isinstance(s, dict) for s in sections):
         raise ConfigError(f"merge_supervisor.terminal_planner_params: {path} has no {node}.ros__parameters section")
-    for spec in p.terminal_planner_overrides:
-        name, sep, value = spec.partition(":=")
-        if not sep or not name:
-            raise ConfigError(f"merge_supervisor.terminal_planner_overrides: expected NAME:=VALUE, got {spec!r}")
-        params[name] = parse_yaml(value)
+    params.update(parse_assignments(p.terminal_planner_overrides, "merge_supervisor.terminal_planner_overrides"))
     params = {k: v for k, v in params.items() if k not in ROS_BUILTIN_PARAMS and not k.startswith("qos_overrides.")}
     try:
         return factory(params, vehicle)

@@ -119,6 +119,23 @@ def parse_yaml(text: str) -> Any:
     return yaml.load(text, Loader=_Yaml12FloatLoader)
 
 
+def parse_assignments(items, where: str) -> dict[str, Any]:
+    """Parameter overrides written as on a ROS 2 command line, ``NAME:=VALUE`` (the value YAML, as rcl reads it) ->
+    {name: value}; a malformed item, a value that is not YAML or a name given twice raises ConfigError naming it."""
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, value = item.partition(":=")
+        if not sep or not name:
+            raise ConfigError(f"{where}: expected NAME:=VALUE, got {item!r}")
+        if name in out:
+            raise ConfigError(f"{where}: {name!r} is given twice")
+        try:
+            out[name] = parse_yaml(value)
+        except (yaml.YAMLError, IndexError, KeyError) as exc:   # PyYAML's constructors raise the last two on '!!'
+            raise ConfigError(f"{where}: the value of {item!r} is not YAML: {exc}") from exc
+    return out
+
+
 def load_yaml(path: str | os.PathLike) -> Any:
     path = Path(path)
     if not path.is_file():
