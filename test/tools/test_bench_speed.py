@@ -193,6 +193,7 @@ def test_a_variant_is_this_checkout_with_those_planner_parameters_in_the_same_ro
     assert "| combined | `qp_polish:=false` | 2.20 | 3.30 | x1.50 | x1.50, x1.50, x1.50 |" in page
     assert "| combined | `ds:=0.1` | 0.55 | 4.40 | x8.00 | x8.00, x8.00, x8.00 |" in page   # against rev-older
     assert "## Against earlier revisions" in page and "every checkout and variant ran" in page
+    assert page.startswith("# Episodes per second, side by side")   # a page without stages or graph runs
     out["baselines"], out["variants"] = [], [{**v, "against_baselines": []} for v in out["variants"]]
     page = bs.markdown({"command": "c", "date": "d", "code_revision": "r", "machine": {"cpus": 2, "load_avg_1min": 0},
                         "first_seed": 1, "side_by_side": out})

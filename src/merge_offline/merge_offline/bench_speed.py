@@ -453,7 +453,8 @@ def print_stages(res: dict) -> None:
 
 def markdown(res: dict) -> str:
     """The run as a page (docs/bench_speed.md): every figure from ``res``, with its provenance."""
-    lines = ["# Where a tick's time goes", "",
+    only_side_by_side = not any(k in res for k in ("stages", "graph", "graph_hogs"))
+    lines = ["# Episodes per second, side by side" if only_side_by_side else "# Where a tick's time goes", "",
              f"Written by `{res['command']}` on {res['date']} at revision {res['code_revision']} "
              f"({res['machine']['cpus']} CPUs, load {res['machine']['load_avg_1min']:.2f} at the start); "
              f"heavy traffic, validation seeds from {res['first_seed']}, the shipped heavy policy. "
