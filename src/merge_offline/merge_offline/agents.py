@@ -142,12 +142,10 @@ def default_st_config(overrides=None):
     from st_planner.node import NODE_KEYS
     from st_planner.config import STPlannerConfig
     overrides = dict(overrides or {})
-    for name in overrides:
-        if name in ("limits", "prediction", "follower"):
-            raise ConfigError(f"st_planner: {name!r} is the shared vehicle model's (merge_world.vehicle), not a "
-                              "planner parameter")
-        if name in NODE_KEYS:
-            raise ConfigError(f"st_planner: {name!r} is the node's, not its planner's: it does nothing offline")
+    node_keys = sorted(NODE_KEYS & overrides.keys())
+    if node_keys:
+        raise ConfigError(f"st_planner: {', '.join(map(repr, node_keys))}: the node's, not its planner's: nothing "
+                          "offline")
     params = _installed_params("st_planner")
     return STPlannerConfig.from_dict({**{k: v for k, v in params.items() if k not in NODE_KEYS}, **overrides},
                                      load_vehicle_model())

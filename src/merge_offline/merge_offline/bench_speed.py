@@ -271,12 +271,12 @@ def bench_side_by_side(baselines: list[Path], here: Path, episodes: int, rounds:
                 runs[t][a].append(res[a]["episodes_per_s"])
     this = runs[len(baselines)]
 
-    def ratios(reference: dict, measured: dict, reference_key: str) -> dict:
+    def ratios(reference: dict, candidate: dict, reference_key: str) -> dict:
         out = {}
         for a in agents:
-            old, new = float(np.median(reference[a])), float(np.median(measured[a]))
+            old, new = float(np.median(reference[a])), float(np.median(candidate[a]))
             out[a] = {reference_key: old, "episodes_per_s": new, "ratio": new / old,
-                      "ratio_per_round": [n / o for n, o in zip(measured[a], reference[a])]}
+                      "ratio_per_round": [n / o for n, o in zip(candidate[a], reference[a])]}
         return out
     revisions = [_revision(tree) for tree in baselines]
     out = {"rounds": rounds, "episodes": episodes, "this": this, "baselines": [], "variants": []}
@@ -407,6 +407,10 @@ def _tick_line(g: dict) -> str:
             f"ticks{starts}; {g['graph_summary']}")
 
 
+def _per_round(ratios: dict) -> str:
+    return ", ".join(f"x{x:.2f}" for x in ratios["ratio_per_round"])
+
+
 def _fallbacks(summary: str) -> int | None:
     try:
         return int(summary.split(":")[-1].split("/")[0])
@@ -493,8 +497,7 @@ def markdown(res: dict) -> str:
 
         def rows(against: dict, label: str, reference_key: str) -> list[str]:
             return [f"| {ag} | {label} | {r[reference_key]:.2f} | {r['episodes_per_s']:.2f} | "
-                    f"x{r['ratio']:.2f} | " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + " |"
-                    for ag in ("st", "combined") for r in [against[ag]]]
+                    f"x{r['ratio']:.2f} | {_per_round(r)} |" for ag in ("st", "combined") for r in [against[ag]]]
         if sbs["baselines"]:
             revs = ", ".join(b["baseline_revision"] for b in sbs["baselines"])
             lines += ["## Against earlier revisions", "", f"{rounds}; this revision against {revs}:", "",
@@ -615,7 +618,7 @@ def main(argv=None) -> int:
             for ag in ("st", "combined"):
                 r = against[ag]
                 print(f"{ag}, {what}: {r['episodes_per_s']:.2f} against {r[reference_key]:.2f} episodes/s, "
-                      f"x{r['ratio']:.2f} (per round: " + ", ".join(f"x{x:.2f}" for x in r["ratio_per_round"]) + ")")
+                      f"x{r['ratio']:.2f} (per round: {_per_round(r)})")
     priorities = ["normal", *(p for p in a.loop_priority if p != "normal")]
     if a.graph:
         res["graph"] = g = graph_run(model_dir, a.graph_episodes, hops=False)

@@ -162,10 +162,15 @@ class STPlannerConfig:
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], vehicle=None) -> "STPlannerConfig":
         """A config from a mapping of planner keys (unknown keys and bad values raise ConfigError naming the key),
-        with the limits and f-hat of ``vehicle`` (a merge_world VehicleModel; default the paper's)."""
-        from merge_world.config import from_dict
+        with the limits and f-hat of ``vehicle`` (a merge_world VehicleModel; default the paper's), which the mapping
+        then may not set."""
+        from merge_world.config import ConfigError, from_dict
         fixed = {} if vehicle is None else {"limits": vehicle.limits, "prediction": vehicle.prediction,
                                             "follower": vehicle.follower}
         if not isinstance(d, Mapping):
             raise ValueError(f"config must be a mapping, got {type(d).__name__}")
+        shared = sorted(fixed.keys() & d.keys())
+        if shared:
+            raise ConfigError(f"st_planner: {', '.join(map(repr, shared))}: the shared vehicle model's "
+                              "(merge_world.vehicle), not planner parameters")
         return from_dict(cls, {**d, **fixed}, "st_planner")
